@@ -1,0 +1,33 @@
+# abhv_auto -- the two commands that matter: `make run-cases` and `make test`.
+PY ?= python3
+OUT ?= out
+export MPLBACKEND = Agg
+
+.PHONY: setup run-cases test asan compare bench clean
+
+setup:
+	@bash tools/setup.sh
+
+# Cases 1-4 of the paper: AUTO files, diagrams, figures and the summary table in $(OUT)/.
+run-cases: setup
+	$(PY) -m abhv_auto cases --out $(OUT)
+
+test: setup
+	$(PY) -m pytest -q
+
+# The kernel under AddressSanitizer/UBSan: C harnesses, then the kernel-facing
+# Python tests with the sanitised library preloaded into the interpreter.
+asan: setup
+	bash tools/asan.sh
+
+# Labelled points of every shipped constants file and example: ours vs the stock AUTO-07p.
+compare: setup
+	$(PY) -m abhv_auto compare
+
+# Ours against the stock AUTO-07p, solver alone and end to end; not a test.
+bench: setup
+	$(PY) -m abhv_auto bench --out $(OUT)/bench.json
+
+clean:
+	rm -rf $(OUT) build .pytest_cache
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

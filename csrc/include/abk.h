@@ -1,0 +1,170 @@
+/*
+ * abk.h -- public API of the bundled AUTO-style continuation kernel.
+ *
+ * Shape (after OSQP): a settings struct with defaults, setup / solve /
+ * cleanup, integer exit flags, no globals, no printing except through the
+ * message callback, never exit() or abort().
+ *
+ *   abk_settings s;  abk_default_settings(&s);  ... fill from a constants file ...
+ *   abk_work *w = NULL;
+ *   int rc = abk_setup(&w, &problem, &s, start_or_NULL, &callbacks);
+ *   if (rc == ABK_OK) rc = abk_solve(w);
+ *   abk_info info = *abk_get_info(w);   (valid whatever rc is)
+ *   abk_cleanup(w);
+ *
+ * Every computed point is handed to callbacks.point as it is accepted, so a
+ * caller that writes files as points arrive keeps everything computed before
+ * a failure.  Python parses constants files; the kernel receives the
+ * *effective* constants (AUTO's INIT adjustments already applied by the
+ * caller: DS*(1+1e-7), effective NPAR, THL {11:0} for IPS=2, ...).
+ *
+ * Indexing follows AUTO: parameter indices in icp/thl/uzr/... are 1-based
+ * (PAR(1) is par[0]); state indices in thu are 1-based.
+ */
+#ifndef ABK_H
+#define ABK_H
+
+#define ABK_KERNEL_SIDE
+#include "auto_f2c.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- exit flags ------------------------------------------------------ */
+enum abk_status {
+    ABK_OK = 0,              /* the run ended normally (EP, UZSTOP, STOP, NMX, ...) */
+    ABK_MX = 1,              /* the run ended in MX: no convergence at DSMIN; points kept */
+    ABK_ERR_SETTINGS = -1,   /* inconsistent or out-of-range settings; see info.message */
+    ABK_ERR_NOMEM = -2,
+    ABK_ERR_NONFINITE = -3,  /* NaN/Inf from a user routine; see info.message */
+    ABK_ERR_START = -4,      /* the starting point did not converge / is singular */
+    ABK_ERR_USER = -5,       /* a user routine returned non-zero, or a callback aborted */
+    ABK_ERR_UNSUPPORTED = -6,/* IPS/ISW combination not implemented */
+    ABK_ERR_LAPACK = -7      /* a LAPACK routine reported failure */
+};
+
+/* ---- AUTO type codes (ITP base values) ------------------------------- */
+enum abk_type {
+    ABK_TY_NONE = 0, ABK_TY_BP = 1, ABK_TY_LP = 2, ABK_TY_HB = 3, ABK_TY_RG = 4,
+    ABK_TY_UZ = -4, ABK_TY_LPC = 5, ABK_TY_BPC = 6, ABK_TY_PD = 7, ABK_TY_TR = 8,
+    ABK_TY_EP = 9, ABK_TY_MX = -9
+};
+
+#define ABK_MAXLIST 64 /* entries in ICP/THL/THU/UZR/UZSTOP/SP/STOP lists */
+
+typedef struct { int index; double value; } abk_indexed; /* {i: v} dict entry */
+typedef struct { int type; int count; } abk_spec;        /* SP/STOP entry: 'HB3' -> {3,3}, 'LP0' -> {2,0} */
+
+/* ---- settings: AUTO constants, effective values ---------------------- */
+typedef struct {
+    int ndim, ips, ilp, isw, isp, iplt, nbc, nint;
+    int ntst, ncol, iad;
+    int nmx, npr, mxbf, iis, iid, itmx, itnw, nwtn, jac, iads;
+    int npar;                 /* effective NPAR: length of PAR written/returned */
+    double rl0, rl1, a0, a1;
+    double epsl, epsu, epss;
+    double ds, dsmin, dsmax;
+    int nicp; int icp[ABK_MAXLIST];          /* 1-based parameter indices */
+    int nthl; abk_indexed thl[ABK_MAXLIST];  /* parameter weights */
+    int nthu; abk_indexed thu[ABK_MAXLIST];  /* state weights */
+    int nuzr; abk_indexed uzr[ABK_MAXLIST];  /* negative index: stop there */
+    int nuzstop; abk_indexed uzstop[ABK_MAXLIST];
+    int nsp; abk_spec sp[ABK_MAXLIST];
+    int nstop; abk_spec stop[ABK_MAXLIST];
+    int ibr;        /* branch number of the first branch (caller applies NEWLAB rules) */
+    int ibr_next;   /* branch number given to the next switched branch (max BR in restart + 1) */
+    int lab0;       /* last label already used (labels continue from lab0 + 1) */
+    int start_type; /* type of the restart point (TY override or its ITP); 0 for stpnt */
+    int start_labelled; /* 1: label the first point (IRS=0 start), 0: write TY=0 LAB=0 */
+} abk_settings;
+
+void abk_default_settings(abk_settings *s);
+
+/* ---- a starting solution (a restart record, already selected) -------- */
+typedef struct {
+    int itp;            /* ITP of the record (HB, BP, LP, ...) */
+    int ibr, lab;
+    int ntst, ncol;     /* 0, 0 for algebraic records */
+    int ntpl;           /* number of t points (1 for AE) */
+    int ndim;           /* values per t point in u/udot */
+    const double *t;    /* [ntpl] */
+    const double *u;    /* [ntpl][ndim], row-major */
+    int npar; const double *par; /* PAR(1..npar), overrides already applied */
+    int nfpr;           /* 0 when no direction is stored */
+    const int *icp;     /* [nfpr] */
+    const double *rldot;/* [nfpr] */
+    const double *udot; /* [ntpl][ndim] or NULL */
+} abk_solution;
+
+/* ---- the problem: the user's routines ------------------------------- */
+typedef struct {
+    const user_function_list *user;
+} abk_problem;
+
+/* ---- what the kernel reports per accepted point --------------------- */
+typedef struct {
+    int ibr;            /* branch number (positive; the b. writer negates it for periodic) */
+    int ntot;           /* point number on the branch, 1-based, unsigned */
+    int stable;         /* 1 stable, 0 unstable, -1 not computed (IPS=0, first point from HB, ...) */
+    int itp, lab;       /* AUTO type code (base + 10*ITPST) and label; 0, 0 on plain points */
+    int new_branch;     /* 1 on the first point of a new branch section */
+    int ips;
+    int ndim;           /* values per t point */
+    int ntst, ncol, ntpl;
+    const double *t;    /* [ntpl] */
+    const double *u;    /* [ntpl][ndim] row-major */
+    int npar; const double *par;  /* after pvls */
+    int nfpr; const int *icp;
+    const double *rldot;          /* [nfpr], branch direction, parameter part */
+    const double *udot;           /* [ntpl][ndim], branch direction, state part */
+    double measure;     /* b. column 2 per IPLT (L2-norm by default) */
+    const double *umax; /* [ndim]: U(i) for AE, MAX U(i) over the orbit for periodic */
+    const double *umin; /* [ndim]: equal to umax for AE */
+    /* stability data: eigenvalues (IPS=1) or Floquet multipliers (IPS=2) */
+    int nev;
+    const double *ev_re, *ev_im;  /* may be +-inf for overflowing multipliers */
+    const double *ev_logabs;      /* log|mu| (multipliers) or NULL: always finite */
+    int nins;           /* AUTO's "Stable:" count */
+    /* diagnostics for d. */
+    int niter;          /* Newton iterations used */
+    double ds_next;     /* the step size to be tried next */
+    double fn_lp, fn_bp, fn_hb;   /* test-function values (NAN when not evaluated) */
+    double fn_pd, fn_tr;
+} abk_point;
+
+/* Return 0 to continue; non-zero aborts the run with ABK_ERR_USER. */
+typedef int (*abk_point_cb)(void *ctx, const abk_point *p);
+/* Progress and notes ("Retrying step", "Possible special point", ...). level: 0 info, 1 note, 2 warning */
+typedef void (*abk_msg_cb)(void *ctx, int level, int ibr, int ntot, const char *msg);
+
+typedef struct {
+    void *ctx;
+    abk_point_cb point;
+    abk_msg_cb message;
+} abk_callbacks;
+
+typedef struct {
+    int status;          /* the abk_status of the last solve */
+    int npoints;         /* accepted points over all branches */
+    int nlabels;
+    int nbranches;
+    double solve_seconds;
+    char message[512];   /* human-readable cause on error, or the end reason */
+} abk_info;
+
+typedef struct abk_work abk_work;
+
+int abk_setup(abk_work **work, const abk_problem *prob, const abk_settings *settings,
+              const abk_solution *start, const abk_callbacks *cb);
+int abk_solve(abk_work *work);
+const abk_info *abk_get_info(const abk_work *work);
+void abk_cleanup(abk_work *work);
+
+/* Version string of the kernel. */
+const char *abk_version(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* ABK_H */

@@ -1,0 +1,257 @@
+"""The Python face of the C kernel: fill abk_settings, hand over the start
+record, receive every accepted point through a callback.
+
+This module knows the C structs (abk.h) and nothing about files: the runner
+decides what to do with each `Point` (write b./s./d. rows, keep objects).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+import numpy as np
+
+from .build import ffi
+from .errors import KernelError
+from .results import Point
+
+# abk_status values (abk.h)
+STATUS_NAMES = {
+    0: "ok", 1: "MX (no convergence at the minimum step size)",
+    -1: "bad settings", -2: "out of memory", -3: "non-finite value from the model",
+    -4: "the starting point does not converge", -5: "aborted by a user routine or callback",
+    -6: "not supported", -7: "LAPACK failure",
+}
+ABK_OK, ABK_MX = 0, 1
+MAXLIST = 64
+
+
+@dataclass
+class KernelRun:
+    """What one abk_solve returned."""
+    status: int
+    message: str
+    npoints: int
+    nlabels: int
+    nbranches: int
+    solve_seconds: float
+    wall_seconds: float
+    notes: list = field(default_factory=list)   # (level, ibr, ntot, text)
+
+    @property
+    def ok(self) -> bool:
+        return self.status in (ABK_OK, ABK_MX)
+
+
+def _fill_list(arr, nfield, items, what):
+    if len(items) > MAXLIST:
+        raise KernelError(-1, f"{what}: at most {MAXLIST} entries are supported, got {len(items)}")
+    for k, it in enumerate(items):
+        arr[k] = it
+    return len(items)
+
+
+def _indexed(items) -> list:
+    """{i: v} or [(i, v)] -> [(i, v)] with int index and float value."""
+    if items is None:
+        return []
+    if isinstance(items, dict):
+        items = items.items()
+    out = []
+    for i, v in items:
+        if isinstance(v, (list, tuple)):
+            out.extend((int(i), float(x)) for x in v)
+        else:
+            out.append((int(i), float(v)))
+    return out
+
+
+def settings_struct(eff: dict, *, ibr: int, ibr_next: int, lab0: int,
+                    start_type: int, start_labelled: bool):
+    """An abk_settings filled from AUTO's effective constants."""
+    s = ffi.new("abk_settings *")
+    ints = ["NDIM", "IPS", "ILP", "ISW", "ISP", "IPLT", "NBC", "NINT", "NTST", "NCOL", "IAD",
+            "NMX", "NPR", "MXBF", "IIS", "IID", "ITMX", "ITNW", "NWTN", "JAC", "IADS", "NPAR"]
+    for k in ints:
+        setattr(s, k.lower(), int(eff[k]))
+    for k in ["RL0", "RL1", "A0", "A1", "EPSL", "EPSU", "EPSS", "DS", "DSMIN", "DSMAX"]:
+        setattr(s, k.lower(), float(eff[k]))
+    icp = [int(i) for i in eff["ICP"]]
+    s.nicp = _fill_list(s.icp, "icp", icp, "ICP")
+    for key, cname in [("THL", "thl"), ("THU", "thu"), ("UZR", "uzr"), ("UZSTOP", "uzstop")]:
+        items = _indexed(eff.get(key))
+        arr = getattr(s, cname)
+        if len(items) > MAXLIST:
+            raise KernelError(-1, f"{key}: at most {MAXLIST} entries are supported")
+        for k, (i, v) in enumerate(items):
+            arr[k].index = i
+            arr[k].value = v
+        setattr(s, "n" + cname, len(items))
+    for key, cname in [("SP", "sp"), ("STOP", "stop")]:
+        items = list(eff.get(key) or [])
+        arr = getattr(s, cname)
+        if len(items) > MAXLIST:
+            raise KernelError(-1, f"{key}: at most {MAXLIST} entries are supported")
+        for k, (ty, count) in enumerate(items):
+            arr[k].type = int(ty)
+            arr[k].count = int(count)
+        setattr(s, "n" + cname, len(items))
+    s.ibr = int(ibr)
+    s.ibr_next = int(ibr_next)
+    s.lab0 = int(lab0)
+    s.start_type = int(start_type)
+    s.start_labelled = 1 if start_labelled else 0
+    return s
+
+
+class _StartRecord:
+    """Keeps the numpy buffers of an abk_solution alive for the C side."""
+
+    def __init__(self, sol, ndim: int):
+        self.keep = []
+        c = ffi.new("abk_solution *")
+        c.itp = int(sol.itp)
+        c.ibr = int(sol.ibr)
+        c.lab = int(sol.lab)
+        c.ntst = int(sol.ntst)
+        c.ncol = int(sol.ncol)
+        t = np.ascontiguousarray(sol.t, dtype=float)
+        u = np.ascontiguousarray(sol.u, dtype=float)
+        if u.ndim == 1:
+            u = u.reshape(1, -1)
+        c.ntpl = u.shape[0]
+        c.ndim = u.shape[1]
+        c.t = self._ptr(t, "double *")
+        c.u = self._ptr(u, "double *")
+        par = np.ascontiguousarray(sol.par, dtype=float)
+        c.npar = par.size
+        c.par = self._ptr(par, "double *")
+        icp = getattr(sol, "icp", None)
+        rldot = getattr(sol, "rldot", None)
+        udot = getattr(sol, "udot", None)
+        if icp is not None and rldot is not None and udot is not None and len(icp) > 0:
+            icp_a = np.ascontiguousarray(icp, dtype=np.int32)
+            c.nfpr = icp_a.size
+            c.icp = self._ptr(icp_a, "int *")
+            c.rldot = self._ptr(np.ascontiguousarray(rldot, dtype=float), "double *")
+            ud = np.ascontiguousarray(udot, dtype=float).reshape(c.ntpl, c.ndim)
+            c.udot = self._ptr(ud, "double *")
+        else:
+            c.nfpr = 0
+        self.c = c
+
+    def _ptr(self, arr, ctype):
+        self.keep.append(arr)
+        return ffi.cast(ctype, ffi.from_buffer(arr))
+
+
+def _array(ptr, n, shape=None):
+    if ptr == ffi.NULL or n <= 0:
+        return None
+    a = np.frombuffer(ffi.buffer(ptr, 8 * n), dtype=float).copy()
+    return a.reshape(shape) if shape else a
+
+
+def point_from_c(p) -> Point:
+    ndim, ntpl = p.ndim, p.ntpl
+    nfpr = p.nfpr
+    ev = None
+    if p.nev > 0 and p.ev_re != ffi.NULL:
+        re = _array(p.ev_re, p.nev)
+        im = _array(p.ev_im, p.nev)
+        ev = re + 1j * im
+    else:
+        ev = np.zeros(0, dtype=complex)
+    icp = np.array([p.icp[k] for k in range(nfpr)], dtype=int) if nfpr > 0 and p.icp != ffi.NULL \
+        else np.zeros(0, dtype=int)
+    return Point(
+        ibr=p.ibr, ntot=p.ntot,
+        stable=None if p.stable < 0 else bool(p.stable),
+        itp=p.itp, lab=p.lab, new_branch=bool(p.new_branch), ips=p.ips,
+        ndim=ndim, ntst=p.ntst, ncol=p.ncol,
+        t=_array(p.t, ntpl) if p.t != ffi.NULL else np.zeros(ntpl),
+        u=_array(p.u, ntpl * ndim, (ntpl, ndim)),
+        par=_array(p.par, p.npar),
+        icp=icp,
+        rldot=_array(p.rldot, nfpr) if nfpr > 0 else None,
+        udot=_array(p.udot, ntpl * ndim, (ntpl, ndim)) if p.udot != ffi.NULL else None,
+        measure=p.measure,
+        umax=_array(p.umax, ndim), umin=_array(p.umin, ndim),
+        ev=ev, ev_logabs=_array(p.ev_logabs, p.nev) if p.nev > 0 else None,
+        nins=p.nins, niter=p.niter, ds_next=p.ds_next,
+        fn={"LP": p.fn_lp, "BP": p.fn_bp, "HB": p.fn_hb, "PD": p.fn_pd, "TR": p.fn_tr},
+    )
+
+
+def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, lab0: int = 0,
+          start_type: int = 0, start_labelled: bool = True,
+          on_point: Optional[Callable[[Point], None]] = None,
+          on_message: Optional[Callable[[int, int, int, str], None]] = None) -> KernelRun:
+    """Run the kernel once.  `on_point` gets every accepted point as a Point;
+    an exception raised there aborts the run (status ABK_ERR_USER) and is
+    re-raised here after the kernel has cleaned up."""
+    lib = equations.lib
+    settings = settings_struct(eff, ibr=ibr, ibr_next=ibr_next, lab0=lab0,
+                               start_type=start_type, start_labelled=start_labelled)
+    prob = ffi.new("abk_problem *")
+    prob.user = equations.user
+    start_rec = _StartRecord(start, int(eff["NDIM"])) if start is not None else None
+
+    notes: list = []
+    pending: list = []   # exception raised inside a callback
+
+    def _point_cb(ctx, p):
+        if pending:
+            return 1
+        try:
+            if on_point is not None:
+                on_point(point_from_c(p))
+        except BaseException as exc:  # noqa: BLE001 - re-raised after solve
+            pending.append(exc)
+            return 1
+        return 0
+
+    def _msg_cb(ctx, level, ibr_, ntot, msg):
+        text = ffi.string(msg).decode("utf-8", "replace")
+        notes.append((level, ibr_, ntot, text))
+        if on_message is not None:
+            try:
+                on_message(level, ibr_, ntot, text)
+            except BaseException as exc:  # noqa: BLE001
+                pending.append(exc)
+
+    point_cb = ffi.callback("abk_point_cb", _point_cb)
+    msg_cb = ffi.callback("abk_msg_cb", _msg_cb)
+    cb = ffi.new("abk_callbacks *")
+    cb.ctx = ffi.NULL
+    cb.point = point_cb
+    cb.message = msg_cb
+
+    work = ffi.new("abk_work **")
+    t0 = time.perf_counter()
+    rc = lib.abk_setup(work, prob, settings, start_rec.c if start_rec else ffi.NULL, cb)
+    if rc == ABK_OK:
+        rc = lib.abk_solve(work[0])
+    info = lib.abk_get_info(work[0]) if work[0] != ffi.NULL else ffi.NULL
+    wall = time.perf_counter() - t0
+    if info != ffi.NULL:
+        run = KernelRun(status=info.status if rc == info.status else rc,
+                        message=ffi.string(info.message).decode("utf-8", "replace"),
+                        npoints=info.npoints, nlabels=info.nlabels, nbranches=info.nbranches,
+                        solve_seconds=info.solve_seconds, wall_seconds=wall, notes=notes)
+    else:
+        run = KernelRun(status=rc, message=STATUS_NAMES.get(rc, "kernel setup failed"),
+                        npoints=0, nlabels=0, nbranches=0, solve_seconds=0.0,
+                        wall_seconds=wall, notes=notes)
+    if work[0] != ffi.NULL:
+        lib.abk_cleanup(work[0])
+    if pending:
+        raise pending[0]
+    return run
+
+
+def status_text(status: int, message: str) -> str:
+    base = STATUS_NAMES.get(status, f"status {status}")
+    return f"{base}: {message}" if message else base

@@ -1,0 +1,187 @@
+"""Bifurcation diagrams from result objects: solid = stable, dashed =
+unstable, special points marked and labelled, the start point 'o'.
+
+Quantities are named as a flight-dynamics reader would ('de', 'phi', 'Ma',
+'alpha', 'theta', 'Q', 'gamma'); angles are shown in degrees.  Anything else
+is looked up as 'PAR(i)' / 'U(i)'.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Iterable, Optional, Sequence
+
+import numpy as np
+
+DEG = 180.0 / math.pi
+
+# name -> (kind, index, scale, axis label)
+QUANTITIES = {
+    "de": ("par", 0, 1.0, r"$\delta_e$ [deg]"),
+    "phi": ("par", 1, 1.0, r"$\phi$ [-]"),
+    "gamma_c": ("par", 2, 1.0, r"$\gamma_c$ [deg]"),
+    "gamma": ("gamma", None, DEG, r"$\gamma$ [deg]"),
+    "Ma": ("u", 0, 1.0, "Mach number [-]"),
+    "alpha": ("u", 1, DEG, r"$\alpha$ [deg]"),
+    "theta": ("u", 2, DEG, r"$\theta$ [deg]"),
+    "Q": ("u", 3, DEG, r"$Q$ [deg/s]"),
+    "phi_state": ("u", 4, 1.0, r"$\phi$ [-]"),
+    "period": ("par", 10, 1.0, "period [s]"),
+    "L2-NORM": ("measure", None, 1.0, "L2-norm"),
+}
+
+MARKERS = {"LP": ("s", "tab:red"), "HB": ("D", "tab:purple"), "BP": ("^", "tab:green"),
+           "UZ": ("o", "tab:gray"), "PD": ("v", "tab:orange"), "TR": ("P", "tab:brown"),
+           "EP": (None, None), "MX": ("x", "black"), "RG": (None, None)}
+
+
+def _resolve(name: str):
+    if name in QUANTITIES:
+        return QUANTITIES[name]
+    if name.startswith("PAR(") and name.endswith(")"):
+        i = int(name[4:-1]) - 1
+        return ("par", i, 1.0, name)
+    if name.startswith("U(") and name.endswith(")"):
+        i = int(name[2:-1]) - 1
+        return ("u", i, 1.0, name)
+    raise KeyError(f"unknown quantity {name!r}; known: {', '.join(QUANTITIES)}, PAR(i), U(i)")
+
+
+def values(points: Sequence, name: str, which: str = "max") -> np.ndarray:
+    """One quantity along a list of Points.  For periodic orbits, states give
+    the max (which='max') or min (which='min') over the orbit."""
+    kind, idx, scale, _ = _resolve(name)
+    out = np.empty(len(points))
+    for k, p in enumerate(points):
+        if kind == "par":
+            v = p.par[idx]
+        elif kind == "measure":
+            v = p.measure
+        elif kind == "gamma":
+            if p.ips == 2:
+                g = p.u[:, 2] - p.u[:, 1]
+                v = g.max() if which == "max" else g.min()
+            else:
+                v = p.u[0, 2] - p.u[0, 1]
+        else:
+            if p.ips == 2:
+                v = p.umax[idx] if which == "max" else p.umin[idx]
+            else:
+                v = p.u[0, idx]
+        out[k] = v * scale
+    return out
+
+
+def label(name: str) -> str:
+    return _resolve(name)[3]
+
+
+def split_branches(points: Sequence) -> list:
+    """Consecutive runs of points on one branch section."""
+    sections, cur = [], []
+    for p in points:
+        if cur and (p.new_branch or p.ibr != cur[-1].ibr or p.ips != cur[-1].ips):
+            sections.append(cur)
+            cur = []
+        cur.append(p)
+    if cur:
+        sections.append(cur)
+    return sections
+
+
+def _stability_runs(points):
+    """(start, end, stable) index runs; each run ends on the first point of
+    the next so the drawn curve has no gaps."""
+    stab = [p.stable for p in points]
+    for k, st in enumerate(stab):   # not computed (first point from a HB): take a neighbour's
+        if st is None:
+            stab[k] = next((s for s in stab[k + 1:] if s is not None), False)
+    runs, a = [], 0
+    for k in range(1, len(stab)):
+        if stab[k] != stab[a]:
+            runs.append((a, k, stab[a]))
+            a = k
+    runs.append((a, len(stab) - 1, stab[a]))
+    return runs
+
+
+def plot_branch(ax, points, x: str, y: str, *, color="C0", periodic_color="C1",
+                annotate=True, label_prefix=""):
+    xs = values(points, x)
+    periodic = points[0].ips == 2
+    ys_list = [values(points, y, "max"), values(points, y, "min")] if periodic else [values(points, y)]
+    col = periodic_color if periodic else color
+    for ys in ys_list:
+        for a, b, st in _stability_runs(points):
+            ls = "-" if st else (":" if periodic else "--")
+            ax.plot(xs[a:b + 1], ys[a:b + 1], ls, color=col, lw=1.6 if st else 1.2)
+    if not annotate:
+        return
+    for k, p in enumerate(points):
+        name = p.type_name
+        if not p.lab or name in ("", "RG", "EP"):
+            continue
+        marker, mcol = MARKERS.get(name, ("o", "k"))
+        if marker is None:
+            continue
+        ax.plot(xs[k], ys_list[0][k], marker, color=mcol, ms=6, mfc="none" if name == "UZ" else mcol,
+                zorder=5)
+        text = "H" if name == "HB" else name
+        ax.annotate(f"{label_prefix}{text}", (xs[k], ys_list[0][k]), textcoords="offset points",
+                    xytext=(5, 5), fontsize=8, color=mcol)
+
+
+def plot_diagram(ax, sections: Iterable, x: str, y: str, *, start=None, title=None):
+    """Draw every branch section of one or more runs.  `start` is a Point
+    marked 'o' (the nominal trim)."""
+    for sec in sections:
+        plot_branch(ax, sec, x, y)
+    if start is not None:
+        ax.plot(values([start], x), values([start], y), "o", color="k", mfc="white", ms=8, zorder=6)
+        ax.annotate("o", (values([start], x)[0], values([start], y)[0]), textcoords="offset points",
+                    xytext=(-12, -12), fontsize=9)
+    ax.set_xlabel(label(x))
+    ax.set_ylabel(label(y))
+    ax.grid(True, alpha=0.3)
+    if title:
+        ax.set_title(title, fontsize=10)
+
+
+def legend_handles():
+    from matplotlib.lines import Line2D
+    return [Line2D([], [], ls="-", color="C0", label="stable equilibria"),
+            Line2D([], [], ls="--", color="C0", label="unstable equilibria"),
+            Line2D([], [], ls="-", color="C1", label="stable periodic (max/min)"),
+            Line2D([], [], ls=":", color="C1", label="unstable periodic (max/min)")]
+
+
+def diagram_figure(sections, x: str, ys: Sequence[str], path: Path, *, start=None, title=None,
+                   xlim=None, ylims=None, periodic=False):
+    """A grid of panels y(x) written to `path` (PNG)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    n = len(ys)
+    ncols = 2 if n > 1 else 1
+    nrows = math.ceil(n / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(6.2 * ncols, 4.2 * nrows), squeeze=False)
+    sections = list(sections)
+    for k, y in enumerate(ys):
+        ax = axes[k // ncols][k % ncols]
+        plot_diagram(ax, sections, x, y, start=start)
+        if xlim:
+            ax.set_xlim(*xlim)
+        if ylims and y in ylims:
+            ax.set_ylim(*ylims[y])
+    for k in range(n, nrows * ncols):
+        axes[k // ncols][k % ncols].axis("off")
+    handles = legend_handles() if periodic else legend_handles()[:2]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path

@@ -1,0 +1,348 @@
+"""Run one constants file as AUTO would: pick the start, run the kernel,
+stream b./s./d. files, return a Result.
+
+    res = abhv_auto.run("constants/c.case1a", outdir="out")
+    res2 = abhv_auto.run("constants/c.case3a", restart=res, outdir="out")
+
+The Result object is the primary product; the files are its faithful export.
+Every point reaches the files as it is accepted, so a run that fails leaves
+readable b./s. files up to its last good point (and the exception carries
+the partial Result as `.result`).
+"""
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+
+from . import io as aio
+from .constants import Constants, effective, parse_constants
+from .errors import KernelError, RestartError
+from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
+from .results import Point, Solution
+
+PathLike = Union[str, os.PathLike]
+
+
+# ---------------------------------------------------------------- the result
+@dataclass
+class Result:
+    """One run: every accepted point, the labelled solutions, the files."""
+    name: str
+    constants: Constants
+    points: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+    kernel: Optional[KernelRun] = None
+    files: dict = field(default_factory=dict)
+    equations: object = None
+
+    # --- views
+    @property
+    def labelled(self) -> list:
+        return [p for p in self.points if p.lab > 0]
+
+    @property
+    def solutions(self) -> list:
+        return [Solution.from_point(p, self.constants) for p in self.labelled]
+
+    @property
+    def sections(self) -> list:
+        """Points grouped by branch section (as the b. file groups them)."""
+        from .plotting import split_branches
+        return split_branches(self.points)
+
+    def special(self, type_name: Optional[str] = None) -> list:
+        """Labelled points of one type ('LP', 'HB', 'BP', 'UZ', ...), in order."""
+        return [p for p in self.labelled
+                if type_name is None or p.type_name == type_name]
+
+    def __getitem__(self, key) -> Point:
+        """res[4] (label) or res['HB1'] (the first HB)."""
+        if isinstance(key, str):
+            name = key.rstrip("0123456789")
+            n = int(key[len(name):] or 1)
+            pts = self.special(name)
+            if len(pts) < n:
+                raise RestartError(f"no {key} in run {self.name!r}: it has {len(pts)} {name} point(s)")
+            return pts[n - 1]
+        for p in self.labelled:
+            if p.lab == int(key):
+                return p
+        raise RestartError(f"label {key} not found in run {self.name!r}; labels: "
+                           f"{[p.lab for p in self.labelled]}")
+
+    def column(self, name: str, which: str = "max") -> np.ndarray:
+        from .plotting import values
+        return values(self.points, name, which)
+
+    def summary(self) -> str:
+        return aio.screen_summary(self.points, self.constants)
+
+    def solution_file(self):
+        """The labelled solutions as an s.-file object (for restarts)."""
+        return aio.SolutionFile(self.solutions) if hasattr(aio, "SolutionFile") else self.solutions
+
+    def write(self, outdir: PathLike, name: Optional[str] = None) -> dict:
+        """Export the run as b./s./d. files (same writers as the streaming run)."""
+        outdir = Path(outdir)
+        outdir.mkdir(parents=True, exist_ok=True)
+        name = name or self.name
+        with _Files(outdir, name, self.constants, _effective_for(self.constants, None)) as files:
+            for p in self.points:
+                files.point(p)
+            for lvl, ibr, ntot, text in self.notes:
+                files.note(ibr, ntot, text)
+        return files.paths
+
+
+# ---------------------------------------------------------------- file streaming
+class _Files:
+    def __init__(self, outdir: Path, name: str, constants: Constants, eff: dict):
+        self.paths = {k: outdir / f"{k}.{name}" for k in ("b", "s", "d")}
+        self.constants, self.eff = constants, eff
+        self.b = aio.BWriter(self.paths["b"], constants, eff)
+        self.s = aio.SWriter(self.paths["s"], constants, eff)
+        self.d = aio.DWriter(self.paths["d"], constants, eff)
+        self.first = True
+
+    def point(self, p: Point):
+        if self.first or p.new_branch:
+            self.b.start_section(p, first=self.first)
+            self.first = False
+        self.b.write_point(p)
+        self.d.write_point(p)
+        if p.lab > 0:
+            self.s.write_point(p)
+            self.b.flush()
+            self.s.flush()
+
+    def note(self, ibr, ntot, text):
+        self.d.note(ibr, ntot, text)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        for w in (self.b, self.s, self.d):
+            w.close()
+        return False
+
+
+def _effective_for(constants: Constants, restart_npar: Optional[int]) -> dict:
+    return effective(constants, restart_npar=restart_npar)
+
+
+# ---------------------------------------------------------------- start selection
+def _load_constants(constants, overrides) -> Constants:
+    if isinstance(constants, Constants):
+        c = constants.copy()
+    elif isinstance(constants, dict):
+        c = parse_constants("")
+        for k, v in constants.items():
+            c[k] = v
+    else:
+        text = str(constants)
+        if "\n" not in text and Path(text).exists():
+            c = parse_constants(Path(text))
+        elif "\n" not in text and "=" not in text:
+            raise FileNotFoundError(f"constants file {text!r} does not exist")
+        else:
+            c = parse_constants(text)
+    for k, v in overrides.items():
+        c[k] = v
+    return c
+
+
+def _run_name(constants, name):
+    if name:
+        return name
+    if not isinstance(constants, (Constants, dict)):
+        p = Path(str(constants))
+        if "\n" not in str(constants) and p.name.startswith("c."):
+            return p.name[2:]
+    sv = None
+    try:
+        sv = constants.get("sv") if isinstance(constants, Constants) else None
+    except Exception:  # noqa: BLE001
+        sv = None
+    return sv or "fort"
+
+
+def _restart_records(restart) -> tuple:
+    """(list of Solution-like records, description) from a path, Result or list."""
+    if restart is None:
+        return [], ""
+    if isinstance(restart, Result):
+        return restart.solutions, f"run {restart.name!r}"
+    if isinstance(restart, (list, tuple)):
+        return list(restart), "the given solutions"
+    path = Path(restart)
+    if not path.exists():
+        raise RestartError(f"restart file {str(path)!r} does not exist")
+    return list(aio.read_s(path)), str(path)
+
+
+def _select(records, irs, where: str):
+    if isinstance(irs, str) and irs.strip().lstrip("-").isdigit():
+        irs = int(irs)
+    if not records:
+        raise RestartError(f"IRS={irs!r} needs a restart solution, but none was given "
+                           f"(use -s s.NAME or restart=...)")
+    if isinstance(irs, int):
+        if irs > 0:
+            for r in records:
+                if r.lab == irs:
+                    return r
+            raise RestartError(f"Restart label {irs} not found in {where}; labels there: "
+                               f"{[r.lab for r in records]}")
+        k = -irs
+        if k > len(records):
+            raise RestartError(f"IRS={irs}: {where} has only {len(records)} records")
+        return records[k - 1]
+    name = irs.rstrip("0123456789").upper()
+    n = int(irs[len(name):] or 1)
+    hits = [r for r in records if r.type_name == name]
+    if len(hits) < n:
+        raise RestartError(f"IRS={irs!r}: {where} has {len(hits)} {name} record(s)")
+    return hits[n - 1]
+
+
+@dataclass
+class _Start:
+    t: np.ndarray
+    u: np.ndarray
+    par: np.ndarray
+    itp: int = 0
+    ibr: int = 1
+    lab: int = 0
+    ntst: int = 0
+    ncol: int = 0
+    icp: Optional[np.ndarray] = None
+    rldot: Optional[np.ndarray] = None
+    udot: Optional[np.ndarray] = None
+
+
+def _apply_overrides(start: _Start, c: Constants):
+    parov = c.resolved("PAR") if c.get("PAR") else {}
+    uov = c.resolved("U") if c.get("U") else {}
+    npar_needed = max([len(start.par)] + [int(i) for i in parov])
+    if npar_needed > len(start.par):
+        start.par = np.concatenate([start.par, np.zeros(npar_needed - len(start.par))])
+    for i, v in parov.items():
+        start.par[int(i) - 1] = float(v)
+    for i, v in uov.items():
+        start.u[:, int(i) - 1] = float(v)
+
+
+# ---------------------------------------------------------------- run
+def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] = None,
+        name: Optional[str] = None, params=None, quiet: bool = True, progress=None,
+        **overrides) -> Result:
+    """Run one AUTO constants file (path, text, Constants or dict) with the
+    bundled kernel.  `equations`: None (the generated ABHV model, NDIM from
+    the constants), a path to an AUTO-style C file, or a loaded Equations.
+    `restart`: an s. file, a previous Result, or a list of solutions (IRS
+    picks the record).  Keyword overrides set constants (e.g. DS=-0.01)."""
+    from .build import load_equations
+
+    c = _load_constants(constants, overrides)
+    run_name = _run_name(constants, name)
+    ndim = int(c.get("NDIM"))
+    if equations is None:
+        eq = load_equations(params=params, ndim=ndim)
+    elif hasattr(equations, "lib") and hasattr(equations, "user"):
+        eq = equations
+    else:
+        eq = load_equations(equations)
+
+    irs = c.get("IRS")
+    ips = int(c.get("IPS"))
+    isw = int(c.get("ISW"))
+    records, where = _restart_records(restart)
+    if irs not in (0, "0", None):
+        rec = _select(records, irs, where or "the restart file")
+        start = _Start(t=np.asarray(rec.t, float).copy(),
+                       u=np.asarray(rec.u, float).reshape(len(rec.t), -1).copy(),
+                       par=np.asarray(rec.par, float).copy(), itp=int(rec.itp),
+                       ibr=abs(int(rec.ibr)), lab=int(rec.lab), ntst=int(rec.ntst),
+                       ncol=int(rec.ncol),
+                       icp=None if rec.icp is None else np.asarray(rec.icp, int),
+                       rldot=None if rec.rldot is None else np.asarray(rec.rldot, float),
+                       udot=None if rec.udot is None else np.asarray(rec.udot, float))
+        ty_override = c.get("TY")
+        if ty_override:
+            from .results import ty_code
+            start.itp = ty_code(str(ty_override))
+        max_br = max(abs(int(r.ibr)) for r in records)
+        max_lab = max(int(r.lab) for r in records)
+        # AUTO's NEWLAB rules for the branch number
+        if isw < 0:
+            ibr = max_br + 1
+        elif abs(isw) == 2 or (ips == 2 and start.itp % 10 == 3):
+            ibr = start.lab
+        else:
+            ibr = start.ibr
+        start_labelled = False
+        restart_npar = len(start.par)
+    else:
+        if ips == 2:
+            start = None   # the kernel samples stpnt(t) on its mesh
+        else:
+            u0, par0 = eq.stpnt(0.0)
+            start = _Start(t=np.zeros(1), u=np.asarray(u0[:ndim], float).reshape(1, ndim),
+                           par=np.asarray(par0, float))
+        max_br, max_lab, ibr = 0, 0, 1
+        start_labelled = True
+        restart_npar = None
+    if start is not None:
+        _apply_overrides(start, c)
+    if int(c.get("IBR") or 0) > 0:
+        ibr = int(c.get("IBR"))
+    lab0 = max_lab
+    if int(c.get("LAB") or 0) > 0:
+        lab0 = int(c.get("LAB")) - 1
+    eff = _effective_for(c, restart_npar)
+
+    result = Result(name=run_name, constants=c, equations=eq)
+    files = None
+    if outdir is not None:
+        out = Path(outdir)
+        out.mkdir(parents=True, exist_ok=True)
+        files = _Files(out, run_name, c, eff)
+        result.files = dict(files.paths)
+
+    def on_point(p: Point):
+        result.points.append(p)
+        if files is not None:
+            files.point(p)
+        if progress is not None:
+            progress(p)
+
+    def on_message(level, ibr_, ntot, text):
+        result.notes.append((level, ibr_, ntot, text))
+        if files is not None:
+            files.note(ibr_, ntot, text)
+        if not quiet and level >= 1:
+            print(f"{ibr_:4d}{ntot:6d} NOTE:{text}", file=sys.stderr)
+
+    try:
+        kr = solve(eq, eff, start=start, ibr=ibr, ibr_next=max(max_br, ibr) + 1, lab0=lab0,
+                   start_type=start.itp if start is not None else 0,
+                   start_labelled=start_labelled, on_point=on_point, on_message=on_message)
+    finally:
+        if files is not None:
+            files.__exit__(None, None, None)
+    result.kernel = kr
+    if not quiet:
+        print(result.summary())
+    if kr.status not in (ABK_OK, ABK_MX):
+        err = KernelError(kr.status, f"run {run_name!r} failed: {status_text(kr.status, kr.message)}"
+                          f" ({len(result.points)} points computed before the failure"
+                          + (f", kept in {result.files['b'].parent}" if result.files else "") + ")")
+        err.result = result
+        raise err
+    return result

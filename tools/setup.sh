@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# One-shot set-up for a fresh Debian machine: system packages (when root),
+# Python packages, and the package itself (editable).  Idempotent and quiet
+# when everything is already there.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-python3}
+
+need_deb=()
+have_deb() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
+for p in gcc make liblapack-dev libblas-dev gfortran auto-07p; do
+  have_deb "$p" || need_deb+=("$p")
+done
+if ((${#need_deb[@]})); then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "setup: installing Debian packages: ${need_deb[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq >/dev/null 2>&1 || true
+    # auto-07p is the test oracle; the project still works without it.
+    apt-get install -y -qq "${need_deb[@]}" >/dev/null 2>&1 || {
+      echo "setup: apt-get could not install all of: ${need_deb[*]} (retrying one by one)"
+      for p in "${need_deb[@]}"; do apt-get install -y -qq "$p" >/dev/null 2>&1 || echo "setup: WARNING: $p not installed"; done
+    }
+  else
+    echo "setup: WARNING: missing Debian packages (${need_deb[*]}) and not root: install them yourself"
+  fi
+fi
+
+if ! "$PY" -c "import numpy, scipy, matplotlib, cffi, sympy, pytest, abhv_auto" >/dev/null 2>&1; then
+  echo "setup: installing Python packages"
+  "$PY" -m pip install -q --disable-pip-version-check numpy scipy matplotlib cffi sympy pytest 2>&1 | grep -v -i "warning" || true
+  "$PY" -m pip install -q --disable-pip-version-check --no-build-isolation -e . 2>&1 | grep -v -i "warning" || true
+fi
+"$PY" -c "import numpy, scipy, matplotlib, cffi, sympy, pytest, abhv_auto" || { echo "setup: Python packages missing after install"; exit 1; }
