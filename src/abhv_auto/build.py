@@ -1,0 +1,466 @@
+"""Compile and load model libraries: the bundled kernel plus one AUTO-style user file.
+
+A model library is one shared object built from every csrc/*.c and one user
+equations file, loaded with cffi in ABI mode.  Libraries are cached on disk under a
+content hash (kernel sources and headers, user source, flags, compiler version), so
+an unchanged model is never recompiled and a changed parameter always is; files
+enter the cache by temp-file + rename, so concurrent processes never load a
+half-written object.
+
+`ffi` is the one cffi.FFI of the package; its declarations are read from
+csrc/include/abk.h (which includes auto_f2c.h) by a small preprocessor pass, so the
+header stays the single source of the C interface.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import subprocess
+import tempfile
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import cffi
+import numpy as np
+
+from .errors import AbhvAutoError, BuildError
+from .model import NPARX, Parameters, ScheduleLike, as_schedule
+
+__all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "load_equations", "Equations",
+           "UserRoutineError", "BUILD_STATS", "NPARX"]
+
+#: Counters of this process: 'compiles' (gcc runs), 'cache_hits' (library found in the
+#: cache), 'generated' (model C files printed from sympy).
+BUILD_STATS: Dict[str, int] = {"compiles": 0, "cache_hits": 0, "generated": 0}
+
+_CC = "gcc"
+# -z defs: an unresolved symbol is a link error naming its user, not a dlopen failure later
+_BASE_FLAGS = ("-g", "-fPIC", "-shared", "-std=gnu17", "-Wall", "-Wl,-z,defs")
+_OPT_FLAGS = ("-O2",)
+_ASAN_FLAGS = ("-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer")
+_KERNEL_LIBS = ("-llapack", "-lblas", "-lm")
+_USER_LIBS = ("-lm",)
+
+
+class UserRoutineError(AbhvAutoError):
+    """A user routine (func, stpnt, pvls) returned a non-zero status."""
+
+
+def csrc_dir() -> Path:
+    """The kernel sources: $ABHV_AUTO_CSRC, else <repo>/csrc."""
+    env = os.environ.get("ABHV_AUTO_CSRC")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "csrc"
+
+
+def cache_dir() -> Path:
+    """The build cache: $ABHV_AUTO_CACHE, else ~/.cache/abhv_auto."""
+    env = os.environ.get("ABHV_AUTO_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "abhv_auto"
+
+
+# ---------------------------------------------------------------------------
+# cdef from the headers
+
+_DEFINE = re.compile(r"#\s*define\s+(\w+)(\(.*?\))?\s*(.*)")
+
+
+def _header_declarations(path: Path, defined: Dict[str, str], out: List[str]) -> None:
+    """Append the C declarations of `path` that a compiler would see, preprocessor gone.
+
+    Handles what our headers use: #ifdef/#ifndef/#else/#endif, object-like #define
+    (kept for substitution), quoted #include (followed), system #include (skipped).
+    """
+    text = re.sub(r"/\*.*?\*/", " ", path.read_text(), flags=re.S)
+    text = re.sub(r"//[^\n]*", "", text)
+    text = re.sub(r"\\\n", " ", text)
+    active: List[bool] = []
+    for line in text.splitlines():
+        stripped = line.strip()
+        on = all(active)
+        if stripped.startswith("#"):
+            directive = stripped[1:].strip()
+            word = directive.split()[0] if directive else ""
+            arg = directive[len(word):].strip()
+            if word in ("ifdef", "ifndef"):
+                active.append((arg in defined) == (word == "ifdef"))
+            elif word == "else":
+                active[-1] = not active[-1]
+            elif word == "endif":
+                active.pop()
+            elif word in ("if", "elif"):
+                raise BuildError(f"{path}: '#{word}' is not supported by the cdef extraction")
+            elif on and word == "define":
+                m = _DEFINE.match(stripped)
+                if m:
+                    defined[m.group(1)] = "" if m.group(2) else m.group(3).strip()
+            elif on and word == "include" and arg.startswith('"'):
+                _header_declarations(path.parent / arg.strip('"'), defined, out)
+            continue
+        if on and stripped:
+            out.append(line)
+
+
+def _cdef_source(include_dir: Path) -> str:
+    defined: Dict[str, str] = {}
+    lines: List[str] = []
+    _header_declarations(include_dir / "abk.h", defined, lines)
+    text = "\n".join(lines)
+    for name, value in defined.items():  # numeric macros used in array sizes (ABK_MAXLIST)
+        if re.fullmatch(r"\(?-?\d+\)?", value):
+            text = re.sub(rf"\b{name}\b", value.strip("()"), text)
+    # declared without const: cffi's ABI mode reads const globals as constants and
+    # refuses non-integer ones; the table is only read through its address
+    return text + "\nextern user_function_list user;\n"
+
+
+def _make_ffi() -> cffi.FFI:
+    ffi_ = cffi.FFI()
+    ffi_.cdef(_cdef_source(csrc_dir() / "include"))
+    return ffi_
+
+
+#: The package's cffi.FFI: abk.h + auto_f2c.h types + `extern user_function_list user`.
+ffi = _make_ffi()
+
+
+# ---------------------------------------------------------------------------
+# compilation
+
+_GCC_VERSION: Optional[str] = None
+
+
+def _gcc_version() -> str:
+    global _GCC_VERSION
+    if _GCC_VERSION is None:
+        try:
+            r = subprocess.run([_CC, "--version"], capture_output=True, text=True, check=True)
+            m = subprocess.run([_CC, "-dumpmachine"], capture_output=True, text=True, check=True)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            raise BuildError(f"cannot run the C compiler {_CC!r}: {exc}") from exc
+        _GCC_VERSION = r.stdout.splitlines()[0] + " " + m.stdout.strip()
+    return _GCC_VERSION
+
+
+def _kernel_files(kernel: bool) -> Tuple[List[Path], List[Path]]:
+    """(C sources, headers) of the kernel; sources empty without the kernel."""
+    root = csrc_dir()
+    headers = sorted(root.glob("*.h")) + sorted((root / "include").glob("*.h"))
+    sources = sorted(root.glob("*.c")) if kernel else []
+    if kernel and not sources:
+        raise BuildError(f"no kernel sources (*.c) in {root}; set ABHV_AUTO_CSRC or build "
+                         "with kernel=False")
+    return sources, headers
+
+
+def _sha(data: Union[bytes, str]) -> str:
+    return hashlib.sha256(data.encode() if isinstance(data, str) else data).hexdigest()
+
+
+def _atomic_write(path: Path, data: Union[str, bytes]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data.encode() if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _user_source(equations_c: Union[str, os.PathLike]) -> Path:
+    """The user file as a path: a path (a PathLike, or a str without a newline) is used
+    as is; C source text goes into the cache."""
+    if isinstance(equations_c, os.PathLike) or "\n" not in str(equations_c):
+        path = Path(equations_c)
+        if not path.is_file():
+            raise BuildError(f"equations file not found: {path}")
+        return path.resolve()
+    text = str(equations_c)
+    path = cache_dir() / "src" / f"user-{_sha(text)[:20]}.c"
+    if not path.is_file():
+        _atomic_write(path, text)
+    return path
+
+
+def _env_asan() -> bool:
+    return os.environ.get("ABHV_AUTO_ASAN", "") == "1"
+
+
+def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
+           kernel: bool) -> Path:
+    asan = _env_asan() if asan is None else bool(asan)
+    sources, headers = _kernel_files(kernel)
+    root = csrc_dir()
+    flags = list(_BASE_FLAGS) + list(_ASAN_FLAGS if asan else _OPT_FLAGS) + list(extra_cflags)
+    libs = list(_KERNEL_LIBS if kernel else _USER_LIBS)
+    h = hashlib.sha256()
+    h.update(json.dumps([_gcc_version(), flags, libs, kernel]).encode())
+    for f in sources + headers:
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    h.update(b"user\0" + source.read_bytes())
+    tag = ("-asan" if asan else "") + ("" if kernel else "-nokernel")
+    so = cache_dir() / "lib" / f"{source.stem}{tag}-{h.hexdigest()[:24]}.so"
+    if so.is_file():
+        BUILD_STATS["cache_hits"] += 1
+        return so
+    so.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=so.parent, prefix="." + so.stem, suffix=".so.tmp")
+    os.close(fd)
+    cmd = ([_CC] + flags + [f"-I{root / 'include'}", f"-I{root}"]
+           + [str(s) for s in sources] + [str(source), "-o", tmp] + libs)
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        BUILD_STATS["compiles"] += 1
+        if r.returncode != 0:
+            raise BuildError(f"compiling {source} failed (gcc exit status {r.returncode}):\n"
+                             f"{r.stderr.strip()}\ncommand: {' '.join(cmd)}")
+        if r.stderr.strip():  # keep warnings next to the library for later inspection
+            _atomic_write(so.with_suffix(".log"), r.stderr)
+        os.replace(tmp, so)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return so
+
+
+def build_library(equations_c: Union[str, os.PathLike], *, asan: Optional[bool] = None,
+                  extra_cflags: Sequence[str] = (), kernel: bool = True) -> Path:
+    """Compile the kernel (csrc/*.c) and one user file into a cached shared object.
+
+    equations_c: a path to an AUTO-style C file, or its source text.
+    asan: AddressSanitizer + UBSan build (-O1); None reads $ABHV_AUTO_ASAN == "1".
+    Loading an ASan library into python needs LD_PRELOAD of libasan
+    (`gcc -print-file-name=libasan.so`).
+    kernel: False compiles the user file alone (enough for func/stpnt/pvls).
+    The cache key covers the kernel sources and headers, the user source (not
+    headers it includes from its own folder), flags and compiler version.
+    Raises BuildError with the compiler's messages on failure.
+    """
+    return _build(_user_source(equations_c), asan, tuple(extra_cflags), kernel)
+
+
+# ---------------------------------------------------------------------------
+# the generated model's source
+
+_GENERATED: Dict[str, Path] = {}  # key -> file already in the cache
+_FINGERPRINT: Optional[str] = None
+
+
+def _generator_fingerprint() -> str:
+    """Everything besides the inputs that can change the generated text: the generator's
+    version, sympy's, and the source of codegen.py and model.py (as imported)."""
+    global _FINGERPRINT
+    if _FINGERPRINT is None:
+        import sympy
+
+        from . import codegen, model
+        parts = [codegen.GENERATOR_VERSION, sympy.__version__]
+        parts += [_sha(Path(m.__file__).read_bytes()) for m in (codegen, model)]
+        _FINGERPRINT = _sha(json.dumps(parts))
+    return _FINGERPRINT
+
+
+def _model_source(params: Parameters, schedule) -> Path:
+    """The generated ABHV file for (params, schedule), in the cache, generated once."""
+    key_parts = [_generator_fingerprint(), params.content_hash(),
+                 None if schedule is None else schedule.content_hash()]
+    key = _sha(json.dumps(key_parts))[:20]
+    path = cache_dir() / "src" / f"abhv-{key}.c"
+    if _GENERATED.get(key) == path and path.is_file():
+        return path
+    if not path.is_file():
+        from .codegen import generate_c
+        _atomic_write(path, generate_c(params, ndim=None, schedule=schedule))
+        BUILD_STATS["generated"] += 1
+    _GENERATED[key] = path
+    return path
+
+
+# ---------------------------------------------------------------------------
+# loading
+
+_LOADED: Dict[str, object] = {}
+_LOAD_LOCK = threading.Lock()
+
+
+def _dlopen(so: Path):
+    key = str(so)
+    with _LOAD_LOCK:
+        lib = _LOADED.get(key)
+        if lib is None:
+            try:
+                lib = ffi.dlopen(key)
+            except OSError as exc:
+                hint = ""
+                if "asan" in str(exc).lower() or "-asan" in so.name:
+                    hint = ("\nan ASan build must run with the sanitizer runtime preloaded: "
+                            "LD_PRELOAD=$(gcc -print-file-name=libasan.so) python ...")
+                raise BuildError(f"cannot load {so}: {exc}{hint}") from exc
+            _LOADED[key] = lib
+    return lib
+
+
+@dataclass
+class _Buffers:
+    """Per-NDIM C buffers backing Equations' calls (reused: one call costs microseconds)."""
+
+    u: np.ndarray
+    par: np.ndarray
+    f: np.ndarray
+    dfdu: np.ndarray
+    dfdp: np.ndarray
+    icp: np.ndarray
+    pu: object
+    ppar: object
+    pf: object
+    pdfdu: object
+    pdfdp: object
+    picp: object
+
+    @classmethod
+    def make(cls, ndim: int) -> "_Buffers":
+        arrays = dict(u=np.zeros(ndim), par=np.zeros(NPARX), f=np.zeros(ndim),
+                      dfdu=np.zeros(ndim * ndim), dfdp=np.zeros(ndim * NPARX))
+        ptrs = {"p" + k: ffi.cast("double *", ffi.from_buffer(a)) for k, a in arrays.items()}
+        icp = np.ones(1, dtype=np.intc)  # AUTO's default ICP = [1]
+        return cls(icp=icp, picp=ffi.cast("int *", ffi.from_buffer(icp)), **arrays, **ptrs)
+
+
+class Equations:
+    """A loaded model library: the `user` routine table plus numpy wrappers.
+
+    Attributes: lib (cffi dlopen handle; kernel functions abk_* when built with
+    the kernel), user (``user_function_list *``), so_path, source_path, ndim (None
+    when unknown), params and schedule (for the generated ABHV model, else None).
+    The wrappers reuse internal buffers: not thread-safe, one instance per thread.
+    """
+
+    def __init__(self, lib, so_path: Path, source_path: Path, ndim: Optional[int] = None,
+                 params: Optional[Parameters] = None, schedule=None):
+        self.lib = lib
+        self.user = ffi.addressof(lib, "user")
+        self.so_path = Path(so_path)
+        self.source_path = Path(source_path)
+        self.ndim = ndim
+        self.params = params
+        self.schedule = schedule
+        self._cfunc = self.user.func
+        self._buffers: Dict[int, _Buffers] = {}
+
+    def __repr__(self) -> str:
+        return (f"Equations(source={self.source_path.name!r}, ndim={self.ndim}, "
+                f"so={str(self.so_path)!r})")
+
+    def _buf(self, ndim: int) -> _Buffers:
+        b = self._buffers.get(ndim)
+        if b is None:
+            b = self._buffers[ndim] = _Buffers.make(ndim)
+        return b
+
+    def _ndim(self, ndim: Optional[int]) -> int:
+        n = self.ndim if ndim is None else ndim
+        if n is None:
+            raise ValueError(f"NDIM is not known for {self.source_path.name}: pass ndim=")
+        return int(n)
+
+    def _load_par(self, b: _Buffers, par) -> None:
+        par = np.asarray(par, dtype=float).ravel()
+        if par.size > NPARX:
+            raise ValueError(f"par has {par.size} entries, at most NPARX = {NPARX} are allowed")
+        b.par[:par.size] = par
+        b.par[par.size:] = 0.0
+
+    def _check(self, rc: int, routine: str, ndim: int) -> None:
+        if rc != 0:
+            raise UserRoutineError(f"{routine}() of {self.source_path.name} returned {rc} "
+                                   f"(NDIM = {ndim})")
+
+    def func(self, u, par, ijac: int = 0, icp: Optional[Sequence[int]] = None):
+        """(f, dfdu, dfdp) at (u, par): f (ndim,); dfdu (ndim, ndim) when ijac >= 1, else
+        None; dfdp (ndim, 36), dfdp[i, j] = dF_i/dPAR(j+1), when ijac >= 2, else None.
+
+        ndim = len(u); par is zero-padded to 36; icp (1-based, default [1]) is passed
+        through to func for user files that read it.
+        """
+        u = np.asarray(u, dtype=float)
+        n = u.shape[0]
+        if self.ndim is not None and n != self.ndim and self.params is None:
+            raise ValueError(f"u has {n} entries, {self.source_path.name} has NDIM = {self.ndim}")
+        b = self._buf(n)
+        b.u[:] = u
+        self._load_par(b, par)
+        picp = b.picp if icp is None else ffi.new("int[]", [int(i) for i in icp] or [0])
+        if ijac >= 1:
+            b.dfdu[:] = 0.0
+        if ijac >= 2:
+            b.dfdp[:] = 0.0
+        rc = self._cfunc(n, b.pu, picp, b.ppar, ijac, b.pf, b.pdfdu, b.pdfdp)
+        self._check(rc, "func", n)
+        dfdu = b.dfdu.reshape((n, n), order="F").copy() if ijac >= 1 else None
+        dfdp = b.dfdp.reshape((n, NPARX), order="F").copy() if ijac >= 2 else None
+        return b.f.copy(), dfdu, dfdp
+
+    def rhs_batch(self, U, par) -> np.ndarray:
+        """F for every row of U (n, ndim) at one par."""
+        U = np.atleast_2d(np.asarray(U, dtype=float))
+        return np.array([self.func(row, par)[0] for row in U]).reshape(U.shape)
+
+    def stpnt(self, t: float = 0.0, ndim: Optional[int] = None):
+        """(u, par) from the user's stpnt at time t; par has 36 entries (zeros unless set)."""
+        n = self._ndim(ndim)
+        b = self._buf(n)
+        b.u[:] = 0.0
+        b.par[:] = 0.0
+        self._check(self.user.stpnt(n, float(t), b.pu, b.ppar), "stpnt", n)
+        return b.u.copy(), b.par.copy()
+
+    def pvls(self, u, par) -> np.ndarray:
+        """PAR (36 entries) after the user's pvls at state u."""
+        u = np.asarray(u, dtype=float)
+        n = u.shape[0]
+        b = self._buf(n)
+        b.u[:] = u
+        self._load_par(b, par)
+        self._check(self.user.pvls(n, b.pu, b.ppar), "pvls", n)
+        return b.par.copy()
+
+
+def load_equations(equations_c: Union[str, os.PathLike, None] = None, *,
+                   params: Union[Parameters, Mapping[str, float], None] = None,
+                   ndim: Optional[int] = None, schedule: ScheduleLike = None,
+                   asan: Optional[bool] = None, kernel: bool = True,
+                   extra_cflags: Sequence[str] = ()) -> Equations:
+    """Build (or fetch from the cache) and load a model library.
+
+    equations_c None: the generated ABHV model for (params, schedule) (params: a
+    Parameters, or a mapping of changes to the defaults); the generated
+    file serves NDIM 4 and 5 (4 only with a schedule), `ndim` (default 4) is the NDIM
+    the numpy wrappers use.  Otherwise a path to (or the text of) an AUTO-style C file;
+    params/schedule must then be None and ndim is recorded as given.
+    """
+    if equations_c is None:
+        if params is None:
+            params = Parameters.default()
+        elif isinstance(params, Mapping):
+            params = Parameters.from_dict(params)
+        elif not isinstance(params, Parameters):
+            raise TypeError(f"params must be an abhv_auto.model.Parameters or a mapping of "
+                            f"changes, got {type(params).__name__}")
+        schedule = as_schedule(schedule)
+        ndim = 4 if ndim is None else int(ndim)
+        if ndim not in (4, 5) or (schedule is not None and ndim != 4):
+            raise ValueError(f"the ABHV model has NDIM 4 or 5 (4 with a schedule), got {ndim}")
+        source = _model_source(params, schedule)
+    else:
+        if params is not None or schedule is not None:
+            raise ValueError("params and schedule apply to the generated ABHV model only, "
+                             "not to a user equations file")
+        source = _user_source(equations_c)
+    so = _build(source, asan, tuple(extra_cflags), kernel)
+    return Equations(_dlopen(so), so, source, ndim=ndim, params=params, schedule=schedule)
