@@ -1,0 +1,926 @@
+"""AUTO-07p constants: parsing, validation, defaults and effective values.
+
+The file formats follow shared/spec/AUTO_FORMATS.md 5(a): keyword style
+(``KEY = value`` pairs, comments, strings, lists, dicts, multi-line brackets,
+parameter names), the old positional style (a line whose first non-blank
+character is a digit starts it; list-directed reads) and a mix of both
+(keyword lines before an old block).
+
+``Constants`` keeps the values the user set, typed and validated, and answers
+AUTO's default for everything else; ``effective()`` gives the values the
+kernel actually runs with (AUTO's INIT adjustments).  The point-type codes
+(``ty_code``/``ty_name``) live here too, so that SP/STOP/TY/IRS and the
+result classes share one table.
+"""
+from __future__ import annotations
+
+import copy as _copy
+import io as _io
+import math
+import numbers
+import os
+import re
+import sys
+from typing import Any, Dict, Iterator, List, Optional, Tuple, Union
+
+from .errors import ConstantsError
+
+# --------------------------------------------------------------------------
+# point types (AUTO_FORMATS 5(e))
+
+_BASE_NAMES = {0: "", 1: "BP", 2: "LP", 3: "HB", 4: "RG", -4: "UZ", 5: "LP",
+               6: "BP", 7: "PD", 8: "TR", 9: "EP", -9: "MX"}
+# Codes with their own letters; they win over mod(ITP, 10).
+_SPECIAL_NAMES = {-21: "BT", -31: "BT", -22: "CP", -32: "GH", -13: "ZH", -23: "ZH",
+                  -33: "ZH", -25: "R1", -55: "R1", -85: "R1", -76: "R2", -86: "R2",
+                  -87: "R3", -88: "R4", 28: "LPD", 78: "LPD", 23: "LTR", 83: "LTR",
+                  77: "PTR", 87: "PTR", 88: "TTR"}
+_NAME_CODES = {"": 0, "BP": 1, "LP": 2, "HB": 3, "RG": 4, "UZ": -4, "PD": 7, "TR": 8,
+               "EP": 9, "MX": -9}
+for _code, _name in _SPECIAL_NAMES.items():
+    # the first code listed in 5(e) is the canonical one
+    _NAME_CODES.setdefault(_name, _code)
+
+
+def fortran_mod(a: int, b: int) -> int:
+    """Fortran MOD: the result has the sign of ``a`` (mod(-24, 10) = -4)."""
+    r = abs(a) % abs(b)
+    return -r if a < 0 else r
+
+
+def ty_name(itp: int) -> str:
+    """Letters of an ITP code: 2 -> 'LP', -24 -> 'UZ', -32 -> 'GH', 4 -> 'RG', 0 -> ''."""
+    itp = int(itp)
+    if itp in _SPECIAL_NAMES:
+        return _SPECIAL_NAMES[itp]
+    return _BASE_NAMES.get(fortran_mod(itp, 10), "")
+
+
+def ty_code(name: str, *, periodic: bool = False) -> int:
+    """ITP base code of a type name ('LP' -> 2, or 5 with ``periodic``; 'UZ' -> -4)."""
+    key = name.strip().upper()
+    if key not in _NAME_CODES:
+        raise ConstantsError(f"Unknown point type {name!r}")
+    if periodic and key in ("LP", "BP"):
+        return 5 if key == "LP" else 6
+    return _NAME_CODES[key]
+
+
+_SPEC_RE = re.compile(r"^([A-Za-z]{2,3}?)(\d*)$")
+
+
+def parse_spec(text: str) -> Tuple[int, int]:
+    """An SP/STOP/IRS entry: 'LP0' -> (2, 0), 'HB3' -> (3, 3), 'UZ3' -> (-4, 3).
+
+    Without a count ('LP') the count is -1: detection on, no stop.
+    """
+    m = _SPEC_RE.match(text.strip())
+    if not m or m.group(1).upper() not in _NAME_CODES:
+        raise ConstantsError(f"bad point specification {text!r}")
+    return ty_code(m.group(1)), (int(m.group(2)) if m.group(2) else -1)
+
+
+# --------------------------------------------------------------------------
+# numbers
+
+_INT_RE = re.compile(r"^[+-]?\d+$")
+_FORTRAN_EXP_RE = re.compile(r"^([+-]?(?:\d+\.?\d*|\.\d+))([+-]\d+)$")
+
+
+def parse_number(text: str) -> float:
+    """A float in Python or Fortran notation: '1.0D+00', '-1.7976+308', '1.0-100'.
+
+    Raises ValueError if ``text`` is not a number.
+    """
+    s = text.strip()
+    try:
+        return float(s)
+    except ValueError:
+        pass
+    t = s.replace("D", "E").replace("d", "e")
+    try:
+        return float(t)
+    except ValueError:
+        pass
+    m = _FORTRAN_EXP_RE.match(t)  # exponent without its letter (|exp| > 99)
+    if m:
+        return float(m.group(1) + "E" + m.group(2))
+    raise ValueError(f"not a number: {text!r}")
+
+
+# --------------------------------------------------------------------------
+# the key table
+
+HUGE = 0.99995 * sys.float_info.max
+
+# kind of each key; the order is AUTO's
+_KINDS: Dict[str, str] = {
+    "e": "str", "s": "str", "dat": "str", "sv": "str",
+    "unames": "names", "parnames": "names", "U": "udict", "PAR": "pdict",
+    "NDIM": "int", "IPS": "int", "IRS": "irs", "ILP": "int", "ICP": "icp",
+    "NTST": "int", "NCOL": "int", "IAD": "int", "ISP": "int", "ISW": "int",
+    "IPLT": "int", "NBC": "int", "NINT": "int", "NMX": "int",
+    "RL0": "float", "RL1": "float", "A0": "float", "A1": "float",
+    "NPR": "int", "MXBF": "int", "IIS": "int", "IID": "int", "ITMX": "int",
+    "ITNW": "int", "NWTN": "int", "JAC": "int",
+    "EPSL": "float", "EPSU": "float", "EPSS": "float",
+    "DS": "float", "DSMIN": "float", "DSMAX": "float", "IADS": "int", "NPAR": "int",
+    "THL": "pdict", "THU": "udict", "UZR": "uzdict", "UZSTOP": "uzdict",
+    "SP": "specs", "STOP": "specs", "IBR": "int", "LAB": "int", "TY": "str",
+    "NUNSTAB": "int", "NSTAB": "int", "IEQUIB": "int", "ITWIST": "int",
+    "ISTART": "int", "IREV": "ints", "IFIXED": "ints", "IPSI": "ints",
+}
+KEYS: Tuple[str, ...] = tuple(_KINDS)
+
+DEFAULTS: Dict[str, Any] = {
+    "e": "", "s": "", "dat": "", "sv": "", "unames": {}, "parnames": {}, "U": {}, "PAR": {},
+    "NDIM": 2, "IPS": 1, "IRS": 0, "ILP": 1, "ICP": [1], "NTST": 20, "NCOL": 4,
+    "IAD": 3, "ISP": 2, "ISW": 1, "IPLT": 0, "NBC": 0, "NINT": 0, "NMX": 0,
+    "RL0": -HUGE, "RL1": HUGE, "A0": -HUGE, "A1": HUGE, "NPR": 0, "MXBF": 10,
+    "IIS": 3, "IID": 2, "ITMX": 9, "ITNW": 5, "NWTN": 3, "JAC": 0,
+    "EPSL": 1e-7, "EPSU": 1e-7, "EPSS": 1e-5, "DS": 0.01, "DSMIN": 0.005,
+    "DSMAX": 0.1, "IADS": 1, "NPAR": 36, "THL": {}, "THU": {}, "UZR": {},
+    "UZSTOP": {}, "SP": [], "STOP": [], "IBR": 0, "LAB": 0, "TY": "",
+    "NUNSTAB": -1, "NSTAB": -1, "IEQUIB": 1, "ITWIST": 0, "ISTART": 5,
+    "IREV": [], "IFIXED": [], "IPSI": [],
+}
+
+IPS_VALUES = frozenset({0, 1, -1, 2, -2, 4, 5, 7, 9, 11, 12, 14, 15, 16, 17})
+# problem types whose solutions are single points (AE records, U(i) columns)
+AE_IPS = frozenset({0, 1, -1, 5, 11, -2})
+# problem types for which PAR(11) is the period
+PERIODIC_IPS = frozenset({2, 9, 12, 15})
+
+_RANGES: Dict[str, Tuple[Optional[int], Optional[int]]] = {
+    "NDIM": (1, None), "ILP": (0, 1), "NTST": (1, None), "NCOL": (2, 7), "IAD": (0, None),
+    "ISP": (0, 4), "ISW": (-3, 3), "NBC": (0, None), "NINT": (0, None), "NMX": (0, None),
+    "NPR": (0, None), "IIS": (0, 3), "IID": (0, 5), "ITMX": (0, None), "ITNW": (0, None),
+    "NWTN": (0, None), "JAC": (-1, 1), "IADS": (0, None), "NPAR": (1, None),
+    "IBR": (0, None), "LAB": (0, None),
+}
+_PAR_INDEXED = ("ICP", "THL", "UZR", "UZSTOP", "PAR")
+_U_INDEXED = ("THU", "U")
+
+PathOrText = Union[str, os.PathLike]
+
+
+# --------------------------------------------------------------------------
+# coercion and validation of one value
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _as_int(v: Any) -> Optional[int]:
+    if _is_int(v):
+        return int(v)
+    if _is_real(v) and float(v).is_integer():
+        return int(v)
+    return None
+
+
+def _index_item(v: Any) -> Union[int, str, None]:
+    """A parameter/state index as written: an int, or a name (str)."""
+    i = _as_int(v)
+    if i is not None:
+        return i
+    if isinstance(v, str) and v.strip():
+        return v.strip()
+    return None
+
+
+def coerce(key: str, value: Any, *, line: Optional[int] = None,
+           path: Optional[str] = None) -> Any:
+    """Check one constant and return it in its canonical Python type.
+
+    Raises ConstantsError naming the key (and line/path when given).
+    """
+    if key not in _KINDS:
+        raise ConstantsError(f"Unknown AUTO constant {key}", key=key, line=line, path=path)
+    kind = _KINDS[key]
+
+    def bad(why: str) -> ConstantsError:
+        return ConstantsError(f"bad value {value!r} for {key} ({why})",
+                              key=key, line=line, path=path)
+
+    if kind == "int":
+        v = _as_int(value)
+        if v is None:
+            raise bad("expected an integer")
+        lo, hi = _RANGES.get(key, (None, None))
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise bad("must be " + (f"{lo}..{hi}" if hi is not None else f">= {lo}"))
+        if key == "IPS" and v not in IPS_VALUES:
+            raise bad("IPS must be one of " + ", ".join(map(str, sorted(IPS_VALUES))))
+        if key == "ISW" and v == 0:
+            raise bad("ISW must be +-1, +-2 or +-3")
+        return v
+    if kind == "float":
+        if not _is_real(value) or isinstance(value, str):
+            raise bad("expected a number")
+        v = float(value)
+        if math.isnan(v):
+            raise bad("expected a number")
+        if key in ("EPSL", "EPSU", "EPSS") and not v > 0:
+            raise bad("must be > 0")
+        if key in ("DSMIN", "DSMAX") and v < 0:
+            raise bad("must be >= 0")
+        return v
+    if kind == "str":
+        if isinstance(value, str):
+            if key == "TY" and value.strip():
+                m = _SPEC_RE.match(value.strip())
+                if not m or m.group(1).upper() not in _NAME_CODES:
+                    raise bad("expected a type such as 'HB'")
+            return value
+        if _is_real(value):
+            return str(value)
+        raise bad("expected a string")
+    if kind == "irs":
+        v = _as_int(value)
+        if v is not None:
+            return v
+        if isinstance(value, str):
+            s = value.strip()
+            if _INT_RE.match(s):
+                return int(s)
+            m = _SPEC_RE.match(s)
+            if m and m.group(1).upper() in _NAME_CODES:
+                return s
+        raise bad("expected a label, -n or a type such as 'HB2'")
+    if kind == "icp":
+        items = value if isinstance(value, (list, tuple)) else [value]
+        out = []
+        for item in items:
+            v = _index_item(item)
+            if v is None or (isinstance(v, int) and v < 1):
+                raise bad("expected parameter indices >= 1 or names")
+            out.append(v)
+        if not out:
+            raise bad("at least one continuation parameter is needed")
+        return out
+    if kind in ("pdict", "udict", "uzdict"):
+        if isinstance(value, (list, tuple)) and kind != "uzdict":
+            # AUTO also accepts [[i, v], ...]
+            try:
+                value = {k: v for k, v in value}
+            except (TypeError, ValueError):
+                raise bad("expected {index: value}") from None
+        if not isinstance(value, dict):
+            raise bad("expected {index: value}")
+        out = {}
+        for k, v in value.items():
+            kk = _index_item(k)
+            if kk is None:
+                raise bad(f"bad index {k!r}")
+            # UZR/UZSTOP allow a negative index (stop there); nothing allows 0
+            if isinstance(kk, int) and (kk == 0 or (kk < 0 and kind != "uzdict")):
+                raise bad(f"bad index {k!r}")
+            if kind == "uzdict" and isinstance(v, (list, tuple)):
+                if not v or not all(_is_real(x) for x in v):
+                    raise bad(f"expected numbers for index {k!r}")
+                out[kk] = [float(x) for x in v]
+            elif _is_real(v):
+                out[kk] = float(v)
+            else:
+                raise bad(f"expected a number for index {k!r}")
+        return out
+    if kind == "names":
+        if not isinstance(value, dict):
+            raise bad("expected {index: 'name'}")
+        out = {}
+        for k, v in value.items():
+            kk = _as_int(k)
+            if kk is None or kk < 1 or not isinstance(v, str) or not v.strip():
+                raise bad(f"bad entry {k!r}: {v!r}")
+            out[kk] = v.strip()
+        return out
+    if kind == "specs":
+        items = [value] if isinstance(value, str) else value
+        if not isinstance(items, (list, tuple)):
+            raise bad("expected a list such as ['LP0', 'HB3']")
+        for item in items:
+            if not isinstance(item, str):
+                raise bad("expected strings such as 'HB3'")
+            try:
+                parse_spec(item)
+            except ConstantsError:
+                raise bad(f"bad entry {item!r}") from None
+        return [s.strip() for s in items]
+    # ints
+    items = value if isinstance(value, (list, tuple)) else [value]
+    out = []
+    for item in items:
+        v = _as_int(item)
+        if v is None:
+            raise bad("expected integers")
+        out.append(v)
+    return out
+
+
+# --------------------------------------------------------------------------
+# the Constants mapping
+
+class Constants:
+    """AUTO constants: the values the user set, with AUTO's defaults behind them.
+
+    Iteration, ``len``, ``in``, ``keys()``/``items()`` cover the user-set keys
+    only (in the order they were set).  ``c[key]`` and ``c.get(key)`` return
+    the user value or AUTO's default; unknown keys raise ConstantsError.
+    ``c[key] = v`` validates.  ``c1 == c2`` compares the user-set values.
+    """
+
+    def __init__(self, values: Optional[Dict[str, Any]] = None, *,
+                 path: Optional[str] = None, lines: Optional[Dict[str, int]] = None):
+        self.path = None if path is None else str(path)
+        self._values: Dict[str, Any] = {}
+        self._lines: Dict[str, int] = {}
+        lines = lines or {}
+        for key, value in (values or {}).items():
+            self._values[key] = coerce(key, value, line=lines.get(key), path=self.path)
+            if key in lines:
+                self._lines[key] = lines[key]
+        self._check_cross()
+
+    # -- mapping protocol over user keys
+    def __getitem__(self, key: str) -> Any:
+        return self.get(key)
+
+    def get(self, key: str) -> Any:
+        """The user's value, or AUTO's default when the key was not set."""
+        if key not in _KINDS:
+            raise ConstantsError(f"Unknown AUTO constant {key}", key=key)
+        if key in self._values:
+            return _copy.deepcopy(self._values[key])
+        return _copy.deepcopy(DEFAULTS[key])
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        new = coerce(key, value)
+        old = self._values.get(key, _MISSING)
+        self._values[key] = new
+        self._lines.pop(key, None)
+        try:
+            self._check_cross()
+        except ConstantsError:
+            if old is _MISSING:
+                del self._values[key]
+            else:
+                self._values[key] = old
+            raise
+
+    def __delitem__(self, key: str) -> None:
+        del self._values[key]
+        self._lines.pop(key, None)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._values
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(list(self._values))
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def keys(self):
+        return self._values.keys()
+
+    def items(self):
+        return [(k, _copy.deepcopy(v)) for k, v in self._values.items()]
+
+    def values(self):
+        return [_copy.deepcopy(v) for v in self._values.values()]
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Constants):
+            return NotImplemented
+        return self._values == other._values
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{k}={v!r}" for k, v in self._values.items())
+        return f"Constants({inner})"
+
+    @property
+    def user_keys(self) -> List[str]:
+        """The keys the user set, in order."""
+        return list(self._values)
+
+    def line_of(self, key: str) -> Optional[int]:
+        """The line a key was read from (None if set from Python or not set)."""
+        return self._lines.get(key)
+
+    def copy(self, **overrides: Any) -> "Constants":
+        """A deep copy, with ``overrides`` set (validated) on top."""
+        new = Constants.__new__(Constants)
+        new.path = self.path
+        new._values = _copy.deepcopy(self._values)
+        new._lines = dict(self._lines)
+        for key, value in overrides.items():
+            new[key] = value
+        return new
+
+    # -- names and indices
+    def par_index(self, name_or_int: Union[int, str], *, key: Optional[str] = None) -> int:
+        """PAR index of an int, 'PAR(3)', '3' or a ``parnames`` name."""
+        return self._index(name_or_int, self.get("parnames"), "PAR", "parameter", key)
+
+    def u_index(self, name_or_int: Union[int, str], *, key: Optional[str] = None) -> int:
+        """State index of an int, 'U(2)', '2' or a ``unames`` name."""
+        return self._index(name_or_int, self.get("unames"), "U", "state", key)
+
+    def _index(self, v: Union[int, str], names: Dict[int, str], prefix: str,
+               what: str, key: Optional[str]) -> int:
+        i = _as_int(v)
+        if i is not None:
+            return i
+        if isinstance(v, str):
+            s = v.strip()
+            if _INT_RE.match(s):
+                return int(s)
+            m = re.match(r"^" + prefix + r"\((\d+)\)$", s)
+            if m:
+                return int(m.group(1))
+            for idx, nm in names.items():
+                if nm == s:
+                    return idx
+        where = f" in {key}" if key else ""
+        raise ConstantsError(f"Unknown {what} name {v!r}{where}", key=key,
+                             line=self._lines.get(key) if key else None, path=self.path)
+
+    def resolved(self, key: str) -> Any:
+        """``key``'s value with integer indices.
+
+        ICP -> list[int]; THL/THU/PAR/U -> {int: float}; UZR/UZSTOP ->
+        {int: float or [float]} (a UZR name written '-name' gives a negative
+        index, i.e. stop there); other keys -> ``get(key)``.
+        """
+        value = self.get(key)
+        if key == "ICP":
+            return [self.par_index(v, key=key) for v in value]
+        if key in ("THL", "PAR"):
+            return {self.par_index(k, key=key): v for k, v in value.items()}
+        if key in _U_INDEXED:
+            return {self.u_index(k, key=key): v for k, v in value.items()}
+        if key in ("UZR", "UZSTOP"):
+            out = {}
+            for k, v in value.items():
+                if isinstance(k, str) and k.startswith("-") and not _INT_RE.match(k) \
+                        and k not in self.get("parnames").values():
+                    out[-self.par_index(k[1:], key=key)] = v
+                else:
+                    out[self.par_index(k, key=key)] = v
+            return out
+        return value
+
+    def _check_cross(self) -> None:
+        """Checks that involve several keys: names and IPLT's range."""
+        for key in _PAR_INDEXED + _U_INDEXED:
+            if key in self._values:
+                self.resolved(key)
+        if "IPLT" in self._values:
+            ndim = self.get("NDIM")
+            iplt = self._values["IPLT"]
+            if not -ndim <= iplt <= 3 * ndim:
+                raise ConstantsError(f"bad value {iplt} for IPLT (must be {-ndim}..{3 * ndim})",
+                                     key="IPLT", line=self._lines.get("IPLT"), path=self.path)
+
+    # -- writing
+    def to_text(self) -> str:
+        """Keyword-style text of the user-set keys; ``parse_constants`` reads it back."""
+        return "".join(f"{k} = {_py_text(v)}\n" for k, v in self._values.items())
+
+    def write(self, path_or_file: Union[PathOrText, _io.TextIOBase]) -> None:
+        """Write ``to_text()`` to a path or an open text file."""
+        text = self.to_text()
+        if hasattr(path_or_file, "write"):
+            path_or_file.write(text)
+        else:
+            with open(path_or_file, "w") as f:
+                f.write(text)
+
+
+_MISSING = object()
+
+
+def _py_text(v: Any) -> str:
+    """Constants-file text of a value (floats by repr, so they round-trip)."""
+    if isinstance(v, str):
+        q = '"' if "'" in v else "'"
+        return q + v + q
+    if isinstance(v, bool):
+        return str(int(v))
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_py_text(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_py_text(k)}: {_py_text(x)}" for k, x in v.items()) + "}"
+    return str(v)
+
+
+# --------------------------------------------------------------------------
+# keyword-style scanner
+
+class _Tok:
+    __slots__ = ("text", "quoted", "line")
+
+    def __init__(self, text: str, quoted: bool, line: int):
+        self.text, self.quoted, self.line = text, quoted, line
+
+    @property
+    def punct(self) -> bool:
+        return not self.quoted and self.text in _PUNCT
+
+
+_PUNCT = frozenset(",=[]{}:")
+_BLANKS = " \t\r\n\f\v"
+
+
+def _tokenize(line: str, lineno: int, out: List[_Tok], path: Optional[str]) -> None:
+    i, n = 0, len(line)
+    while i < n:
+        ch = line[i]
+        if ch in _BLANKS:
+            i += 1
+        elif ch in "#!":
+            return
+        elif ch in "'\"":
+            j = line.find(ch, i + 1)
+            if j < 0:
+                raise ConstantsError("unterminated string", line=lineno, path=path)
+            out.append(_Tok(line[i + 1:j], True, lineno))
+            i = j + 1
+        elif ch in _PUNCT:
+            out.append(_Tok(ch, False, lineno))
+            i += 1
+        else:
+            j = i
+            while j < n and line[j] not in _BLANKS and line[j] not in _PUNCT \
+                    and line[j] not in "'\"#!":
+                j += 1
+            out.append(_Tok(line[i:j], False, lineno))
+            i = j
+
+
+def _scalar(tok: _Tok) -> Any:
+    if tok.quoted:
+        return tok.text
+    if _INT_RE.match(tok.text):
+        return int(tok.text)
+    try:
+        return parse_number(tok.text)
+    except ValueError:
+        return tok.text
+
+
+class _PairParser:
+    """Parses the tokens of one logical line into (key, value, line) triples."""
+
+    def __init__(self, toks: List[_Tok], path: Optional[str]):
+        self.toks, self.pos, self.path = toks, 0, path
+        self.key: Optional[str] = None
+
+    def error(self, why: str, tok: Optional[_Tok] = None) -> ConstantsError:
+        tok = tok or (self.toks[self.pos] if self.pos < len(self.toks) else self.toks[-1])
+        what = f"unparsable value for {self.key}: {why}" if self.key else why
+        return ConstantsError(what, key=self.key, line=tok.line, path=self.path)
+
+    def next(self) -> _Tok:
+        if self.pos >= len(self.toks):
+            raise self.error("unexpected end of line")
+        tok = self.toks[self.pos]
+        self.pos += 1
+        return tok
+
+    def pairs(self) -> Iterator[Tuple[str, Any, int]]:
+        while self.pos < len(self.toks):
+            tok = self.next()
+            if tok.punct and tok.text == ",":
+                continue
+            self.key = None
+            if tok.punct or tok.quoted:
+                raise self.error(f"expected a constant name, found {tok.text!r}", tok)
+            if tok.text not in _KINDS:
+                raise ConstantsError(f"Unknown AUTO constant {tok.text}", key=tok.text,
+                                     line=tok.line, path=self.path)
+            self.key = tok.text
+            eq = self.next() if self.pos < len(self.toks) else None
+            if eq is None or not (eq.punct and eq.text == "="):
+                raise self.error(f"expected '=' after {tok.text}", eq or tok)
+            if self.pos >= len(self.toks):
+                raise self.error("missing value", tok)
+            yield self.key, self.value(), tok.line
+
+    def value(self) -> Any:
+        tok = self.next()
+        if tok.punct and tok.text == "[":
+            items = []
+            while True:
+                t = self.toks[self.pos] if self.pos < len(self.toks) else None
+                if t is None:
+                    raise self.error("unterminated list", tok)
+                if t.punct and t.text == "]":
+                    self.pos += 1
+                    return items
+                if t.punct and t.text == ",":
+                    self.pos += 1
+                    continue
+                items.append(self.value())
+        if tok.punct and tok.text == "{":
+            out: Dict[Any, Any] = {}
+            while True:
+                t = self.toks[self.pos] if self.pos < len(self.toks) else None
+                if t is None:
+                    raise self.error("unterminated dict", tok)
+                if t.punct and t.text == "}":
+                    self.pos += 1
+                    return out
+                if t.punct and t.text == ",":
+                    self.pos += 1
+                    continue
+                k = self.next()
+                if k.punct:
+                    raise self.error(f"bad dict key {k.text!r}", k)
+                colon = self.next()
+                if not (colon.punct and colon.text == ":"):
+                    raise self.error("expected ':' in dict", colon)
+                out[_scalar(k)] = self.value()
+        if tok.punct:
+            raise self.error(f"unexpected {tok.text!r}", tok)
+        return _scalar(tok)
+
+
+# --------------------------------------------------------------------------
+# old positional style
+
+class _ListDirected:
+    """Fortran list-directed READs over lines: a READ takes values from its
+    line and the following ones as needed, then discards the rest of its last
+    line.  ``r*c`` repeat counts are expanded."""
+
+    def __init__(self, lines: List[str], start: int, path: Optional[str]):
+        self.lines, self.idx, self.path = lines, start, path
+        self.buf: List[Tuple[str, int]] = []
+        self.in_read = False
+
+    def begin(self) -> None:
+        self.buf, self.in_read = [], True
+
+    def end(self) -> None:
+        self.buf, self.in_read = [], False
+
+    def take(self, n: int, what: str) -> List[Tuple[str, int]]:
+        out = []
+        while len(out) < n:
+            if not self.buf:
+                if self.idx >= len(self.lines):
+                    raise ConstantsError(f"end of file while reading {what}",
+                                         key=what, line=len(self.lines), path=self.path)
+                lineno = self.idx + 1
+                toks = [t for t in re.split(r"[\s,]+", self.lines[self.idx].strip()) if t]
+                self.idx += 1
+                for t in toks:
+                    m = re.match(r"^(\d+)\*(.+)$", t)
+                    if m:
+                        self.buf.extend([(m.group(2), lineno)] * int(m.group(1)))
+                    else:
+                        self.buf.append((t, lineno))
+                continue
+            out.append(self.buf.pop(0))
+        return out
+
+
+def _old_value(tok: Tuple[str, int], key: str, kind: str, path: Optional[str]) -> Any:
+    text, line = tok
+    try:
+        if kind == "int":
+            if not _INT_RE.match(text):
+                raise ValueError
+            return int(text)
+        return parse_number(text)
+    except ValueError:
+        raise ConstantsError(f"bad value {text!r} for {key}", key=key, line=line,
+                             path=path) from None
+
+
+_OLD_RECORDS = (
+    ("NDIM", "IPS", "IRS", "ILP"),
+    ("ICP",),
+    ("NTST", "NCOL", "IAD", "ISP", "ISW", "IPLT", "NBC", "NINT"),
+    ("NMX", "RL0", "RL1", "A0", "A1"),
+    ("NPR", "MXBF", "IID", "ITMX", "ITNW", "NWTN", "JAC"),
+    ("EPSL", "EPSU", "EPSS"),
+    ("DS", "DSMIN", "DSMAX", "IADS"),
+    ("THL",), ("THU",), ("UZR",),
+)
+
+
+def _read_old(lines: List[str], start: int, path: Optional[str],
+              values: Dict[str, Any], where: Dict[str, int]) -> int:
+    """Read one old-style block starting at line index ``start``; return the next index."""
+    rd = _ListDirected(lines, start, path)
+    for record in _OLD_RECORDS:
+        rd.begin()
+        key = record[0]
+        if key == "ICP":
+            tok = rd.take(1, "NICP")[0]
+            nicp = _old_value(tok, "ICP", "int", path)
+            icps = rd.take(abs(nicp), "ICP")
+            values["ICP"] = [_old_value(t, "ICP", "int", path) for t in icps]
+            where["ICP"] = tok[1]
+        elif key in ("THL", "THU", "UZR"):
+            count_name = {"THL": "NTHL", "THU": "NTHU", "UZR": "NUZR"}[key]
+            tok = rd.take(1, count_name)[0]
+            n = _old_value(tok, count_name, "int", path)
+            rd.end()
+            entries: Dict[int, Any] = {}
+            for _ in range(n):
+                rd.begin()
+                i_tok, v_tok = rd.take(2, key)
+                i = _old_value(i_tok, key, "int", path)
+                v = _old_value(v_tok, key, "float", path)
+                if key == "UZR" and i in entries:
+                    prev = entries[i]
+                    entries[i] = (prev if isinstance(prev, list) else [prev]) + [v]
+                else:
+                    entries[i] = v
+                rd.end()
+            values[key] = entries
+            where[key] = tok[1]
+            continue
+        else:
+            toks = rd.take(len(record), ",".join(record))
+            for k, t in zip(record, toks):
+                values[k] = _old_value(t, k, "float" if _KINDS[k] == "float" else "int", path)
+                where[k] = t[1]
+        rd.end()
+    return rd.idx
+
+
+# --------------------------------------------------------------------------
+# parsing entry points
+
+def _read_text(text_or_path: Any, path: Optional[str]) -> Tuple[str, Optional[str]]:
+    """A str is a file name unless it holds a newline or '=' (or is empty)."""
+    if isinstance(text_or_path, os.PathLike) or (
+            isinstance(text_or_path, str) and text_or_path.strip()
+            and "\n" not in text_or_path and "=" not in text_or_path):
+        with open(text_or_path) as f:
+            return f.read(), path or str(text_or_path)
+    if hasattr(text_or_path, "read"):
+        return text_or_path.read(), path or getattr(text_or_path, "name", None)
+    return str(text_or_path), path
+
+
+def _open_key(toks: List[_Tok]) -> Optional[str]:
+    """The key whose bracketed value is still open at the end of ``toks``."""
+    key, depth, open_key = None, 0, None
+    for a, b in zip(toks, toks[1:]):
+        if b.punct and b.text == "=" and not a.punct and depth == 0:
+            key = a.text
+        if a.punct and a.text in "[{":
+            if depth == 0:
+                open_key = key
+            depth += 1
+        elif a.punct and a.text in "]}":
+            depth -= 1
+    if toks and toks[-1].punct and toks[-1].text in "[{" and depth == 0:
+        open_key = key
+    return open_key
+
+
+def parse_constants_runs(text_or_path: Any, *, path: Optional[str] = None) -> List[Constants]:
+    """All runs of a constants file (an old-style file may hold several).
+
+    ``text_or_path``: a path (str or PathLike), an open file, or the text
+    itself.  ``path`` names the file in error messages.
+    """
+    text, path = _read_text(text_or_path, path)
+    lines = text.split("\n")
+    runs: List[Constants] = []
+    values: Dict[str, Any] = {}
+    where: Dict[str, int] = {}
+    i = 0
+    while i < len(lines):
+        stripped = lines[i].lstrip(_BLANKS)
+        if not stripped or stripped[0] in "#!":
+            i += 1
+            continue
+        if stripped[0].isdigit():
+            i = _read_old(lines, i, path, values, where)
+            runs.append(Constants(values, path=path, lines=where))
+            values, where = {}, {}
+            continue
+        toks: List[_Tok] = []
+        first = i
+        depth = 0
+        while True:
+            _tokenize(lines[i], i + 1, toks, path)
+            depth = sum((t.text in "[{") - (t.text in "]}") for t in toks if t.punct)
+            i += 1
+            if depth <= 0 or i >= len(lines):
+                break
+        if depth > 0:
+            raise ConstantsError(f"unparsable value for {_open_key(toks)}: unterminated [ or {{",
+                                 key=_open_key(toks), line=first + 1, path=path)
+        for key, raw, line in _PairParser(toks, path).pairs():
+            values[key] = coerce(key, raw, line=line, path=path)
+            where[key] = line
+    if values or not runs:
+        runs.append(Constants(values, path=path, lines=where))
+    return runs
+
+
+def parse_constants(text_or_path: Any, *, path: Optional[str] = None) -> Constants:
+    """Parse a constants file (keyword, old positional or mixed style).
+
+    Reads the first run of a multi-run old-style file (see
+    ``parse_constants_runs``).  Raises ConstantsError naming key and line.
+    """
+    return parse_constants_runs(text_or_path, path=path)[0]
+
+
+# --------------------------------------------------------------------------
+# effective values
+
+def _ae_extended_ndim(ndim: int, itpst: int) -> int:
+    """NDIM of AUTO's extended AE systems for ISW=2: folds 2n+1, Hopf 2n+2."""
+    return {2: 2 * ndim + 1, 3: 2 * ndim + 2}.get(itpst, ndim)
+
+
+def effective(c: Constants, *, restart_npar: Optional[int] = None,
+              restart_itp: Optional[int] = None, **overrides: Any) -> Dict[str, Any]:
+    """The values the kernel runs with (AUTO's INIT adjustments applied).
+
+    Every key of ``KEYS`` is present, with integer indices, plus ``NUZR``
+    (number of UZR+UZSTOP values) and ``ITPST`` (type of the curve for
+    two-parameter loci, 0 otherwise).  Changes made:
+
+    * DS=0 -> 0.1; DSMIN=0 -> 1e-4|DS|; DS, DSMAX *(1+1e-7), DSMIN /(1+1e-7);
+    * ICP for IPS=2 gets 11 appended if absent;
+    * NPAR = max(NPAR, max ICP, restart_npar), at least 11 for IPS=+-1, 2 or
+      >= 7, at least 12 for IPS=2 with ISP in (2, 4) (torus angle PAR(12));
+    * IPS=2: NBC=NDIM, NINT=1; THL={11: 0} for IPS=2/12 when THL is unset;
+    * |ISW|=2 from a fold/Hopf point of an AE problem (``restart_itp`` or the
+      TY constant): NDIM 2n+1 / 2n+2, ITPST = the point's type;
+    * UZR/UZSTOP -> lists of (index, value) (UZR's negative index = stop);
+      SP/STOP -> lists of (type, count) (``parse_spec``).
+
+    ``overrides`` (e.g. ``NDIM=8``, ``IRS=4``) are applied last, for facts
+    only the caller knows.
+    """
+    e: Dict[str, Any] = {k: c.get(k) for k in KEYS}
+    ips, ndim, isw, isp = e["IPS"], e["NDIM"], e["ISW"], e["ISP"]
+
+    icp = c.resolved("ICP")
+    if ips == 2 and 11 not in icp:
+        icp.append(11)
+    e["ICP"] = icp
+    if "THL" in c:
+        e["THL"] = c.resolved("THL")
+    else:
+        e["THL"] = {11: 0.0} if ips in (2, 12) else {}
+    for key in ("THU", "PAR", "U"):
+        e[key] = c.resolved(key)
+    for key in ("UZR", "UZSTOP"):
+        e[key] = [(i, float(v)) for i, vals in c.resolved(key).items()
+                  for v in (vals if isinstance(vals, list) else [vals])]
+    e["NUZR"] = len(e["UZR"]) + len(e["UZSTOP"])
+    e["SP"] = [parse_spec(s) for s in e["SP"]]
+    e["STOP"] = [parse_spec(s) for s in e["STOP"]]
+
+    ds = e["DS"] if e["DS"] != 0 else 0.1
+    dsmin = e["DSMIN"] if e["DSMIN"] != 0 else 1e-4 * abs(ds)
+    e["DS"] = ds * (1 + 1e-7)
+    e["DSMAX"] = e["DSMAX"] * (1 + 1e-7)
+    e["DSMIN"] = dsmin / (1 + 1e-7)
+
+    npar = max([e["NPAR"]] + [i for i in icp if i > 0])
+    if ips in (1, -1, 2) or ips >= 7:
+        npar = max(npar, 11)
+    if ips == 2 and isp in (2, 4):
+        npar = max(npar, 12)
+    if restart_npar:
+        npar = max(npar, int(restart_npar))
+    e["NPAR"] = npar
+
+    if ips == 2:
+        e["NBC"], e["NINT"] = ndim, 1
+
+    start_itp = restart_itp
+    if e["TY"]:
+        start_itp = ty_code(re.sub(r"\d+$", "", e["TY"]))
+    itpst = 0
+    if abs(isw) == 2 and start_itp:
+        base = fortran_mod(start_itp, 10)
+        itpst = abs(base) if base in (1, 2, 3, 5, 6, 7, 8) else abs(start_itp) // 10
+        if ips in AE_IPS:
+            e["NDIM"] = _ae_extended_ndim(ndim, itpst)
+    e["ITPST"] = itpst
+    e.update(overrides)
+    return e

@@ -1,0 +1,80 @@
+"""Exception hierarchy of abhv_auto.
+
+Every error names its cause: the constant and line for constants files, the
+file and line for malformed output files, the label for restarts and the
+status code for the kernel.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+
+class AbhvAutoError(Exception):
+    """Base class of all abhv_auto errors."""
+
+
+def _where(path: Optional[str], line: Optional[int]) -> str:
+    """' on line 3 of c.ab' / ' on line 3' / ' in c.ab' / ''."""
+    text = ""
+    if line is not None:
+        text += f" on line {line}"
+    if path is not None:
+        text += f" of {path}" if line is not None else f" in {path}"
+    return text
+
+
+class ConstantsError(AbhvAutoError):
+    """A bad AUTO constants file or value.
+
+    Attributes: ``key`` (the constant, or None), ``line`` (1-based line number
+    in the file, or None), ``path`` (file name, or None), ``reason`` (the bare
+    message without the location).
+    """
+
+    def __init__(self, reason: str, *, key: Optional[str] = None,
+                 line: Optional[int] = None, path: Optional[str] = None):
+        self.reason = reason
+        self.key = key
+        self.line = line
+        self.path = None if path is None else str(path)
+        super().__init__(reason + _where(self.path, line))
+
+
+class RestartError(AbhvAutoError):
+    """A restart label or record that cannot be found or used."""
+
+
+class KernelError(AbhvAutoError):
+    """The C kernel returned a failure status.
+
+    Attributes: ``status`` (the abk_status integer) and ``message`` (the
+    kernel's own explanation).
+    """
+
+    def __init__(self, status: int, message: str):
+        self.status = int(status)
+        self.message = message
+        super().__init__(f"kernel error {self.status}: {message}")
+
+
+class BuildError(AbhvAutoError):
+    """Compiling or loading a model library failed."""
+
+
+class FormatError(AbhvAutoError):
+    """A malformed b., s. or d. file.
+
+    Attributes: ``path``, ``line`` (1-based, or None) and ``reason``.
+    """
+
+    def __init__(self, reason: str, *, path: Optional[str] = None,
+                 line: Optional[int] = None):
+        self.reason = reason
+        self.path = None if path is None else str(path)
+        self.line = line
+        loc = ""
+        if self.path is not None:
+            loc = self.path + (f", line {line}" if line is not None else "") + ": "
+        elif line is not None:
+            loc = f"line {line}: "
+        super().__init__(loc + reason)
