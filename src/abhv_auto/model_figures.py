@@ -1,0 +1,317 @@
+"""The model figures of the paper's Section III (and the simulations of Section V).
+
+Each ``fig_*`` function computes what it shows (trim, modal analysis, simulation of the
+generated model), writes one PNG into ``outdir`` and returns its path;
+`make_model_figures` writes them all.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import List, Optional, Sequence, Tuple, Union
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .modal import Modal, modal  # noqa: E402
+from .model import VALIDITY, Parameters, aero_coefficients, pitching_moment_coefficients  # noqa: E402
+from .model import thrust as thrust_fn  # noqa: E402
+from .simulate import Simulation, simulate  # noqa: E402
+from .trim import Trim, trim  # noqa: E402
+
+__all__ = ["make_model_figures", "fig_aero_data", "fig_cm_total_vs_aero", "fig_pole_zero",
+           "fig_open_loop", "fig_settling", "fig_hopf_response", "case1_stable_equilibrium",
+           "case2_hopf_equilibrium"]
+
+DPI = 200
+_DEG = math.pi / 180.0
+PathLike = Union[str, Path]
+
+#: Guess for the stable Case 1 branch near Mach 3 (inverted, large |theta|) at phi = 0.268.
+CASE1_STABLE_GUESS = (3.1, math.radians(-17.0), math.radians(174.0), 0.0)
+
+
+def _save(fig, outdir: PathLike, name: str) -> Path:
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / name
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def case1_stable_equilibrium(params: Optional[Parameters] = None) -> Trim:
+    """The stable equilibrium of the Case 1 diagram at the nominal elevator and phi = 0.268."""
+    nominal = trim(phi=0.268, gamma=0.0, params=params)
+    return trim(de=nominal.de_deg, phi=nominal.phi, guess=CASE1_STABLE_GUESS,
+                check_validity=False, params=params, equations=nominal.equations)
+
+
+def case2_hopf_equilibrium(params: Optional[Parameters] = None, phi: float = 0.8,
+                           de_deg: float = 12.5) -> Trim:
+    """The Case 2 equilibrium (delta_e = 12.5 deg) near the Hopf point at phi ~ 0.8."""
+    return trim(de=de_deg, phi=phi, params=params, check_validity=False)
+
+
+# ---------------------------------------------------------------------------
+# aerodynamic data
+
+def fig_aero_data(outdir: PathLike, params: Optional[Parameters] = None,
+                  de_settings_deg: Sequence[float] = (-15.0, 0.0, 15.0),
+                  thrust_alphas_deg: Sequence[float] = (-5.0, 0.0, 5.0)) -> Path:
+    """C_L, C_D, C_M vs alpha at three elevator settings; thrust vs phi (paper Fig. aerodata)."""
+    p = Parameters.default() if params is None else params
+    a_rng = VALIDITY["alpha_deg"]
+    alpha_deg = np.linspace(a_rng.lo, a_rng.hi, 201)
+    alpha = alpha_deg * _DEG
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8))
+    titles = [r"(a) lift coefficient $C_L$", r"(b) drag coefficient $C_D$",
+              r"(c) pitching-moment coefficient $C_M = C_{M,\alpha} + c_e\,\delta_e$"]
+    ylabels = [r"$C_L$ [-]", r"$C_D$ [-]", r"$C_M$ [-]"]
+    styles = ("-", "--", "-.", ":")
+    for k, de_deg in enumerate(de_settings_deg):
+        cl, cd, cm = aero_coefficients(alpha, de_deg * _DEG, p)
+        cm = cm + p.c_e * de_deg * _DEG
+        # distinct dashes: C_D is nearly even in delta_e, so +-de curves overlap
+        for ax, y in zip(axes.flat[:3], (cl, cd, cm)):
+            ax.plot(alpha_deg, y, lw=1.8, ls=styles[k % len(styles)],
+                    label=rf"$\delta_e$ = {de_deg:g} deg")
+    for ax, title, yl in zip(axes.flat[:3], titles, ylabels):
+        ax.set_xlabel(r"angle of attack $\alpha$ [deg]")
+        ax.set_ylabel(yl)
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, alpha=0.4)
+        ax.legend(fontsize=8)
+    axes[0, 1].text(0.5, 0.97, r"$C_D$ is almost even in $\delta_e$: the $\pm\delta_e$ curves "
+                    "coincide", transform=axes[0, 1].transAxes, ha="center", va="top",
+                    fontsize=8, color="0.3")
+    ax = axes[1, 1]
+    ph = VALIDITY["phi"]
+    phi = np.linspace(ph.lo, ph.hi, 201)
+    for a_deg in thrust_alphas_deg:
+        ax.plot(phi, thrust_fn(a_deg * _DEG, phi, p), lw=1.8, label=rf"$\alpha$ = {a_deg:g} deg")
+    ax.set_xlabel(r"fuel-equivalence ratio $\phi$ [-]")
+    ax.set_ylabel("thrust T [lbf/ft]")
+    ax.set_title(r"(d) scramjet thrust (per unit width)", fontsize=10)
+    ax.grid(True, alpha=0.4)
+    ax.legend(fontsize=8)
+    fig.suptitle("ABHV aerodynamic and propulsive data (Parker et al. 2007 curve fits)")
+    fig.tight_layout()
+    return _save(fig, outdir, "aero_data.png")
+
+
+def fig_cm_total_vs_aero(outdir: PathLike, params: Optional[Parameters] = None,
+                         phis: Sequence[float] = (0.1, 0.268, 0.5, 0.8, 1.2),
+                         tr: Optional[Trim] = None) -> Path:
+    """C_M,total (thrust moment included) vs C_M,aero over alpha at several phi, qbar at trim."""
+    tr = trim(phi=0.268, gamma=0.0, params=params) if tr is None else tr
+    p = tr.params
+    a_rng = VALIDITY["alpha_deg"]
+    alpha_deg = np.linspace(a_rng.lo, a_rng.hi, 201)
+    alpha = alpha_deg * _DEG
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    cm_aero = None
+    cmap = plt.get_cmap("viridis")
+    for i, phi in enumerate(phis):
+        cm_total, cm_aero = pitching_moment_coefficients(alpha, tr.de_rad, phi, p, Ma=tr.Ma)
+        ax.plot(alpha_deg, cm_total, lw=1.8, color=cmap(0.85 * i / max(len(phis) - 1, 1)),
+                label=rf"$C_{{M,total}}$, $\phi$ = {phi:g}")
+    ax.plot(alpha_deg, cm_aero, "k--", lw=2.0, label=r"$C_{M,aero}$ (no thrust moment)")
+    ax.axhline(0.0, color="0.3", lw=0.8)
+    ax.plot([tr.alpha_deg], [0.0], "ro", ms=6, label=rf"level trim ($\phi$ = {tr.phi:g}): $C_{{M,total}}$ = 0")
+    ax.set_xlabel(r"angle of attack $\alpha$ [deg]")
+    ax.set_ylabel(r"pitching-moment coefficient [-]")
+    ax.set_title(rf"Total vs aerodynamic pitching moment ($\delta_e$ = {tr.de_deg:.3f} deg, "
+                 rf"$\bar q$ = {tr.qbar:.0f} lbf/ft$^2$ at Ma {tr.Ma:.2f})", fontsize=10)
+    ax.grid(True, alpha=0.4)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, outdir, "cm_total_vs_aero.png")
+
+
+# ---------------------------------------------------------------------------
+# modal analysis
+
+def fig_pole_zero(outdir: PathLike, m: Optional[Modal] = None,
+                  params: Optional[Parameters] = None) -> Path:
+    """Poles and transmission zeros (inputs phi, delta_e; outputs V, gamma) at the level trim."""
+    m = modal(trim(phi=0.268, gamma=0.0, params=params)) if m is None else m
+    poles = m.eigenvalues
+    zeros = np.asarray(m.zeros, dtype=complex)
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+
+    def draw(a, annotate: bool) -> None:
+        a.plot(poles.real, poles.imag, "x", color="tab:red", ms=10, mew=2, label="poles")
+        a.plot(zeros.real, zeros.imag, "o", mfc="none", color="tab:blue", ms=10, mew=2,
+               label="transmission zeros")
+        a.axhline(0, color="0.3", lw=0.8)
+        a.axvline(0, color="0.3", lw=0.8)
+        a.grid(True, alpha=0.4)
+        if annotate:
+            for md in m.modes:
+                if md.eigenvalue.imag >= 0 and abs(md.eigenvalue) > 0.05:
+                    a.annotate(f"{md.eigenvalue.real:+.4f}\n({md.name})",
+                               (md.eigenvalue.real, md.eigenvalue.imag), xytext=(0, 14),
+                               textcoords="offset points", ha="center", fontsize=8)
+            for z in zeros:
+                a.annotate(f"zero {z.real:+.3f}", (z.real, z.imag), xytext=(0, 14),
+                           textcoords="offset points", ha="center", fontsize=8)
+
+    draw(ax, True)
+    span = max(np.max(np.abs(poles.real)), np.max(np.abs(zeros.real)) if zeros.size else 0)
+    ax.set_xlim(-1.25 * span, 1.25 * span)
+    ax.set_ylim(-0.6, 0.6)
+    ax.set_xlabel(r"real part [1/s]")
+    ax.set_ylabel(r"imaginary part [rad/s]")
+    ax.set_title(f"Pole / transmission-zero map at the level trim (Ma {m.trim.Ma:.2f}, "
+                 f"$\\phi$ = {m.trim.phi:g})\ninputs ($\\phi$, $\\delta_e$), outputs (V, $\\gamma$)",
+                 fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
+    phugoid = [md for md in m.modes if md.name == "phugoid"]
+    if phugoid:  # the phugoid pair sits at |lambda| ~ 0.006: zoom on it
+        ins = ax.inset_axes([0.60, 0.06, 0.36, 0.30])
+        draw(ins, False)
+        r = 1.6 * max(abs(md.eigenvalue) for md in phugoid)
+        ins.set_xlim(-r, r)
+        ins.set_ylim(-r, r)
+        ins.tick_params(labelsize=7)
+        ins.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
+        ins.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
+        ins.set_title("phugoid pair (zoom)", fontsize=8)
+        lam = phugoid[0].eigenvalue
+        ins.annotate(f"{lam.real:.4f} ± {abs(lam.imag):.5f}i", (lam.real, abs(lam.imag)),
+                     xytext=(-8, 4), textcoords="offset points", ha="right", fontsize=7)
+    fig.tight_layout()
+    return _save(fig, outdir, "pole_zero_map.png")
+
+
+# ---------------------------------------------------------------------------
+# time simulations
+
+def _time_histories(sim: Simulation, title: str, reference: Optional[Trim] = None,
+                    alpha_limits: Optional[Tuple[float, float]] = None, axes=None):
+    """Ma, alpha, theta, Q against time on a 2 x 2 grid; returns (fig, axes)."""
+    if axes is None:
+        fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+        axes = axes.ravel()
+    else:
+        fig = axes[0].figure
+    series = [(sim.Ma, "Mach number Ma [-]", None if reference is None else reference.Ma),
+              (sim.alpha_deg, r"angle of attack $\alpha$ [deg]",
+               None if reference is None else reference.alpha_deg),
+              (sim.theta_deg, r"pitch angle $\theta$ [deg]",
+               None if reference is None else reference.theta_deg),
+              (sim.Q_deg, r"pitch rate $Q$ [deg/s]", None if reference is None else 0.0)]
+    for ax, (y, lab, ref) in zip(axes, series):
+        ax.plot(sim.t, y, lw=1.3, color="tab:blue", label="simulation")
+        if ref is not None:
+            ax.axhline(ref, color="tab:green", ls="--", lw=1.2, label="equilibrium")
+        ax.set_ylabel(lab)
+        ax.grid(True, alpha=0.4)
+    for ax in axes[-2:]:
+        ax.set_xlabel("time t [s]")
+    if alpha_limits is not None:
+        for b in alpha_limits:
+            axes[1].axhline(b, color="tab:red", ls=":", lw=1.2)
+        axes[1].text(0.02, 0.10, rf"validity: {alpha_limits[0]:g} $\leq \alpha \leq$ "
+                     rf"{alpha_limits[1]:g} deg", transform=axes[1].transAxes, fontsize=8,
+                     color="tab:red")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    return fig, axes
+
+
+def fig_open_loop(outdir: PathLike, params: Optional[Parameters] = None,
+                  dalpha_deg: float = 0.1, t_end: float = 15.0) -> Path:
+    """Open loop from the nominal level trim with alpha nudged: divergent, stops at a bound."""
+    tr = trim(phi=0.268, gamma=0.0, params=params)
+    x0 = tr.state + np.array([0.0, dalpha_deg * _DEG, 0.0, 0.0])
+    sim = simulate(x0, tr.de_deg, tr.phi, t_end, t_eval=np.linspace(0.0, t_end, 1501),
+                   equations=tr.equations)
+    a = VALIDITY["alpha_deg"]
+    fig, axes = _time_histories(
+        sim, f"Open-loop response from the nominal level trim (Ma {tr.Ma:.2f}, "
+             f"$\\delta_e$ = {tr.de_deg:.3f} deg, $\\phi$ = {tr.phi:g}), "
+             f"$\\Delta\\alpha_0$ = {dalpha_deg:g} deg", tr, (a.lo, a.hi))
+    for ax in axes:
+        ax.axvline(sim.t[-1], color="tab:red", lw=1.0)
+    note = sim.message if sim.status != "completed" else "reached t_end without leaving the range"
+    fig.text(0.5, -0.01, "stop: " + note, ha="center", fontsize=8, color="tab:red", wrap=True)
+    fig.tight_layout()
+    return _save(fig, outdir, "open_loop_nominal.png")
+
+
+def fig_settling(outdir: PathLike, params: Optional[Parameters] = None,
+                 perturbation: float = 0.01, t_end: float = 1000.0) -> Path:
+    """From a 1 % perturbation the state settles onto the stable Case 1 equilibrium."""
+    eq = case1_stable_equilibrium(params)
+    m = modal(eq)
+    sim = simulate(eq.state * (1.0 + perturbation), eq.de_deg, eq.phi, t_end,
+                   t_eval=np.linspace(0.0, t_end, 4001), limits=None, equations=eq.equations)
+    lam = ", ".join(f"{e.real:.4f}{e.imag:+.4f}i" for e in m.eigenvalues)
+    fig, axes = _time_histories(
+        sim, f"Settling onto the stable Case 1 equilibrium (Ma {eq.Ma:.3f}, "
+             f"$\\alpha$ = {eq.alpha_deg:.2f} deg, $\\theta$ = {eq.theta_deg:.2f} deg; "
+             f"$\\delta_e$ = {eq.de_deg:.3f} deg, $\\phi$ = {eq.phi:g})\n"
+             f"from a {100 * perturbation:g} % perturbation; eigenvalues {lam}", eq)
+    fig.text(0.5, -0.01, "this equilibrium lies outside the model's validity ranges ("
+             + "; ".join(eq.outside_validity) + "): simulated without limits",
+             ha="center", fontsize=8, color="0.3")
+    fig.tight_layout()
+    return _save(fig, outdir, "settling_case1_stable.png")
+
+
+def fig_hopf_response(outdir: PathLike, params: Optional[Parameters] = None,
+                      perturbation: float = 1e-3, t_end: float = 500.0) -> Path:
+    """Near the Case 2 Hopf point (phi ~ 0.8, delta_e = 12.5 deg): aperiodic, theta drifting."""
+    eq = case2_hopf_equilibrium(params)
+    m = modal(eq)
+    x0 = eq.state * (1.0 + perturbation)
+    sim = simulate(x0, eq.de_deg, eq.phi, t_end, t_eval=np.linspace(0.0, t_end, 10001),
+                   limits=None, equations=eq.equations)
+    a = VALIDITY["alpha_deg"]
+    exit_run = simulate(x0, eq.de_deg, eq.phi, t_end, limits={"alpha_deg": (a.lo, a.hi)},
+                        equations=eq.equations)
+    fig = plt.figure(figsize=(13, 7))
+    grid = fig.add_gridspec(2, 3)
+    axes = [fig.add_subplot(grid[i, j]) for i in range(2) for j in range(2)]
+    _time_histories(sim, "", eq, (a.lo, a.hi), axes=axes)
+    ph = fig.add_subplot(grid[:, 2])
+    ph.plot(sim.alpha_deg, sim.Q_deg, lw=0.4, color="tab:purple")
+    ph.plot([eq.alpha_deg], [0.0], "go", ms=6, label="equilibrium")
+    ph.set_xlabel(r"angle of attack $\alpha$ [deg]")
+    ph.set_ylabel(r"pitch rate $Q$ [deg/s]")
+    ph.set_title(r"phase portrait ($\alpha$, Q)", fontsize=10)
+    ph.grid(True, alpha=0.4)
+    ph.legend(fontsize=8)
+    phug = [md for md in m.modes if md.name == "phugoid"]
+    lam = f"{phug[0].eigenvalue.real:+.2e}{phug[0].eigenvalue.imag:+.5f}i" if phug else ""
+    fig.suptitle(f"Response near the Case 2 Hopf point: $\\delta_e$ = {eq.de_deg:g} deg, "
+                 f"$\\phi$ = {eq.phi:g} (Ma {eq.Ma:.3f}, $\\alpha$ = {eq.alpha_deg:.3f} deg, "
+                 f"$\\theta$ = {eq.theta_deg:.2f} deg), {perturbation:g} relative perturbation; "
+                 f"phugoid {lam}", fontsize=10)
+    if exit_run.status == "limit":
+        for ax in axes:
+            ax.axvline(exit_run.event["t"], color="tab:red", lw=0.8, ls="--")
+        fig.text(0.5, -0.01, f"aperiodic response; {exit_run.message.split(':')[0]} "
+                 f"(alpha reached {exit_run.event['bound']:g} deg, red dashed line): beyond it "
+                 "the curve fits are extrapolated", ha="center", fontsize=8, color="tab:red")
+    fig.tight_layout()
+    return _save(fig, outdir, "hopf_case2_response.png")
+
+
+def make_model_figures(outdir: PathLike, params: Optional[Parameters] = None) -> List[Path]:
+    """Write every model figure of issue 3 (PNG) into ``outdir``; return their paths."""
+    tr = trim(phi=0.268, gamma=0.0, params=params)
+    return [
+        fig_aero_data(outdir, tr.params),
+        fig_cm_total_vs_aero(outdir, tr=tr),
+        fig_pole_zero(outdir, modal(tr)),
+        fig_open_loop(outdir, tr.params),
+        fig_settling(outdir, tr.params),
+        fig_hopf_response(outdir, tr.params),
+    ]
