@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -36,3 +37,30 @@ def examples_dir(spec_dir: Path) -> Path:
     if not d.is_dir():
         pytest.skip(f"golden files {d} not found")
     return d
+
+
+AUTO_PY = "/usr/lib/auto-07p/python"
+
+
+@pytest.fixture
+def auto_parsers(monkeypatch):
+    if not os.path.isdir(os.path.join(AUTO_PY, "auto")):
+        pytest.skip("AUTO-07p's Python parsers are not installed")
+    monkeypatch.syspath_prepend(AUTO_PY)
+    from auto import parseB, parseS
+
+    def readfloats(self, i, total):
+        # AUTO's version compares an ndarray with [] (fails on numpy 2)
+        data = self.readstr(i)
+        if isinstance(data, np.ndarray):
+            return data
+        if isinstance(data, bytes):
+            data = data.decode("ascii")
+        fdata = np.array([parseB.AUTOatof(t) for t in data.split()], float)
+        if len(fdata) != total:
+            raise parseS.PrematureEndofData
+        self.solutions[i]["data"] = fdata
+        return fdata
+
+    monkeypatch.setattr(parseS.fileS, "readfloats", readfloats)
+    return parseB, parseS

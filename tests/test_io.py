@@ -406,31 +406,7 @@ def test_malformed_b_files(examples_dir, tmp_path):
 # --------------------------------------------------------------------------
 # AUTO's own parsers read our writers' output
 
-AUTO_PY = "/usr/lib/auto-07p/python"
-
-
-@pytest.fixture
-def auto_parsers(monkeypatch):
-    if not os.path.isdir(os.path.join(AUTO_PY, "auto")):
-        pytest.skip("AUTO-07p's Python parsers are not installed")
-    monkeypatch.syspath_prepend(AUTO_PY)
-    from auto import parseB, parseS
-
-    def readfloats(self, i, total):
-        # AUTO's version compares an ndarray with [] (fails on numpy 2)
-        data = self.readstr(i)
-        if isinstance(data, np.ndarray):
-            return data
-        if isinstance(data, bytes):
-            data = data.decode("ascii")
-        fdata = np.array([parseB.AUTOatof(t) for t in data.split()], float)
-        if len(fdata) != total:
-            raise parseS.PrematureEndofData
-        self.solutions[i]["data"] = fdata
-        return fdata
-
-    monkeypatch.setattr(parseS.fileS, "readfloats", readfloats)
-    return parseB, parseS
+# the `auto_parsers` fixture lives in conftest.py
 
 
 @pytest.mark.parametrize("name", B_FILES)

@@ -2,5 +2,25 @@
 
 The ABHV (air-breathing hypersonic vehicle) longitudinal model is the first
 user; the kernel is generic and takes any AUTO-style C equations file.
+
+    import abhv_auto
+    res = abhv_auto.run("constants/c.case1a", outdir="out")   # one AUTO constants file
+    tr = abhv_auto.trim(phi=0.268, gamma=0.0)                  # level-flight trim
+    m = abhv_auto.modal(tr)                                    # eigen-analysis, zeros
+    sim = abhv_auto.simulate(tr.state, tr.de_deg, tr.phi, 10.0)
+
+Note: `abhv_auto.trim`, `.modal` and `.simulate` are the functions; their
+modules stay importable as `from abhv_auto.trim import TrimError`.
 """
 __version__ = "0.1.0"
+
+from .constants import Constants, parse_constants  # noqa: E402
+from .io import read_b, read_d, read_s  # noqa: E402
+from .model import Parameters  # noqa: E402
+from .runner import Result, run  # noqa: E402
+from .modal import modal  # noqa: E402,F811
+from .simulate import simulate  # noqa: E402,F811
+from .trim import trim  # noqa: E402,F811
+
+__all__ = ["run", "Result", "trim", "modal", "simulate", "Parameters", "Constants",
+           "parse_constants", "read_b", "read_s", "read_d", "__version__"]

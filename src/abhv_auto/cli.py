@@ -71,19 +71,23 @@ def _cmd_simulate(a) -> int:
     import numpy as np
     from .simulate import simulate
     from .trim import trim
-    tr = trim(phi=a.phi, gamma=0.0) if a.x0 is None else None
-    x0 = np.array([float(v) for v in a.x0.split(",")]) if a.x0 else np.array(tr.state, float)
-    de = a.de if a.de is not None else tr.de
-    x0 = x0 * (1.0 + a.perturb)
-    sim = simulate(x0, de, a.phi, a.t_end)
-    d = sim.to_dict()
-    if a.json:
-        print(json.dumps(d))
+    if a.x0:
+        x0 = np.array([float(v) for v in a.x0.split(",")])
+        if a.de is None:
+            raise SystemExit("abhv-auto: --x0 needs --de")
+        de = a.de
     else:
+        tr = trim(phi=a.phi, gamma=0.0)
+        x0, de = np.array(tr.state, float), (tr.de_deg if a.de is None else a.de)
+    x0[1] += np.radians(a.dalpha)
+    sim = simulate(x0, de, a.phi, a.t_end, limits=None if a.no_limits else "validity")
+    if a.json:
+        print(json.dumps(sim.to_dict()))
+    else:
+        last = sim.states[-1]
         print(f"status: {sim.status}  {sim.message}")
-        print(f"t_end reached: {sim.t[-1]:.3f} s, final state Ma={sim.y[0, -1]:.5f} "
-              f"alpha={np.degrees(sim.y[1, -1]):.4f} deg theta={np.degrees(sim.y[2, -1]):.4f} deg "
-              f"Q={np.degrees(sim.y[3, -1]):.5f} deg/s")
+        print(f"t = {sim.t[-1]:.3f} s: Ma = {last[0]:.5f}, alpha = {np.degrees(last[1]):.4f} deg, "
+              f"theta = {np.degrees(last[2]):.4f} deg, Q = {np.degrees(last[3]):.5f} deg/s")
     return 0
 
 
@@ -130,8 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="time simulation from a (perturbed) trim or a state")
     s.add_argument("--phi", type=float, default=0.268)
     s.add_argument("--de", type=float, help="elevator [deg] (default: the level trim's)")
-    s.add_argument("--x0", help="initial state Ma,alpha,theta,Q (rad); default the level trim")
-    s.add_argument("--perturb", type=float, default=0.01, help="relative perturbation of x0 (default 0.01)")
+    s.add_argument("--x0", help="initial state Ma,alpha,theta,Q (rad); default the level trim at --phi")
+    s.add_argument("--dalpha", type=float, default=0.1, help="perturbation of alpha [deg] (default 0.1)")
+    s.add_argument("--no-limits", action="store_true", help="do not stop at the model's validity bounds")
     s.add_argument("--t-end", dest="t_end", type=float, default=15.0)
     s.add_argument("--json", action="store_true")
     s.set_defaults(fn=_cmd_simulate)

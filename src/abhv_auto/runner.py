@@ -23,7 +23,7 @@ from . import io as aio
 from .constants import Constants, effective, parse_constants
 from .errors import KernelError, RestartError
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
-from .results import Point, Solution
+from .results import Point, Solution, ty_code
 
 PathLike = Union[str, os.PathLike]
 
@@ -84,7 +84,7 @@ class Result:
 
     def solution_file(self):
         """The labelled solutions as an s.-file object (for restarts)."""
-        return aio.SolutionFile(self.solutions) if hasattr(aio, "SolutionFile") else self.solutions
+        return aio.SolutionFile(self.solutions)
 
     def write(self, outdir: PathLike, name: Optional[str] = None) -> dict:
         """Export the run as b./s./d. files (same writers as the streaming run)."""
@@ -104,7 +104,7 @@ class _Files:
     def __init__(self, outdir: Path, name: str, constants: Constants, eff: dict):
         self.paths = {k: outdir / f"{k}.{name}" for k in ("b", "s", "d")}
         self.constants, self.eff = constants, eff
-        self.b = aio.BWriter(self.paths["b"], constants, eff)
+        self.b = aio.BWriter(self.paths["b"], constants, eff, active_icp(eff))
         self.s = aio.SWriter(self.paths["s"], constants, eff)
         self.d = aio.DWriter(self.paths["d"], constants, eff)
         self.first = True
@@ -134,6 +134,14 @@ class _Files:
 
 def _effective_for(constants: Constants, restart_npar: Optional[int]) -> dict:
     return effective(constants, restart_npar=restart_npar)
+
+
+def active_icp(eff: dict) -> list:
+    """The parameters the kernel actually frees: the principal one for
+    equilibria (further ICP entries are only printed), principal + period for
+    periodic orbits."""
+    icp = list(eff["ICP"])
+    return icp[:2] if int(eff["IPS"]) == 2 else icp[:1]
 
 
 # ---------------------------------------------------------------- start selection
@@ -275,7 +283,6 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                        udot=None if rec.udot is None else np.asarray(rec.udot, float))
         ty_override = c.get("TY")
         if ty_override:
-            from .results import ty_code
             start.itp = ty_code(str(ty_override))
         max_br = max(abs(int(r.ibr)) for r in records)
         max_lab = max(int(r.lab) for r in records)
@@ -292,7 +299,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         if ips == 2:
             start = None   # the kernel samples stpnt(t) on its mesh
         else:
-            u0, par0 = eq.stpnt(0.0)
+            u0, par0 = eq.stpnt(0.0, ndim=ndim)
             start = _Start(t=np.zeros(1), u=np.asarray(u0[:ndim], float).reshape(1, ndim),
                            par=np.asarray(par0, float))
         max_br, max_lab, ibr = 0, 0, 1

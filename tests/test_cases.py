@@ -1,0 +1,132 @@
+"""Cases 1 and 3 of the paper as shipped, on the bundled kernel, and the
+same constants files on the stock AUTO-07p (same generated C file).
+
+Truths: MODEL.md's measured values (fold at delta_e ~ 1.7562 deg, Ma ~
+4.2532; Case 3 level flight near phi ~ 0.5605; Hopf only beyond phi = 1.2),
+and the stock AUTO-07p's labelled points to 1e-6 relative wherever both
+engines find them.  Where we find more (the two Hopf points beside the
+Case 1 fold, which AUTO misses at DSMAX = 0.2) the test says so explicitly.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from abhv_auto import auto07p, codegen
+from abhv_auto.cases import constants_dir
+from abhv_auto.io import read_b
+from abhv_auto.runner import run
+
+COMPARED = ("BP", "LP", "HB", "UZ")
+DEG = 180.0 / math.pi
+
+
+@pytest.fixture(scope="module")
+def ours(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ours")
+    res = {}
+    res["case1a"] = run(constants_dir() / "c.case1a", outdir=out)
+    res["case1b"] = run(constants_dir() / "c.case1b", outdir=out)
+    for n in ("case3a", "case3b"):
+        res[n] = run(constants_dir() / f"c.{n}", restart=res["case1a"], outdir=out)
+    return res
+
+
+@pytest.fixture(scope="module")
+def theirs(tmp_path_factory):
+    if not auto07p.ensure_installed():
+        pytest.skip(f"stock AUTO-07p not available: {auto07p.unavailable_reason()}")
+    out = tmp_path_factory.mktemp("auto")
+    c_file = codegen.write_model_c(out / "abhv.c")
+    runs = {}
+    for n in ("case1a", "case1b"):
+        runs[n] = auto07p.run(constants_dir() / f"c.{n}", c_file, workdir=out)
+    for n in ("case3a", "case3b"):
+        runs[n] = auto07p.run(constants_dir() / f"c.{n}", c_file, restart=runs["case1a"].s, workdir=out)
+    return {n: r.labelled_points() for n, r in runs.items()}
+
+
+def _ours_labelled(res):
+    return [p for p in res.labelled if p.type_name in COMPARED]
+
+
+def test_case1_fold_and_hopf_points_beside_it(ours):
+    pts = ours["case1a"].labelled
+    lps = [p for p in pts if p.type_name == "LP"]
+    assert len(lps) == 1
+    lp = lps[0]
+    assert lp.par[0] == pytest.approx(1.7562, abs=2e-4)
+    assert lp.u[0, 0] == pytest.approx(4.2532, abs=2e-4)
+    hbs = [p for p in pts if p.type_name == "HB"]
+    assert len(hbs) == 2, "one Hopf point on each side of the fold"
+    k = pts.index(lp)
+    assert pts[k - 1].type_name == "HB" and pts[k + 1].type_name == "HB"
+    for hb in hbs:
+        assert abs(hb.par[0] - lp.par[0]) < 0.1
+        # a Hopf point: a pure imaginary pair among the eigenvalues, period estimate in PAR(11)
+        crit = min(hb.ev, key=lambda z: abs(z.real) if abs(z.imag) > 1e-8 else np.inf)
+        assert abs(crit.real) < 1e-6 * max(1.0, abs(crit.imag))
+        assert hb.par[10] == pytest.approx(2 * math.pi / abs(crit.imag), rel=1e-6)
+
+
+def test_case1_start_and_structure(ours):
+    a, b = ours["case1a"], ours["case1b"]
+    start = a.points[0]
+    assert start.type_name == "EP" and start.par[0] == pytest.approx(12.546604844712, rel=1e-9)
+    assert start.u[0, 0] == pytest.approx(6.8400, abs=1e-4)
+    # the nominal trim is unstable (one real eigenvalue +1.6931); so is the whole
+    # low-alpha branch; the branch beyond the fold carries stable equilibria near Mach 3
+    assert not start.stable
+    assert sum(1 for z in start.ev if z.real > 0) == 1
+    assert not any(p.stable for p in b.points)
+    stable = [p for p in a.points if p.stable]
+    assert stable and all(2.5 < p.u[0, 0] < 4.3 for p in stable)
+    assert all(abs(p.u[0, 2]) * DEG > 150 for p in stable)      # large |theta|
+    # no equilibrium at negative delta_e on the start branch
+    assert min(p.par[0] for p in a.points) > 1.7
+    # every equilibrium in the model's alpha range (-10..10 deg) is unstable
+    assert not any(p.stable and abs(p.u[0, 1]) * DEG <= 10 for p in a.points + b.points)
+    # UZ at delta_e = 12.5 and 8.79 deg, one of them with alpha ~ 0
+    uz = [p for p in a.labelled if p.type_name == "UZ"]
+    assert [round(p.par[0], 6) for p in uz[:2]] == [12.5, 8.79]
+    assert abs(uz[1].u[0, 1]) * DEG < 0.01
+
+
+def test_case3_level_flight_and_late_hopf(ours):
+    a = ours["case3a"]
+    assert a.points[0].par[0] == pytest.approx(8.79, rel=1e-9)
+    assert all(p.par[0] == pytest.approx(8.79) for p in a.points)    # delta_e fixed
+    level = [p for p in a.labelled if p.type_name == "UZ" and abs(p.par[3]) < 1e-6]
+    assert len(level) == 1
+    assert level[0].par[1] == pytest.approx(0.5605, abs=5e-4)
+    gam_at_0 = [p.par[3] for p in ours["case3b"].points]
+    assert min(gam_at_0) < 0                                          # descent at small phi
+    hbs = [p for p in a.labelled + ours["case3b"].labelled if p.type_name == "HB"]
+    assert hbs and all(p.par[1] > 1.2 for p in hbs)
+
+
+@pytest.mark.auto07p
+@pytest.mark.parametrize("name", ["case1a", "case1b", "case3a", "case3b"])
+def test_same_labelled_points_as_stock_auto(ours, theirs, name):
+    mine = _ours_labelled(ours[name])
+    auto = [r for r in theirs[name] if r["type_name"] in COMPARED]
+    # The one known difference: AUTO-07p misses both Hopf points beside the
+    # Case 1 fold at DSMAX = 0.2 (its test function changes sign twice within
+    # one step); we find them.  Everything else must match.
+    extra = []
+    if name == "case1a":
+        extra = [p for p in mine if p.type_name == "HB"]
+        assert len(extra) == 2 and not any(r["type_name"] == "HB" for r in auto), \
+            "expected difference: ours has the 2 HB beside the fold, AUTO has none"
+        mine = [p for p in mine if p.type_name != "HB"]
+    assert [p.type_name for p in mine] == [r["type_name"] for r in auto]
+    icp0 = ours[name].constants.resolved("ICP")[0]
+    for p, r in zip(mine, auto):
+        cols = [k for k in r if k not in ("br", "pt", "ty", "type_name", "lab", "branch")]
+        # parameter (first column) and the states Ma, alpha, theta, Q
+        assert p.par[icp0 - 1] == pytest.approx(r[cols[0]], rel=1e-6)
+        for k, col in enumerate(cols[2:6]):
+            assert p.u[0, k] == pytest.approx(r[col], rel=1e-6, abs=1e-9), (p.type_name, col)

@@ -1,0 +1,207 @@
+"""The bundled kernel end to end: known answers through the CLI, restarts,
+error paths, and AUTO's own parsers reading what we write.
+
+Independent truths: analytic bifurcation points (Lorenz Hopf at
+r = sigma (sigma + b + 3) / (sigma - b - 1), pitchfork at p = 0) and the
+stock AUTO-07p's published answers for the ab problem (AUTO_FORMATS.md).
+"""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from abhv_auto import io as aio
+from abhv_auto.errors import ConstantsError, KernelError, RestartError
+from abhv_auto.runner import run
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLES = REPO / "examples"
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "abhv_auto", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def labelled(bfile: Path, ty: str) -> list:
+    """Rows of one type from a b. file we wrote: (PAR(ICP(1)), row dict)."""
+    out = []
+    for br in aio.read_b(bfile):
+        for row, name, lab in br.labels():
+            if name == ty:
+                out.append(br.data[row])
+    return out
+
+
+# ------------------------------------------------------------------ known answers via the CLI
+def test_ab_run1_folds_and_hopf_via_cli(spec_dir, tmp_path):
+    r = cli("run", spec_dir / "auto07p_examples/ab/c.ab.1", "-e", EXAMPLES / "ab.c", "-o", tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert " LP " in r.stdout and " HB " in r.stdout      # AUTO's screen summary
+    lps = sorted(row[0] for row in labelled(tmp_path / "b.ab.1", "LP"))
+    hbs = [row[0] for row in labelled(tmp_path / "b.ab.1", "HB")]
+    assert lps == pytest.approx(sorted([0.10573898, 0.08893185]), rel=1e-6)
+    assert hbs == pytest.approx([0.13089964], rel=1e-6)
+    # the same stability pattern as AUTO's run: stable, unstable after the first fold, ...
+    br = aio.read_b(tmp_path / "b.ab.1")[0]
+    assert br.stable[0] and not br.stable[len(br.stable) // 2]
+
+
+def test_lorenz_hopf_is_analytic(spec_dir, tmp_path):
+    r = cli("run", spec_dir / "auto07p_examples/lor/c.lor.1", "-e", EXAMPLES / "lor.c", "-o", tmp_path)
+    assert r.returncode == 0, r.stderr
+    sigma, b = 10.0, 8.0 / 3.0
+    r_hopf = sigma * (sigma + b + 3.0) / (sigma - b - 1.0)       # = 470/19
+    hbs = [row[0] for row in labelled(tmp_path / "b.lor.1", "HB")]
+    assert len(hbs) == 1
+    assert hbs[0] == pytest.approx(r_hopf, rel=1e-7)
+    uz = [row[0] for row in labelled(tmp_path / "b.lor.1", "UZ")]
+    assert uz == pytest.approx([24.0], rel=1e-7)
+
+
+def test_pitchfork_branch_point_and_both_branches(spec_dir, tmp_path):
+    r = cli("run", spec_dir / "auto07p_examples/pf/c.pf", "-e", EXAMPLES / "pf.c", "-o", tmp_path)
+    assert r.returncode == 0, r.stderr
+    bif = aio.read_b(tmp_path / "b.pf")
+    bps = labelled(tmp_path / "b.pf", "BP")
+    assert len(bps) == 1 and abs(bps[0][0]) <= 1e-6
+    assert len(bif) == 3                          # the trivial branch + the two switched ones
+    ends = sorted(br.data[-1][2] for br in bif[1:])   # U(1) at each switched branch's end
+    p_end = [br.data[-1][0] for br in bif[1:]]
+    for u, p in zip(ends, p_end):
+        assert u * u == pytest.approx(p, rel=1e-6)        # on u^2 = p
+    assert ends[0] < 0 < ends[1]                          # one branch each way
+
+
+def test_restart_from_label_and_hb_spec(spec_dir, tmp_path):
+    res1 = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
+    hb = res1["HB1"]
+    # restart at the HB label with a different direction and a short run
+    res2 = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c",
+               restart=tmp_path / "s.lor.1", IRS=hb.lab, DS=-0.1, NMX=5, name="lor.r")
+    assert res2.points[0].par[0] == pytest.approx(hb.par[0], rel=1e-10)
+    assert res2.points[-1].par[0] < hb.par[0]
+    assert res2.points[0].lab == 0                      # a restart point is not relabelled
+    assert min(p.lab for p in res2.labelled) > max(p.lab for p in res1.labelled)
+    res3 = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", restart=res1,
+               IRS="HB1", NMX=3, name="lor.r3")
+    assert res3.points[0].par[0] == pytest.approx(hb.par[0], rel=1e-10)
+
+
+# ------------------------------------------------------------------ errors name their cause
+def test_unknown_key_names_key_and_line(tmp_path):
+    c = tmp_path / "c.bad"
+    c.write_text("NDIM = 1, IPS = 1\nFOO = 3\n")
+    with pytest.raises(ConstantsError) as e:
+        run(c, EXAMPLES / "pf.c")
+    assert "FOO" in str(e.value) and "2" in str(e.value)
+    r = cli("run", c, "-e", EXAMPLES / "pf.c", "-o", tmp_path)
+    assert r.returncode == 1 and "FOO" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_bad_value_names_key(tmp_path):
+    c = tmp_path / "c.bad2"
+    c.write_text("NDIM = 1, IPS = 1, NCOL = 9\n")
+    with pytest.raises(ConstantsError, match="NCOL"):
+        run(c, EXAMPLES / "pf.c")
+
+
+def test_missing_restart_label_names_label(spec_dir, tmp_path):
+    run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
+    with pytest.raises(RestartError, match="77"):
+        run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c",
+            restart=tmp_path / "s.lor.1", IRS=77)
+    r = cli("run", spec_dir / "auto07p_examples/lor/c.lor.2", "-e", EXAMPLES / "lor.c",
+            "-s", tmp_path / "s.missing", "-o", tmp_path)
+    assert r.returncode == 1 and "s.missing" in r.stderr
+
+
+NAN_MODEL = r"""
+#include "auto_f2c.h"
+/* u' = p - u, but the model breaks (NaN) beyond p = 0.5 */
+int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
+         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
+{
+    f[0] = par[0] > 0.5 ? NAN : par[0] - u[0];
+    return 0;
+}
+int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par) { u[0] = 0; par[0] = 0; return 0; }
+int bcnd() { return 0; }
+int icnd() { return 0; }
+int fopt() { return 0; }
+int pvls() { return 0; }
+"""
+
+SINGULAR_MODEL = r"""
+#include "auto_f2c.h"
+/* u' = u^2 + p^2: at (0, 0) the whole augmented Jacobian vanishes */
+int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
+         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
+{
+    f[0] = u[0] * u[0] + par[0] * par[0];
+    return 0;
+}
+int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par) { u[0] = 0; par[0] = 0; return 0; }
+int bcnd() { return 0; }
+int icnd() { return 0; }
+int fopt() { return 0; }
+int pvls() { return 0; }
+"""
+
+ONE_DIM = "NDIM = 1, IPS = 1, ICP = [1], NMX = 200, DS = 0.02, DSMAX = 0.05, RL1 = 2.0, NPR = 5\n"
+
+
+def test_nan_from_model_is_a_kernel_error_and_files_are_kept(tmp_path):
+    src = tmp_path / "nanmodel.c"
+    src.write_text(NAN_MODEL)
+    c = tmp_path / "c.nan"
+    c.write_text(ONE_DIM)
+    with pytest.raises(KernelError) as e:
+        run(c, src, outdir=tmp_path)
+    msg = str(e.value).lower()
+    assert "non-finite" in msg or "nan" in msg
+    assert e.value.result.points, "points computed before the failure are kept"
+    bif = aio.read_b(tmp_path / "b.nan")          # readable up to the last good point
+    p = bif[0]["PAR(1)"]
+    assert len(p) >= 10 and p.max() <= 0.5 + 1e-12
+    sols = aio.read_s(tmp_path / "s.nan")        # NPR=5 regular labels before the failure
+    assert len(sols) >= 2
+    r = cli("run", c, "-e", src, "-o", tmp_path)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+
+
+def test_singular_start_is_a_kernel_error_not_a_hang(tmp_path):
+    src = tmp_path / "singular.c"
+    src.write_text(SINGULAR_MODEL)
+    c = tmp_path / "c.sing"
+    c.write_text(ONE_DIM)
+    with pytest.raises(KernelError) as e:
+        run(c, src, outdir=tmp_path)
+    assert e.value.status < 0
+
+
+# ------------------------------------------------------------------ AUTO's parsers read our files
+def test_auto_parsers_read_our_own_runs(spec_dir, tmp_path, auto_parsers):
+    parseB, parseS = auto_parsers
+    res = run(spec_dir / "auto07p_examples/pf/c.pf", EXAMPLES / "pf.c", outdir=tmp_path)
+    theirs = parseB.parseBR(str(tmp_path / "b.pf"))
+    sections = res.sections
+    assert len(theirs) == len(sections) == 3
+    for tb, sec in zip(theirs, sections):
+        assert np.allclose(np.asarray(tb["PAR(1)"]), [p.par[0] for p in sec], rtol=1e-9)
+        assert np.allclose(np.asarray(tb["U(1)"]), [p.u[0, 0] for p in sec], rtol=1e-9, atol=1e-300)
+        assert sorted(tb.getLabels()) == sorted(p.lab for p in sec if p.lab)
+        for p in sec:
+            if p.lab:
+                assert tb.getLabel(p.lab)["TY name"] == p.type_name
+    sols = parseS.parseS(str(tmp_path / "s.pf"))
+    assert [s["Label"] for s in sols] == [p.lab for p in res.labelled]
+    for s, p in zip(sols, res.labelled):
+        assert s["Type name"] == p.type_name
+        assert np.allclose(s["PAR"][:1] if "PAR" in s else [s.PAR[0]], p.par[:1], rtol=1e-9, atol=1e-300)
