@@ -132,8 +132,15 @@ def case_figures(case: str, results: dict, outdir: Path) -> list:
     made = []
     if case == "1":
         secs = _sections(results, ["case1a", "case1b"])
+        fold = [p for s in secs for p in s if p.type_name == "LP"]
+        zoom = None
+        if fold:   # magnify the fold and the Hopf points beside it
+            x0 = fold[0].par[0]
+            zoom = {"alpha": ((x0 - 0.05, x0 + 0.25), [0.55, 0.12, 0.4, 0.4]),
+                    "Ma": ((x0 - 0.05, x0 + 0.25), [0.55, 0.45, 0.4, 0.4])}
         made.append(diagram_figure(secs, "de", ["alpha", "Ma", "theta", "Q"], outdir / "case1_states.png",
-                                   start=start, title=r"Case 1: equilibria in $\delta_e$ at $\phi$ = 0.268"))
+                                   start=start, zoom=zoom,
+                                   title=r"Case 1: equilibria in $\delta_e$ at $\phi$ = 0.268"))
         made.append(diagram_figure(secs, "de", ["gamma"], outdir / "case1_gamma.png", start=start,
                                    title=r"Case 1: flight-path angle, $\phi$ = 0.268"))
     elif case == "3":
