@@ -10,6 +10,11 @@ One file serves both problems of the MODEL.md contract, picked at run time by ND
 (U(5) = phi, F(5) = gamma - PAR(3)). `ndim=4` or `ndim=5` restricts it to one of them;
 a schedule phi = p1(PAR(1)) (EBA step 2) implies NDIM 4.
 
+`constraints` (abhv_auto.constraints) appends operational constraints, each with the
+input it frees, as extra equations and unknowns: the file then serves NDIM 4 and
+NDIM 4 + k (see constraints.py for the layout); [FlightPathAngle()] gives exactly the
+NDIM 5 problem of the contract.
+
 dfdp convention: column j (0-based) holds dF/dPAR(j+1); the file writes columns
 PAR(1..2) for NDIM 4 and PAR(1..3) for NDIM 5 (unread parameters as zeros) and nothing
 beyond, so any caller buffer of ndim x NPAR with NPAR >= 3 is safe (AUTO and the
@@ -18,8 +23,9 @@ bundled kernel allocate ndim x 36).
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
-from typing import Dict, Iterable, List, Optional, Sequence, Union
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import sympy
 from sympy.printing.c import C99CodePrinter
@@ -96,20 +102,29 @@ def _problem_functions(model: SymbolicRHS) -> List[str]:
     sig = "const doublereal *u, const doublereal *par"
     out = [f"/* NDIM = {n}: F(U, PAR) */",
            f"static void abhv_f{n}({sig}, doublereal *f)", "{"]
-    out += _block([f"f[{i}]" for i in range(n)], model.f, inputs)
+    out += _unused(_block([f"f[{i}]" for i in range(n)], model.f, inputs))
     out += ["}", "",
             f"/* NDIM = {n}: dfdu[i + j*{n}] = dF(i+1)/dU(j+1), exact */",
             f"static void abhv_dfdu{n}({sig}, doublereal *dfdu)", "{"]
-    out += _block([f"dfdu[{i + j * n}]" for j in range(n) for i in range(n)],
-                  [dfdu[i, j] for j in range(n) for i in range(n)], inputs)
+    out += _unused(_block([f"dfdu[{i + j * n}]" for j in range(n) for i in range(n)],
+                          [dfdu[i, j] for j in range(n) for i in range(n)], inputs))
     out += ["}", "",
             f"/* NDIM = {n}: dfdp[i + j*{n}] = dF(i+1)/dPAR(j+1), exact, "
             f"columns PAR(1..{dfdp.shape[1]}) */",
             f"static void abhv_dfdp{n}({sig}, doublereal *dfdp)", "{"]
-    out += _block([f"dfdp[{i + j * n}]" for j in range(dfdp.shape[1]) for i in range(n)],
-                  [dfdp[i, j] for j in range(dfdp.shape[1]) for i in range(n)], inputs)
+    out += _unused(_block([f"dfdp[{i + j * n}]" for j in range(dfdp.shape[1]) for i in range(n)],
+                          [dfdp[i, j] for j in range(dfdp.shape[1]) for i in range(n)], inputs))
     out += ["}", ""]
     return out
+
+
+def _unused(lines: List[str]) -> List[str]:
+    """Prefix `(void)u;` / `(void)par;` when a body does not read them (some augmented
+    problems have Jacobian blocks that are constant), keeping -Wextra quiet."""
+    body = "\n".join(lines)
+    voids = [f"    (void){name};" for name in ("u", "par")
+             if not re.search(rf"\b{name}\[", body)]
+    return voids + lines
 
 
 def _schedule_c(schedule: PhiSchedule) -> List[str]:
@@ -195,16 +210,28 @@ def _constants_c(params: Parameters) -> List[str]:
 
 
 def generate_c(params: Optional[Parameters] = None, ndim: Optional[int] = None,
-               schedule: ScheduleLike = None) -> str:
+               schedule: ScheduleLike = None, constraints=None) -> str:
     """The complete C user file for `params` (default: MODEL.md's set).
 
     ndim: None (default) for a file serving NDIM 4 and 5, or 4 / 5 for one problem
     (func, stpnt and pvls return -1 for any other NDIM).
     schedule: (delta_e_nodes_deg, phi_nodes[, bc_type]) or a PhiSchedule: phi becomes a
     cubic spline of PAR(1) compiled into the file (NDIM 4 only).
+    constraints: a sequence of abhv_auto.constraints.Constraint: the file serves NDIM 4
+    and the augmented NDIM 4 + len(constraints) (ndim None), or one of them; not
+    together with a schedule.
     """
     params = Parameters.default() if params is None else params
     schedule = as_schedule(schedule)
+    if constraints:
+        from .constraints import as_constraints, is_ndim5_contract
+        constraints = as_constraints(constraints)
+        if schedule is not None:
+            raise ValueError("a phi(delta_e) schedule and constraints cannot be combined: "
+                             "the schedule is for the unconstrained 4-state system")
+        if not is_ndim5_contract(constraints):
+            return _generate_constrained(params, ndim, constraints)
+        # gamma = gamma_c freeing phi IS the contract's NDIM 5 problem: the same file
     if ndim is None:
         ndims = (4,) if schedule is not None else (4, 5)
     elif ndim in (4, 5):
@@ -301,8 +328,123 @@ def _auto_routines(ndims: Sequence[int], schedule: Optional[PhiSchedule]) -> Lis
 
 
 def write_model_c(path: Union[str, Path], params: Optional[Parameters] = None,
-                  ndim: Optional[int] = None, schedule: ScheduleLike = None) -> Path:
-    """Write `generate_c(params, ndim, schedule)` to `path`; returns the path."""
+                  ndim: Optional[int] = None, schedule: ScheduleLike = None,
+                  constraints=None) -> Path:
+    """Write `generate_c(params, ndim, schedule, constraints)` to `path`; returns the path."""
     path = Path(path)
-    path.write_text(generate_c(params, ndim=ndim, schedule=schedule))
+    path.write_text(generate_c(params, ndim=ndim, schedule=schedule, constraints=constraints))
     return path
+
+
+# ---------------------------------------------------------------------------
+# constrained (augmented) problems
+
+def _generate_constrained(params: Parameters, ndim: Optional[int], constraints) -> str:
+    from .constraints import as_constraints, augmented_rhs
+    cs = as_constraints(constraints)
+    n = 4 + len(cs)
+    if ndim is None:
+        ndims: Tuple[int, ...] = (4, n)
+    elif ndim in (4, n):
+        ndims = (int(ndim),)
+    else:
+        raise ValueError(f"with {len(cs)} constraint(s) the file serves NDIM 4 and {n}; "
+                         f"ndim must be None, 4 or {n}, got {ndim!r}")
+    models = {k: (symbolic_rhs(params, ndim=4, substitute=False) if k == 4
+                  else augmented_rhs(params, cs, substitute=False)) for k in ndims}
+    out = _constrained_header(params, ndims, cs, {k: m.dfdp().shape[1] for k, m in models.items()})
+    out += ['#include "auto_f2c.h"', ""]
+    out += _constants_c(params)
+    for k in ndims:
+        out += _problem_functions(models[k])
+    out += _constrained_routines(ndims, cs)
+    return "\n".join(out) + "\n"
+
+
+def _constrained_header(params: Parameters, ndims: Sequence[int], cs,
+                        dfdp_columns: Dict[int, int]) -> List[str]:
+    from .constraints import FREEABLE
+    n = 4 + len(cs)
+    lines = [
+        "/*",
+        " * ABHV longitudinal model (Ma, alpha, theta, Q) with operational constraints,",
+        " * as an AUTO-07p C user file.",
+        f" * Generated by {GENERATOR_VERSION} (abhv_auto {__version__}); do not edit:",
+        " * regenerate with abhv_auto.codegen.write_model_c(..., constraints=...).",
+        f" * Parameter set sha256: {params.content_hash()}",
+        f" * Problems (chosen by NDIM at run time): {', '.join(f'NDIM = {k}' for k in ndims)}",
+        " *   U(1..4) = Ma, alpha [rad], theta [rad], Q [rad/s];  PAR(1) = delta_e [deg]",
+    ]
+    if 4 in ndims:
+        lines.append(" *   NDIM 4: PAR(2) = phi")
+    if n in ndims:
+        lines.append(f" *   NDIM {n}: {len(cs)} constraint(s), each freeing one input:")
+        for j, c in enumerate(cs):
+            index, unit = FREEABLE[c.frees]
+            lines.append(_comment_safe(
+                f" *     U({5 + j}) = {c.frees} [{unit}] (PAR({index}) not read), "
+                f"F({5 + j}) = {c.quantity} - PAR({c.target_index}), "
+                f"PAR({c.target_index}) = {c.target_name} [{c.unit}]"))
+    lines.append(" *   pvls: PAR(4) = gamma, PAR(5) = alpha, PAR(6) = theta [deg], PAR(7) = phi")
+    if n in ndims and any(c.frees == "de" for c in cs):
+        lines.append(f" *   pvls, NDIM {n}: PAR(10) = delta_e [deg] (a state there)")
+    lines += [
+        " *   func: exact dfdu (ijac >= 1) and dfdp (ijac >= 2), column-major; dfdp columns",
+        " *   " + " / ".join(f"PAR(1..{dfdp_columns[k]}) (NDIM {k})" for k in ndims)
+        + " are written, no others.",
+        " * Compile with -std=gnu17 (the header's `static int func();` needs pre-C23 rules).",
+        " */",
+    ]
+    return lines
+
+
+def _constrained_routines(ndims: Sequence[int], cs) -> List[str]:
+    """func/stpnt/pvls (and the stubs) of a constrained file: stpnt is the nominal trim,
+    with each freed input's nominal value as its state and each target at its value
+    there, so every constraint holds exactly at the start."""
+    t = NOMINAL_TRIM
+    n = 4 + len(cs)
+    nominal_input = {"de": t.de_deg, "phi": t.phi}
+    std = _auto_routines(ndims, None)
+    start = std.index("int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)")
+    stop = std.index("int bcnd(integer ndim, const doublereal *par, const integer *icp, integer nbc,")
+    ndim_ok = " && ".join(f"ndim != {k}" for k in ndims)
+    routines = ["int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)",
+                "{",
+                "    (void)t;",
+                f"    if ({ndim_ok}) return -1;",
+                f"    par[0] = {t.de_deg!r}; /* delta_e [deg] */",
+                f"    par[1] = {t.phi!r}; /* phi */",
+                f"    par[2] = {t.gamma_c_deg!r}; /* gamma_c [deg] */"]
+    routines += [f"    u[{i}] = {v!r};" for i, v in enumerate(t.u)]
+    if n in ndims:
+        routines.append(f"    if (ndim == {n}) {{")
+        for j, c in enumerate(cs):
+            routines.append(f"        u[{4 + j}] = {nominal_input[c.frees]!r}; /* {c.frees} */")
+        for c in cs:
+            if c.target_index != 3:  # PAR(3) is set above, for every NDIM
+                routines.append(f"        par[{c.target_index - 1}] = {c.nominal_target()!r};"
+                                f" /* {c.target_name} [{c.unit}] */")
+        routines.append("    }")
+    phi_src = "par[1]"
+    de_src = None
+    for j, c in enumerate(cs):
+        if c.frees == "phi":
+            phi_src = f"ndim == {n} ? u[{4 + j}] : par[1]" if 4 in ndims else f"u[{4 + j}]"
+        else:
+            de_src = f"u[{4 + j}]"
+    if n not in ndims:
+        phi_src, de_src = "par[1]", None
+    routines += ["    return 0;", "}", "",
+                 "int pvls(integer ndim, const doublereal *u, doublereal *par)",
+                 "{",
+                 f"    const double rad2deg = {_RAD2DEG};",
+                 f"    if ({ndim_ok}) return -1;",
+                 "    par[3] = (u[2] - u[1]) * rad2deg; /* gamma [deg] */",
+                 "    par[4] = u[1] * rad2deg;          /* alpha [deg] */",
+                 "    par[5] = u[2] * rad2deg;          /* theta [deg] */",
+                 f"    par[6] = {phi_src}; /* phi */"]
+    if de_src is not None:
+        routines.append(f"    if (ndim == {n}) par[9] = {de_src}; /* delta_e [deg] */")
+    routines += ["    return 0;", "}", ""]
+    return std[:start] + routines + std[stop:]
