@@ -83,9 +83,11 @@ def summary_rows(results: dict) -> list:
         for p in res.labelled:
             u = p.u[0] if p.ips != 2 else p.umax
             periodic = p.ips == 2 or p.type_name == "HB"
-            rows.append([name, p.ibr, p.ntot, p.type_name, p.lab, p.par[0], p.par[1], u[0],
+            # phi from PAR(7) (pvls): PAR(2) for NDIM 4, the state U(5) for the EBA problem.
+            # Stability of the augmented EBA system says nothing about the vehicle: left blank.
+            rows.append([name, p.ibr, p.ntot, p.type_name, p.lab, p.par[0], p.par[6], u[0],
                          u[1] * DEG, u[2] * DEG, u[3] * DEG, p.par[3],
-                         "" if p.stable is None else ("S" if p.stable else "U"),
+                         "" if p.stable is None or p.ndim != 4 else ("S" if p.stable else "U"),
                          p.par[10] if periodic else float("nan")])
     return rows
 
