@@ -246,6 +246,29 @@ def _apply_overrides(start: _Start, c: Constants):
         start.u[:, int(i) - 1] = float(v)
 
 
+def _equations_from_e(c: Constants, constants, outdir) -> Optional[Path]:
+    """AUTO's `e='NAME'`: the user file NAME.c, looked for beside the constants
+    file, in the current directory and in the output directory.  `e='abhv'`
+    (or no e) without such a file means the generated ABHV model."""
+    e = c.get("e")
+    if not e:
+        return None
+    places = []
+    if not isinstance(constants, (Constants, dict)) and "\n" not in str(constants):
+        places.append(Path(str(constants)).resolve().parent)
+    places.append(Path.cwd())
+    if outdir is not None:
+        places.append(Path(outdir))
+    for d in places:
+        f = d / f"{e}.c"
+        if f.exists():
+            return f
+    if e == "abhv":
+        return None
+    raise FileNotFoundError(f"equations file for e='{e}' not found: looked for {e}.c in "
+                            f"{', '.join(str(d) for d in places)}; pass it with -e")
+
+
 # ---------------------------------------------------------------- run
 def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] = None,
         name: Optional[str] = None, params=None, quiet: bool = True, progress=None,
@@ -260,6 +283,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     c = _load_constants(constants, overrides)
     run_name = _run_name(constants, name)
     ndim = int(c.get("NDIM"))
+    if equations is None:
+        equations = _equations_from_e(c, constants, outdir)
     if equations is None:
         eq = load_equations(params=params, ndim=ndim)
     elif hasattr(equations, "lib") and hasattr(equations, "user"):
