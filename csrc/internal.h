@@ -41,6 +41,13 @@ struct abk_work {
     /* scratch for finite-difference Jacobians */
     double *fd_f0, *fd_f1, *fd_u, *fd_par;
     int fd_n;
+
+    /* appended by the AE kernel (work.c / events.c / cont_ae.c) */
+    struct abk_ae_ws *ae;  /* algebraic-continuation workspace (cont_ae.c), NULL for IPS=2 */
+    int uz_count;          /* UZ labels so far (type -4 has no slot in type_count) */
+    int nbranches;         /* branch sections started */
+    int any_mx;            /* some branch ended in MX */
+    double *fd_dummy;      /* ndim x max(ndim, npar_alloc): arrays handed to func when the caller has none */
 };
 
 /* ---- messages and errors -------------------------------------------- */
@@ -89,5 +96,34 @@ typedef struct {
 /* getp() in the user interface has no context argument; the kernel sets a
  * thread-local pointer around pvls calls. */
 void abk_set_getp_ctx(const abk_getp_ctx *ctx);
+
+/* ---- appended by the AE kernel ---------------------------------------- */
+/* abk_call_func with dfdp restricted to the listed 0-based parameter
+ * columns (cols[0..ncols-1]); with finite differences only those columns
+ * are computed, the other columns of dfdp are unspecified.  dfdp is still
+ * ndim x npar_alloc.  abk_call_func(...) == all columns. */
+int abk_call_func_cols(abk_work *w, const double *u, const double *par, int ijac,
+                       double *f, double *dfdu, double *dfdp, int ncols, const int *cols);
+
+/* AE workspace: allocated once by abk_setup for IPS 0/1, freed by abk_cleanup. */
+int abk_ae_alloc(abk_work *w);
+void abk_ae_free(abk_work *w);
+
+/* Step-size adaptation from the Newton iteration count (stepctl.c), as
+ * AUTO-07p does it: nit <= 1 doubles, nit = 2 multiplies by 1.5, nit = 3 by
+ * 1.1 when ITNW >= 6, nit >= ITNW halves, otherwise keeps; the result keeps
+ * the sign of ds and is clamped to [DSMIN, DSMAX] in magnitude. */
+double abk_adapt_ds(const abk_settings *s, double ds, int nit);
+/* |ds| clamped to [DSMIN, DSMAX], sign kept. */
+double abk_clamp_ds(const abk_settings *s, double ds);
+
+/* A bracketing root finder (Anderson-Bjorck regula falsi) on t in
+ * [a, b] with f(a) f(b) < 0; the caller evaluates f at abk_bracket_next()
+ * and reports it with abk_bracket_update().  Used for special-point
+ * location (LP/BP/HB/UZ, and whatever the periodic driver wants). */
+typedef struct { double a, fa, b, fb; int side; } abk_bracket;
+void abk_bracket_init(abk_bracket *br, double a, double fa, double b, double fb);
+double abk_bracket_next(const abk_bracket *br);
+void abk_bracket_update(abk_bracket *br, double t, double ft);
 
 #endif

@@ -1,0 +1,108 @@
+/*
+ * linalg.c -- LAPACK wrappers (see linalg.h).  The Fortran prototypes pass
+ * the hidden character-length arguments gfortran expects.
+ */
+#include "linalg.h"
+
+#include <math.h>
+#include <stddef.h>
+
+void dgetrf_(const int *m, const int *n, double *a, const int *lda, int *ipiv, int *info);
+void dgetrs_(const char *trans, const int *n, const int *nrhs, const double *a, const int *lda,
+             const int *ipiv, double *b, const int *ldb, int *info, size_t ltrans);
+void dgeev_(const char *jobvl, const char *jobvr, const int *n, double *a, const int *lda,
+            double *wr, double *wi, double *vl, const int *ldvl, double *vr, const int *ldvr,
+            double *work, const int *lwork, int *info, size_t ljobvl, size_t ljobvr);
+void dgesvd_(const char *jobu, const char *jobvt, const int *m, const int *n, double *a,
+             const int *lda, double *s, double *u, const int *ldu, double *vt, const int *ldvt,
+             double *work, const int *lwork, int *info, size_t ljobu, size_t ljobvt);
+
+int abk_lu_factor(int n, double *a, int lda, int *ipiv)
+{
+    int info = 0;
+    dgetrf_(&n, &n, a, &lda, ipiv, &info);
+    return info;
+}
+
+int abk_lu_solve(int n, const double *lu, int lda, const int *ipiv, double *b, int nrhs)
+{
+    int info = 0;
+    dgetrs_("N", &n, &nrhs, lu, &lda, ipiv, b, &n, &info, 1);
+    return info;
+}
+
+void abk_lu_det(int n, const double *lu, int lda, const int *ipiv, int *sign, double *logabs)
+{
+    int sg = 1;
+    double la = 0.0;
+    for (int i = 0; i < n; i++) {
+        double d = lu[i + (size_t)i * lda];
+        if (d == 0.0) {
+            *sign = 0;
+            *logabs = -INFINITY;
+            return;
+        }
+        if (d < 0) sg = -sg;
+        if (ipiv[i] != i + 1) sg = -sg;   /* each row interchange flips the sign */
+        la += log(fabs(d));
+    }
+    *sign = sg;
+    *logabs = la;
+}
+
+int abk_eig(int n, double *a, int lda, double *wr, double *wi, double *work, int lwork)
+{
+    int info = 0, one = 1;
+    double dummy = 0.0;
+    dgeev_("N", "N", &n, a, &lda, wr, wi, &dummy, &one, &dummy, &one, work, &lwork, &info, 1, 1);
+    return info;
+}
+
+int abk_eig_lwork(int n)
+{
+    int info = 0, one = 1, lw = -1;
+    double q = 0.0, dummy = 0.0, a = 0.0, wr = 0.0, wi = 0.0;
+    int lda = n > 0 ? n : 1;
+    dgeev_("N", "N", &n, &a, &lda, &wr, &wi, &dummy, &one, &dummy, &one, &q, &lw, &info, 1, 1);
+    int need = (int)q;
+    if (info != 0 || need < 3 * n) need = 3 * n;   /* dgeev's documented minimum */
+    return need > 1 ? need : 1;
+}
+
+int abk_svd_right(int m, int n, double *a, int lda, double *s, double *vt,
+                  double *work, int lwork)
+{
+    int info = 0, one = 1;
+    double dummy = 0.0;
+    dgesvd_("N", "A", &m, &n, a, &lda, s, &dummy, &one, vt, &n, work, &lwork, &info, 1, 1);
+    return info;
+}
+
+int abk_svd_lwork(int m, int n)
+{
+    int info = 0, one = 1, lw = -1;
+    double q = 0.0, dummy = 0.0, a = 0.0, s = 0.0, vt = 0.0;
+    int lda = m > 0 ? m : 1, ldvt = n > 0 ? n : 1;
+    dgesvd_("N", "A", &m, &n, &a, &lda, &s, &dummy, &one, &vt, &ldvt, &q, &lw, &info, 1, 1);
+    int mn = m < n ? m : n, mx = m > n ? m : n;
+    int minimum = 3 * mn + mx > 5 * mn ? 3 * mn + mx : 5 * mn;
+    int need = (int)q;
+    if (info != 0 || need < minimum) need = minimum;
+    return need > 1 ? need : 1;
+}
+
+void abk_sort_eigs(int n, double *wr, double *wi)
+{
+    /* insertion sort: n is the (small) system dimension */
+    for (int i = 1; i < n; i++) {
+        double r = wr[i], im = wi[i];
+        int j = i - 1;
+        while (j >= 0 && (wr[j] < r || (wr[j] == r && wi[j] < im))) {
+            wr[j + 1] = wr[j];
+            wi[j + 1] = wi[j];
+            j--;
+        }
+        wr[j + 1] = r;
+        wi[j + 1] = im;
+    }
+}
