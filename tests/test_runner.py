@@ -40,14 +40,37 @@ def labelled(bfile: Path, ty: str) -> list:
 
 
 # ------------------------------------------------------------------ known answers via the CLI
+def _ab_hopf_truth() -> float:
+    """The ab Hopf point solved directly: F(u, p1) = 0 and trace(F_u) = 0
+    (a 2-D system's Hopf condition), independent of any continuation."""
+    from scipy.optimize import fsolve
+
+    def eqs(z):
+        u1, u2, p1 = z
+        e = math.exp(u2)
+        f1 = -u1 + p1 * (1 - u1) * e
+        f2 = -u2 + p1 * 14.0 * (1 - u1) * e - 2.0 * u2
+        trace = (-1 - p1 * e) + (-1 + p1 * 14.0 * (1 - u1) * e - 2.0)
+        return [f1, f2, trace]
+    z = fsolve(eqs, [0.9, 4.2, 0.131], xtol=1e-14)
+    assert max(abs(v) for v in eqs(z)) < 1e-12
+    return float(z[2])
+
+
 def test_ab_run1_folds_and_hopf_via_cli(spec_dir, tmp_path):
     r = cli("run", spec_dir / "auto07p_examples/ab/c.ab.1", "-e", EXAMPLES / "ab.c", "-o", tmp_path)
     assert r.returncode == 0, r.stderr
     assert " LP " in r.stdout and " HB " in r.stdout      # AUTO's screen summary
     lps = sorted(row[0] for row in labelled(tmp_path / "b.ab.1", "LP"))
     hbs = [row[0] for row in labelled(tmp_path / "b.ab.1", "HB")]
-    assert lps == pytest.approx(sorted([0.10573898, 0.08893185]), rel=1e-6)
-    assert hbs == pytest.approx([0.13089964], rel=1e-6)
+    assert lps == pytest.approx(sorted([0.10573897826, 0.088931846186]), rel=1e-6)
+    # AUTO-07p prints HB p1 = 0.13089964372, located only to EPSS = 1e-4 (its
+    # eigenvalues there are +1.97e-5 +- 4.0078i); the true Hopf point is
+    # 0.1309000448 (3.1e-6 away), and that is what we must hit.
+    truth = _ab_hopf_truth()
+    assert truth == pytest.approx(0.13090004482, rel=1e-9)
+    assert hbs == pytest.approx([truth], rel=1e-8)
+    assert abs(hbs[0] - 0.13089964372) / truth < 5e-6        # and within AUTO's EPSS of AUTO
     # the same stability pattern as AUTO's run: stable, unstable after the first fold, ...
     br = aio.read_b(tmp_path / "b.ab.1")[0]
     assert br.stable[0] and not br.stable[len(br.stable) // 2]
