@@ -2,6 +2,8 @@
 PY ?= python3
 OUT ?= out
 export MPLBACKEND = Agg
+# Always this checkout's package, whatever else is installed.
+export PYTHONPATH := $(CURDIR)/src$(if $(PYTHONPATH),:$(PYTHONPATH))
 
 .PHONY: setup run-cases test asan compare bench clean
 

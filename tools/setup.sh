@@ -26,9 +26,15 @@ if ((${#need_deb[@]})); then
   fi
 fi
 
-if ! "$PY" -c "import numpy, scipy, matplotlib, cffi, sympy, pytest, abhv_auto" >/dev/null 2>&1; then
+if ! "$PY" -c "import numpy, scipy, matplotlib, cffi, sympy, pytest" >/dev/null 2>&1; then
   echo "setup: installing Python packages"
   "$PY" -m pip install -q --disable-pip-version-check numpy scipy matplotlib cffi sympy pytest 2>&1 | grep -v -i "warning" || true
-  "$PY" -m pip install -q --disable-pip-version-check --no-build-isolation -e . 2>&1 | grep -v -i "warning" || true
+fi
+# The package must be the one in THIS checkout (a clone elsewhere may have been installed before).
+here="$(pwd)/src/abhv_auto/__init__.py"
+there=$("$PY" -c "import abhv_auto; print(abhv_auto.__file__)" 2>/dev/null || true)
+if [ "$there" != "$here" ]; then
+  echo "setup: installing abhv_auto from $(pwd) (editable)"
+  "$PY" -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e . 2>&1 | grep -v -i "warning" || true
 fi
 "$PY" -c "import numpy, scipy, matplotlib, cffi, sympy, pytest, abhv_auto" || { echo "setup: Python packages missing after install"; exit 1; }
