@@ -1,0 +1,1307 @@
+/*
+ * cont_bvp.c -- the IPS = 2 driver: continuation of periodic orbits by
+ * orthogonal collocation and pseudo-arclength.
+ *
+ * Unknowns: the collocation polynomials of u on t in [0, 1] (values on the
+ * collocation mesh, collocation.h) and the two free parameters
+ * PAR(ICP(1)), PAR(ICP(2)) (normally ICP(2) = 11, the period T).
+ * Equations:
+ *   u' = T f(u, p)                       collocation at Gauss points
+ *   u(0) - u(1) = 0                      periodicity
+ *   int (u - u_old) . u_old' dt = 0      integral phase condition
+ *   int (u - u_old) . udot_old dt (THU) + sum THL (p - p_old) pdot_old = ds
+ * Every linear system goes through condense.c (O(NTST)); Floquet
+ * multipliers come from the same factorisation (floquet.c); the BP test
+ * function is the sign of the scaled (shooting) determinant of that
+ * factorisation.  Each accepted point is re-linearised once: the Jacobian
+ * at the converged point gives its tangent, its multipliers and its
+ * determinant, so every test function is a function of the point alone.
+ */
+#include "internal.h"
+#include "collocation.h"
+#include "condense.h"
+#include "floquet.h"
+#include "mesh.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <stdio.h>
+#include <string.h>
+
+#define BVP_NP 2                 /* free parameters of a periodic orbit */
+#define BVP_SAFETY_STEPS 200000  /* NMX = 0 means unlimited: keep the loop bounded anyway */
+#define BVP_EV_TOL 5e-2          /* |mu_1 - 1| beyond this: multipliers inaccurate (AUTO) */
+
+enum { EV_LP = 0, EV_BP, EV_PD, EV_TR, EV_UZ0 };
+#define BVP_MAXEV (EV_UZ0 + 2 * ABK_MAXLIST)
+
+enum { ARC_STEP = 0, ARC_FIXP = 1 };   /* arclength row: pseudo-arclength / principal parameter fixed */
+
+typedef struct {
+    double *u;        /* ntpl x n */
+    double *par;      /* npar_alloc */
+    double *upold;    /* ntpl x n: T f(u) on the mesh (phase condition of steps from here) */
+    double *tau;      /* nx: unit tangent (mesh part, then the free parameters) */
+    double *ev_re, *ev_im, *ev_log;   /* n Floquet multipliers, sorted */
+    int have_ev, nins, stable, ev_bad;
+    double fn[BVP_MAXEV];
+    int bp_sign;
+    double bp_log;
+    double tr_angle;
+    int niter;
+} bvp_pt;
+
+typedef struct {
+    abk_work *w;
+    const abk_settings *s;
+    int n, m, N, np, ntpl, nx, nr, nuz, npa;
+    int ifree[BVP_NP];   /* 0-based indices of the free parameters */
+    int icp_out[BVP_NP];
+    int nfdc, fdcols[BVP_NP];   /* free parameters other than the period: FD/user dfdp columns */
+    abk_colloc col;
+    double *tm, *t, *wq, *thu, thl[BVP_NP];
+    abk_bsys *S;
+    abk_floquet_ws *fw;
+    /* scratch */
+    double *res, rbc_[64], rb[BVP_NP], *dx, *cscr, *f, *dfdu, *dfdp, *zero_rc;
+    double *rbc;
+    const double *cur_par;      /* parameters of the current rhs evaluations */
+    int rhs_np;                 /* parameter columns the rhs evaluations fill (np, or 0) */
+    double trace_int;           /* int_0^1 trace(T f_u) dt of the last Jacobian (Liouville) */
+    /* points */
+    bvp_pt cur, nxt, trial, keep;
+    /* mesh adaption */
+    double *tm2, *mscr, *ubuf, *tbuf;
+    /* emission */
+    double *pout, *umax, *umin;
+    int isp;
+    /* the event located at the current point: its far-side value stands in
+     * for the (vanishing) value there at the next comparison */
+    int far_ev, far_sign;
+    double far_fn, far_log;
+    /* saved non-finite diagnosis */
+    int nonfinite;
+    char nf_msg[512];
+} bvp;
+
+/* ---------------------------------------------------------------- memory */
+
+static int pt_alloc(bvp *B, bvp_pt *p)
+{
+    memset(p, 0, sizeof *p);
+    const size_t nu = (size_t)B->ntpl * B->n;
+    p->u = calloc(nu, sizeof(double));
+    p->par = calloc((size_t)B->npa, sizeof(double));
+    p->upold = calloc(nu, sizeof(double));
+    p->tau = calloc((size_t)B->nx, sizeof(double));
+    p->ev_re = calloc((size_t)B->n, sizeof(double));
+    p->ev_im = calloc((size_t)B->n, sizeof(double));
+    p->ev_log = calloc((size_t)B->n, sizeof(double));
+    return (p->u && p->par && p->upold && p->tau && p->ev_re && p->ev_im && p->ev_log) ? 0 : -1;
+}
+
+static void pt_free(bvp_pt *p)
+{
+    free(p->u); free(p->par); free(p->upold); free(p->tau);
+    free(p->ev_re); free(p->ev_im); free(p->ev_log);
+}
+
+static void pt_copy(const bvp *B, bvp_pt *d, const bvp_pt *s)
+{
+    const size_t nu = (size_t)B->ntpl * B->n;
+    memcpy(d->u, s->u, nu * sizeof(double));
+    memcpy(d->par, s->par, (size_t)B->npa * sizeof(double));
+    memcpy(d->upold, s->upold, nu * sizeof(double));
+    memcpy(d->tau, s->tau, (size_t)B->nx * sizeof(double));
+    memcpy(d->ev_re, s->ev_re, (size_t)B->n * sizeof(double));
+    memcpy(d->ev_im, s->ev_im, (size_t)B->n * sizeof(double));
+    memcpy(d->ev_log, s->ev_log, (size_t)B->n * sizeof(double));
+    d->have_ev = s->have_ev; d->nins = s->nins; d->stable = s->stable; d->ev_bad = s->ev_bad;
+    memcpy(d->fn, s->fn, sizeof d->fn);
+    d->bp_sign = s->bp_sign; d->bp_log = s->bp_log; d->tr_angle = s->tr_angle;
+    d->niter = s->niter;
+}
+
+static void bvp_free(bvp *B)
+{
+    abk_bsys_free(B->S);
+    abk_floquet_free(B->fw);
+    free(B->tm); free(B->t); free(B->wq); free(B->thu);
+    free(B->res); free(B->dx); free(B->cscr); free(B->f); free(B->dfdu); free(B->dfdp);
+    free(B->zero_rc);
+    free(B->tm2); free(B->mscr); free(B->ubuf); free(B->tbuf);
+    free(B->pout); free(B->umax); free(B->umin);
+    if (B->rbc != B->rbc_) free(B->rbc);
+    pt_free(&B->cur); pt_free(&B->nxt); pt_free(&B->trial); pt_free(&B->keep);
+}
+
+static int bvp_alloc(bvp *B)
+{
+    const int n = B->n, N = B->N;
+    B->S = abk_bsys_new(n, B->m, N, B->np);
+    B->fw = abk_floquet_new(n, N);
+    B->tm = calloc((size_t)N + 1, sizeof(double));
+    B->t = calloc((size_t)B->ntpl, sizeof(double));
+    B->wq = calloc((size_t)B->ntpl, sizeof(double));
+    B->thu = calloc((size_t)n, sizeof(double));
+    B->res = calloc((size_t)N * B->nr, sizeof(double));
+    B->zero_rc = calloc((size_t)N * B->nr, sizeof(double));
+    B->dx = calloc((size_t)B->nx, sizeof(double));
+    B->cscr = calloc((size_t)n * (3 + n + B->np), sizeof(double));
+    B->f = calloc((size_t)n, sizeof(double));
+    B->dfdu = calloc((size_t)n * n, sizeof(double));
+    B->dfdp = calloc((size_t)n * B->npa, sizeof(double));
+    B->tm2 = calloc((size_t)N + 1, sizeof(double));
+    B->mscr = calloc((size_t)N * (n + 3) + 2, sizeof(double));
+    B->ubuf = calloc((size_t)B->ntpl * n, sizeof(double));
+    B->tbuf = calloc((size_t)B->ntpl, sizeof(double));
+    B->pout = calloc((size_t)B->npa, sizeof(double));
+    B->umax = calloc((size_t)n, sizeof(double));
+    B->umin = calloc((size_t)n, sizeof(double));
+    B->rbc = n <= 64 ? B->rbc_ : calloc((size_t)n, sizeof(double));
+    int bad = !B->S || !B->fw || !B->tm || !B->t || !B->wq || !B->thu || !B->res || !B->zero_rc ||
+              !B->dx || !B->cscr || !B->f || !B->dfdu || !B->dfdp || !B->tm2 || !B->mscr ||
+              !B->ubuf || !B->tbuf || !B->pout || !B->umax || !B->umin || !B->rbc;
+    bad |= pt_alloc(B, &B->cur) | pt_alloc(B, &B->nxt) | pt_alloc(B, &B->trial) |
+           pt_alloc(B, &B->keep);
+    return bad ? -1 : 0;
+}
+
+/* ---------------------------------------------------------------- helpers */
+
+static void set_mesh(bvp *B)
+{
+    abk_colloc_tpoints(&B->col, B->N, B->tm, B->t);
+    abk_colloc_qweights(&B->col, B->N, B->tm, B->wq);
+}
+
+/* weighted inner product of two nx vectors (THU on states, THL on parameters) */
+static double wdot(const bvp *B, const double *a, const double *b)
+{
+    const int n = B->n;
+    double s = 0.0;
+    for (int q = 0; q < B->ntpl; q++) {
+        double sq = 0.0;
+        for (int c = 0; c < n; c++) sq += B->thu[c] * a[q * n + c] * b[q * n + c];
+        s += B->wq[q] * sq;
+    }
+    for (int l = 0; l < B->np; l++) s += B->thl[l] * a[B->ntpl * n + l] * b[B->ntpl * n + l];
+    return s;
+}
+
+static int wnormalize(const bvp *B, double *v)
+{
+    double nv = wdot(B, v, v);
+    if (!(nv > 0.0) || !isfinite(nv)) return -1;
+    nv = 1.0 / sqrt(nv);
+    for (int i = 0; i < B->nx; i++) v[i] *= nv;
+    return 0;
+}
+
+/* A user-routine failure: non-finite values are remembered (a step may be
+ * retried with a smaller step), anything else is fatal. */
+static int user_error(bvp *B, int rc)
+{
+    if (rc == ABK_ERR_NONFINITE) {
+        B->nonfinite = 1;
+        snprintf(B->nf_msg, sizeof B->nf_msg, "%s", B->w->info.message);
+        B->w->info.status = 0;
+        B->w->info.message[0] = 0;
+        return 1;
+    }
+    return rc;
+}
+
+/* g = T f(u, p) and its derivatives with respect to u and the free parameters */
+static int rhs_fn(void *ctx, const double *u, double *g, double *dgdu, double *dgdp)
+{
+    bvp *B = ctx;
+    const int n = B->n;
+    const double *par = B->cur_par;
+    const double T = par[10];
+    int rc;
+    if (!dgdu) {
+        rc = abk_call_func(B->w, u, par, 0, B->f, NULL, NULL);
+        if (rc != ABK_OK) return rc;
+        for (int r = 0; r < n; r++) g[r] = T * B->f[r];
+        return 0;
+    }
+    const int nfd = B->rhs_np > 0 ? B->nfdc : 0;
+    rc = abk_call_func_cols(B->w, u, par, nfd > 0 ? 2 : 1, B->f, B->dfdu, nfd > 0 ? B->dfdp : NULL,
+                            nfd, B->fdcols);
+    if (rc != ABK_OK) return rc;
+    for (int r = 0; r < n; r++) g[r] = T * B->f[r];
+    for (int k = 0; k < n * n; k++) dgdu[k] = T * B->dfdu[k];
+    for (int l = 0; l < B->rhs_np; l++) {
+        double *col = dgdp + (size_t)l * n;
+        if (B->ifree[l] == 10)
+            for (int r = 0; r < n; r++) col[r] = B->f[r];
+        else
+            for (int r = 0; r < n; r++) col[r] = T * B->dfdp[r + (size_t)B->ifree[l] * n];
+    }
+    return 0;
+}
+
+/* upold = T f(u) at the mesh points */
+static int eval_upold(bvp *B, bvp_pt *X)
+{
+    B->cur_par = X->par;
+    for (int q = 0; q < B->ntpl; q++) {
+        int rc = rhs_fn(B, X->u + (size_t)q * B->n, X->upold + (size_t)q * B->n, NULL, NULL);
+        if (rc != 0) return rc;
+    }
+    return 0;
+}
+
+typedef struct {
+    const double *u, *par, *tau;   /* base point and direction of the arclength row */
+    double ds;
+    int mode;                      /* ARC_STEP or ARC_FIXP */
+} arc_t;
+
+/* Residual (B->res, B->rbc, B->rb) and, if jac, the Jacobian (into S) of
+ * the periodic BVP at (u, par); phase condition relative to (ph_u, ph_up). */
+static int build(bvp *B, const double *u, const double *par, const double *ph_u,
+                 const double *ph_up, const arc_t *arc, int jac)
+{
+    const int n = B->n, m = B->m, N = B->N, np = B->np, ntpl = B->ntpl, nx = B->nx;
+    abk_bsys *S = B->S;
+    double trace = 0.0;
+    B->cur_par = par;
+    for (int j = 0; j < N; j++) {
+        const double h = B->tm[j + 1] - B->tm[j];
+        double tr = 0.0;
+        int rc = abk_colloc_interval(&B->col, n, np, h, u + (size_t)j * m * n, rhs_fn, B,
+                                     B->res + (size_t)j * B->nr,
+                                     jac ? S->blk + (size_t)j * B->nr * S->nc : NULL,
+                                     jac ? &tr : NULL, B->cscr);
+        if (rc != 0) return rc;
+        trace += h * tr;
+    }
+    B->trace_int = trace;
+    for (int c = 0; c < n; c++) B->rbc[c] = u[c] - u[(size_t)N * m * n + c];
+    /* phase */
+    double ph = 0.0;
+    for (int q = 0; q < ntpl; q++)
+        for (int c = 0; c < n; c++)
+            ph += B->wq[q] * (u[q * n + c] - ph_u[q * n + c]) * ph_up[q * n + c];
+    B->rb[0] = ph;
+    /* arclength */
+    double al = 0.0;
+    if (arc->mode == ARC_FIXP) {
+        al = par[B->ifree[0]] - arc->par[B->ifree[0]] - arc->ds;
+    } else {
+        for (int q = 0; q < ntpl; q++)
+            for (int c = 0; c < n; c++)
+                al += B->wq[q] * B->thu[c] * (u[q * n + c] - arc->u[q * n + c]) * arc->tau[q * n + c];
+        for (int l = 0; l < np; l++)
+            al += B->thl[l] * (par[B->ifree[l]] - arc->par[B->ifree[l]]) * arc->tau[ntpl * n + l];
+        al -= arc->ds;
+    }
+    B->rb[1] = al;
+    if (!jac) return 0;
+    memset(S->bca, 0, sizeof(double) * n * n);
+    memset(S->bcb, 0, sizeof(double) * n * n);
+    memset(S->bcp, 0, sizeof(double) * n * np);
+    for (int c = 0; c < n; c++) {
+        S->bca[c + c * n] = 1.0;
+        S->bcb[c + c * n] = -1.0;
+    }
+    double *r0 = S->brd, *r1 = S->brd + nx;
+    for (int q = 0; q < ntpl; q++)
+        for (int c = 0; c < n; c++) {
+            r0[q * n + c] = B->wq[q] * ph_up[q * n + c];
+            r1[q * n + c] = (arc->mode == ARC_FIXP) ? 0.0
+                          : B->wq[q] * B->thu[c] * arc->tau[q * n + c];
+        }
+    for (int l = 0; l < np; l++) {
+        r0[ntpl * n + l] = 0.0;
+        r1[ntpl * n + l] = (arc->mode == ARC_FIXP) ? (l == 0 ? 1.0 : 0.0)
+                         : B->thl[l] * arc->tau[ntpl * n + l];
+    }
+    return 0;
+}
+
+/* Newton / chord iterations on X (predictor in, solution out), the phase
+ * condition relative to base.  Returns 0 converged, 1 not converged (or a
+ * singular / non-finite step), < 0 fatal. */
+static int newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *niter)
+{
+    const abk_settings *s = B->s;
+    const int n = B->n, ntpl = B->ntpl, np = B->np;
+    const size_t nu = (size_t)ntpl * n;
+    int have_fact = 0;
+    *niter = 0;
+    for (int it = 1; it <= s->itnw; it++) {
+        const int full = !have_fact || it <= s->nwtn;
+        int rc = build(B, X->u, X->par, base->u, base->upold, arc, full);
+        if (rc != 0) return user_error(B, rc);
+        if (full) {
+            rc = abk_bsys_factor(B->S, 0);
+            if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
+            if (rc > 0) return 1;
+            have_fact = 1;
+        }
+        for (size_t k = 0; k < (size_t)B->N * B->nr; k++) B->res[k] = -B->res[k];
+        for (int c = 0; c < n; c++) B->rbc[c] = -B->rbc[c];
+        double rbn[BVP_NP];
+        for (int l = 0; l < np; l++) rbn[l] = -B->rb[l];
+        if (abk_bsys_solve(B->S, B->res, B->rbc, rbn, B->dx) != 0)
+            return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK failure in the BVP solver");
+        double dumx = 0.0, umx = 0.0;
+        for (size_t k = 0; k < nu; k++) {
+            if (!isfinite(B->dx[k])) return 1;
+            X->u[k] += B->dx[k];
+            if (fabs(B->dx[k]) > dumx) dumx = fabs(B->dx[k]);
+            if (fabs(X->u[k]) > umx) umx = fabs(X->u[k]);
+        }
+        int conv = dumx <= s->epsu * (1.0 + umx);
+        for (int l = 0; l < np; l++) {
+            const double d = B->dx[nu + l];
+            if (!isfinite(d)) return 1;
+            double *p = &X->par[B->ifree[l]];
+            *p += d;
+            if (!(fabs(d) <= s->epsl * (1.0 + fabs(*p)))) conv = 0;
+        }
+        *niter = it;
+        if (conv) return 0;
+    }
+    return 1;
+}
+
+/* BP test value relative to a reference log scale (for the bracketing) */
+static double bp_value(const bvp_pt *X, double ref)
+{
+    if (X->bp_sign == 0 || !isfinite(X->bp_log)) return NAN;
+    double e = X->bp_log - ref;
+    if (e > 700.0) e = 700.0;
+    return X->bp_sign * exp(e);
+}
+
+/* Liouville: the multipliers' product is det M = exp(int_0^1 T trace f_u dt)
+ * > 0.  A discrete monodromy that violates it by more than 10 % of its
+ * largest exponent (stiff modes the mesh does not resolve: their
+ * multipliers come out far too small and may have the wrong sign, which can
+ * drag a slow multiplier through -1) is inaccurate, and PD / TR are not
+ * detected on it. */
+static int liouville_ok(const bvp *B, const bvp_pt *X)
+{
+    double sum = 0.0, mx = 0.0;
+    int neg = 0;
+    for (int k = 0; k < B->n; k++) {
+        sum += X->ev_log[k];
+        mx = fmax(mx, fabs(X->ev_log[k]));
+        if (X->ev_im[k] == 0.0 && X->ev_re[k] < 0.0) neg++;
+    }
+    return (neg % 2) == 0 && fabs(sum - B->trace_int) <= 0.1 * (1.0 + mx);
+}
+
+/* Everything at a converged point X: upold, the Jacobian with X's own
+ * phase row and the arclength row of arc, its factorisation, the tangent,
+ * the scaled determinant, the multipliers and the test functions.
+ * Returns 0, 1 if the Jacobian is singular, < 0 fatal. */
+static int analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
+{
+    const int n = B->n, ntpl = B->ntpl;
+    int rc = eval_upold(B, X);
+    if (rc != 0) return user_error(B, rc);
+    rc = build(B, X->u, X->par, X->u, X->upold, arc, 1);
+    if (rc != 0) return user_error(B, rc);
+    rc = abk_bsys_factor(B->S, 1);
+    if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
+    if (rc > 0) return 1;
+    double rb[BVP_NP] = {0.0, 1.0};
+    memset(B->rbc, 0, sizeof(double) * n);
+    if (abk_bsys_solve(B->S, B->zero_rc, B->rbc, rb, X->tau) != 0)
+        return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK failure in the BVP solver");
+    for (int i = 0; i < B->nx; i++)
+        if (!isfinite(X->tau[i])) return 1;
+    if (wnormalize(B, X->tau) != 0) return 1;
+    X->bp_sign = B->S->sdet_sign;
+    X->bp_log = B->S->sdet_log;
+    X->fn[EV_LP] = X->tau[(size_t)ntpl * n];
+    X->fn[EV_BP] = bp_value(X, 0.0);
+    X->fn[EV_PD] = X->fn[EV_TR] = NAN;
+    X->tr_angle = NAN;
+    X->have_ev = 0;
+    X->stable = -1;
+    X->nins = 0;
+    X->ev_bad = 0;
+    if (want_ev) {
+        rc = abk_floquet_bsys(B->fw, B->S, X->ev_re, X->ev_im, X->ev_log);
+        if (rc == 0) {
+            abk_floquet_sort(n, X->ev_re, X->ev_im, X->ev_log);
+            X->have_ev = 1;
+            X->nins = abk_floquet_nins(n, X->ev_log);
+            X->stable = X->nins == n;
+            const double d1 = (X->ev_log[0] > 700.0) ? INFINITY
+                            : hypot(X->ev_re[0] - 1.0, X->ev_im[0]);
+            X->ev_bad = !(d1 <= BVP_EV_TOL) || !liouville_ok(B, X);
+            abk_floquet_tests(n, X->ev_re, X->ev_im, X->ev_log, &X->fn[EV_PD], &X->fn[EV_TR],
+                              &X->tr_angle);
+        }
+    }
+    double uz[2 * ABK_MAXLIST];
+    int nuz = 0;
+    abk_uz_eval(B->w, X->par, uz, &nuz);
+    for (int i = 0; i < nuz && i < 2 * ABK_MAXLIST; i++) X->fn[EV_UZ0 + i] = uz[i];
+    return 0;
+}
+
+/* ---------------------------------------------------------------- output */
+
+static double measure_of(const bvp *B, const double *u)
+{
+    const int n = B->n, iplt = B->s->iplt;
+    int mode = 0, i = 0;
+    if (iplt >= 1 && iplt <= n) { mode = 1; i = iplt - 1; }
+    else if (iplt <= -1 && iplt >= -n) { mode = 2; i = -iplt - 1; }
+    else if (iplt > n && iplt <= 2 * n) { mode = 3; i = iplt - n - 1; }
+    else if (iplt > 2 * n && iplt <= 3 * n) { mode = 4; i = iplt - 2 * n - 1; }
+    double v = (mode == 1) ? -INFINITY : (mode == 2) ? INFINITY : 0.0;
+    for (int q = 0; q < B->ntpl; q++) {
+        const double *uq = u + (size_t)q * n;
+        switch (mode) {
+        case 0: {
+            double s = 0.0;
+            for (int c = 0; c < n; c++) s += B->thu[c] * uq[c] * uq[c];
+            v += B->wq[q] * s;
+            break;
+        }
+        case 1: if (uq[i] > v) v = uq[i]; break;
+        case 2: if (uq[i] < v) v = uq[i]; break;
+        case 3: v += B->wq[q] * uq[i]; break;
+        default: v += B->wq[q] * uq[i] * uq[i]; break;
+        }
+    }
+    if (mode == 0 || mode == 4) v = sqrt(fabs(v));
+    return v;
+}
+
+static int emit(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, double ds_next,
+                int stability_known)
+{
+    abk_work *w = B->w;
+    const int n = B->n;
+    abk_point p;
+    memset(&p, 0, sizeof p);
+    for (int c = 0; c < n; c++) {
+        B->umax[c] = -INFINITY;
+        B->umin[c] = INFINITY;
+    }
+    for (int q = 0; q < B->ntpl; q++)
+        for (int c = 0; c < n; c++) {
+            const double v = X->u[(size_t)q * n + c];
+            if (v > B->umax[c]) B->umax[c] = v;
+            if (v < B->umin[c]) B->umin[c] = v;
+        }
+    const double meas = measure_of(B, X->u);
+    memcpy(B->pout, X->par, sizeof(double) * B->npa);
+    if (itp % 10 == ABK_TY_TR && isfinite(X->tr_angle)) B->pout[11] = X->tr_angle;
+    abk_getp_ctx gc = {n, B->N, B->m, B->ntpl, B->t, X->u, X->tau, meas};
+    abk_set_getp_ctx(&gc);
+    int rc = abk_call_pvls(w, X->u, B->pout);
+    abk_set_getp_ctx(NULL);
+    if (rc != ABK_OK) return rc;
+    p.stable = stability_known && X->have_ev ? X->stable : -1;
+    p.itp = itp;
+    p.lab = lab;
+    p.new_branch = new_branch;
+    p.ips = 2;
+    p.ndim = n;
+    p.ntst = B->N;
+    p.ncol = B->m;
+    p.ntpl = B->ntpl;
+    p.t = B->t;
+    p.u = X->u;
+    p.npar = B->s->npar > 11 ? B->s->npar : 11;
+    if (p.npar > B->npa) p.npar = B->npa;
+    p.par = B->pout;
+    p.nfpr = B->np;
+    p.icp = B->icp_out;
+    p.rldot = X->tau + (size_t)B->ntpl * n;
+    p.udot = X->tau;
+    p.measure = meas;
+    p.umax = B->umax;
+    p.umin = B->umin;
+    if (stability_known && X->have_ev) {
+        p.nev = n;
+        p.ev_re = X->ev_re;
+        p.ev_im = X->ev_im;
+        p.ev_logabs = X->ev_log;
+        p.nins = X->nins;
+    }
+    p.niter = X->niter;
+    p.ds_next = ds_next;
+    p.fn_lp = stability_known ? X->fn[EV_LP] : NAN;
+    p.fn_bp = stability_known ? X->fn[EV_BP] : NAN;
+    p.fn_hb = NAN;
+    p.fn_pd = stability_known ? X->fn[EV_PD] : NAN;
+    p.fn_tr = stability_known ? X->fn[EV_TR] : NAN;
+    return abk_emit(w, &p);
+}
+
+/* ---------------------------------------------------------------- events */
+
+static int sp_mentions(const abk_settings *s, int type)
+{
+    for (int i = 0; i < s->nsp && i < ABK_MAXLIST; i++)
+        if (s->sp[i].type == type) return 1;
+    return 0;
+}
+
+/* ISP for periodic orbits: 0 none, 1 multipliers only, 2 BP + PD + TR,
+ * 3 BP only, 4 PD + TR; SP entries of the type override (abk_detect_enabled). */
+static int event_enabled(const bvp *B, int ev)
+{
+    const int isp = B->isp;
+    switch (ev) {
+    case EV_LP: return abk_detect_enabled(B->w, ABK_TY_LPC);
+    case EV_BP:
+        return sp_mentions(B->s, ABK_TY_BPC) ? abk_detect_enabled(B->w, ABK_TY_BPC)
+                                            : (isp == 2 || isp == 3);
+    case EV_PD:
+    case EV_TR: {
+        const int ty = ev == EV_PD ? ABK_TY_PD : ABK_TY_TR;
+        return isp != 0 && (sp_mentions(B->s, ty) ? abk_detect_enabled(B->w, ty)
+                                                  : (isp == 2 || isp == 4));
+    }
+    default: return 1;
+    }
+}
+
+static int event_type(int ev)
+{
+    switch (ev) {
+    case EV_LP: return ABK_TY_LPC;
+    case EV_BP: return ABK_TY_BPC;
+    case EV_PD: return ABK_TY_PD;
+    case EV_TR: return ABK_TY_TR;
+    default: return ABK_TY_UZ;
+    }
+}
+
+/* Does event ev change sign between a and b? */
+static int crosses(const bvp *B, int ev, const bvp_pt *a, const bvp_pt *b)
+{
+    if (ev == EV_BP) return a->bp_sign != 0 && b->bp_sign != 0 && a->bp_sign != b->bp_sign;
+    if ((ev == EV_PD || ev == EV_TR) && (!a->have_ev || !b->have_ev || a->ev_bad || b->ev_bad))
+        return 0;
+    const double fa = a->fn[ev], fb = b->fn[ev];
+    /* a branch vertical to working precision: the sign of the parameter
+     * component of the tangent is noise (long-period orbits near a
+     * homoclinic orbit), not a fold */
+    if (ev == EV_LP && fmax(fabs(fa), fabs(fb)) <= 1e-2 * B->s->epsl) return 0;
+    return (fa < 0 && fb > 0) || (fa > 0 && fb < 0);
+}
+
+static double event_value(const bvp_pt *X, int ev, double bpref)
+{
+    return ev == EV_BP ? bp_value(X, bpref) : X->fn[ev];
+}
+
+/* A step from base along base->tau by ds into X (predictor + Newton +
+ * analysis).  Returns 0 ok, 1 failed, < 0 fatal. */
+static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X)
+{
+    const int n = B->n, ntpl = B->ntpl;
+    const size_t nu = (size_t)ntpl * n;
+    memcpy(X->par, base->par, sizeof(double) * B->npa);
+    for (size_t k = 0; k < nu; k++) X->u[k] = base->u[k] + ds * base->tau[k];
+    for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds * base->tau[nu + l];
+    arc_t arc = {base->u, base->par, base->tau, ds, ARC_STEP};
+    int nit = 0;
+    int rc = newton(B, X, base, &arc, &nit);
+    if (rc != 0) return rc;
+    X->niter = nit;
+    arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP};
+    rc = analyse(B, X, &arc0, B->isp != 0);
+    return rc;
+}
+
+/* Locate event ev between A (s = 0) and E (s = ds, the step's result).
+ * On success (*found = 1) B->trial holds the located point. */
+static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int *found)
+{
+    const abk_settings *s = B->s;
+    *found = 0;
+    const double ref = (ev == EV_BP) ? fmax(A->bp_log, E->bp_log) : 0.0;
+    const double va = event_value(A, ev, ref), vb = event_value(E, ev, ref);
+    if (!isfinite(va) || !isfinite(vb)) return 0;
+    abk_bracket br;
+    abk_bracket_init(&br, 0.0, va, ds, vb);
+    double sprev = ds, v = NAN;
+    int conv = 0;
+    const int itmx = s->itmx > 0 ? s->itmx : 1;
+    for (int it = 0; it < itmx; it++) {
+        const double st = abk_bracket_next(&br);
+        int rc = step_to(B, A, st, &B->trial);
+        if (rc < 0) return rc;
+        if (rc > 0) {
+            abk_msg(B->w, 1, "NOTE:Location of special point failed (no convergence)");
+            return 0;
+        }
+        v = event_value(&B->trial, ev, ref);
+        if (!isfinite(v)) return 0;
+        if (v == 0.0 || fabs(st - sprev) <= s->epss * fabs(ds) ||
+            fabs(br.b - br.a) <= s->epss * fabs(ds)) {
+            conv = 1;
+            break;
+        }
+        abk_bracket_update(&br, st, v);
+        sprev = st;
+    }
+    /* a genuine zero: at the located point the function really vanishes on
+     * the scale of the bracket (a sign flip through a pole or a jump, e.g.
+     * spurious BPs, overflowed multipliers or mesh noise, does not) */
+    if (ev < EV_UZ0) {
+        const double scale = fmax(fabs(va), fabs(vb));
+        const double rel = fmin(0.1, fmax(1e-6, 100.0 * s->epss));
+        int ok = fabs(v) <= rel * scale;
+        if (ev == EV_PD || ev == EV_TR) ok = ok && fabs(v) <= 0.05;
+        if (ev == EV_BP && ok && B->trial.have_ev && !B->trial.ev_bad) {
+            /* a BP of cycles has a second multiplier at +1 */
+            int near1 = 0;
+            for (int k = 1; k < B->n; k++)
+                if (B->trial.ev_log[k] < 700.0 &&
+                    hypot(B->trial.ev_re[k] - 1.0, B->trial.ev_im[k]) <= BVP_EV_TOL)
+                    near1 = 1;
+            ok = near1;
+        }
+        if (!ok) {
+            abk_msg(B->w, 1, "NOTE:Possible special point (%s test function does not vanish at the "
+                    "located point: rejected)", ev == EV_LP ? "LP" : ev == EV_BP ? "BP" :
+                    ev == EV_PD ? "PD" : "TR");
+            return 0;
+        }
+        if (!conv) abk_msg(B->w, 1, "NOTE:Location of special point did not converge in ITMX steps");
+    }
+    *found = 1;
+    return 0;
+}
+
+/* ---------------------------------------------------------------- starts */
+
+/* From a Hopf point: u = u_hb + eps Re(e^{2 pi i t} v), T = 2 pi / omega. */
+static int start_from_hb(bvp *B, const abk_solution *st)
+{
+    abk_work *w = B->w;
+    const int n = B->n;
+    bvp_pt *X = &B->cur;
+    const int nold = st->npar < B->npa ? st->npar : B->npa;
+    memcpy(X->par, st->par, sizeof(double) * nold);
+    double *J = calloc((size_t)n * n, sizeof(double));
+    double *vr = calloc((size_t)n * n, sizeof(double));
+    double *wr = calloc((size_t)n, sizeof(double)), *wi = calloc((size_t)n, sizeof(double));
+    int lwork = 8 * n + 64, info = 0, one = 1;
+    double *work = calloc((size_t)lwork, sizeof(double)), dummy = 0.0;
+    int rc = ABK_OK;
+    if (!J || !vr || !wr || !wi || !work) { rc = abk_fail(w, ABK_ERR_NOMEM, "out of memory"); goto done; }
+    rc = abk_call_func(w, st->u, X->par, 1, B->f, B->dfdu, NULL);
+    if (rc != ABK_OK) goto done;
+    memcpy(J, B->dfdu, sizeof(double) * n * n);
+    dgeev_("N", "V", &n, J, &n, wr, wi, &dummy, &one, vr, &n, work, &lwork, &info, 1, 1);
+    if (info != 0) { rc = abk_fail(w, ABK_ERR_LAPACK, "dgeev failed (info %d) at the Hopf point", info); goto done; }
+    int k = -1;
+    for (int i = 0; i < n; i++)
+        if (wi[i] > 0.0 && (k < 0 || fabs(wr[i]) < fabs(wr[k]))) k = i;
+    if (k < 0) {
+        rc = abk_fail(w, ABK_ERR_START, "the Hopf start (label %d) has no complex eigenvalue pair",
+                      st->lab);
+        goto done;
+    }
+    const double omega = wi[k];
+    X->par[10] = 2.0 * M_PI / omega;
+    const double *vre = vr + (size_t)k * n, *vim = vr + (size_t)(k + 1) * n;
+    for (int q = 0; q < B->ntpl; q++) {
+        const double c = cos(2.0 * M_PI * B->t[q]), s = sin(2.0 * M_PI * B->t[q]);
+        for (int i = 0; i < n; i++) {
+            X->u[q * n + i] = st->u[i];
+            X->tau[q * n + i] = vre[i] * c - vim[i] * s;
+            /* the orbit's time derivative fixes the phase of the first step */
+            X->upold[q * n + i] = -2.0 * M_PI * (vre[i] * s + vim[i] * c);
+        }
+    }
+    for (int l = 0; l < B->np; l++) X->tau[(size_t)B->ntpl * n + l] = 0.0;
+    if (wnormalize(B, X->tau) != 0) {
+        rc = abk_fail(w, ABK_ERR_START, "degenerate Hopf eigenvector at label %d", st->lab);
+        goto done;
+    }
+    X->have_ev = 0;
+    X->stable = -1;
+    X->niter = 0;
+    for (int e = 0; e < BVP_MAXEV; e++) X->fn[e] = NAN;
+    X->fn[EV_LP] = 0.0;
+    X->bp_sign = 0;
+    X->bp_log = NAN;
+    double uz[2 * ABK_MAXLIST];
+    int nuz = 0;
+    abk_uz_eval(w, X->par, uz, &nuz);
+    for (int i = 0; i < nuz; i++) X->fn[EV_UZ0 + i] = uz[i];
+done:
+    free(J); free(vr); free(wr); free(wi); free(work);
+    return rc;
+}
+
+/* Map the record's free-parameter direction onto ours; 1 if it fits. */
+static int record_direction(bvp *B, const abk_solution *st, int rn, int rm, const double *rtm,
+                            double *tau)
+{
+    if (st->nfpr < B->np || !st->udot || !st->rldot || !st->icp) return 0;
+    double rl[BVP_NP];
+    for (int l = 0; l < B->np; l++) {
+        int found = -1;
+        for (int k = 0; k < st->nfpr; k++)
+            if (st->icp[k] == B->ifree[l] + 1) found = k;
+        if (found < 0) return 0;
+        rl[l] = st->rldot[found];
+    }
+    abk_mesh_interp(B->n, rn, rm, rtm, st->udot, B->N, B->m, B->tm, tau, B->tbuf);
+    for (int l = 0; l < B->np; l++) tau[(size_t)B->ntpl * B->n + l] = rl[l];
+    return wnormalize(B, tau) == 0;
+}
+
+/* Record mesh of a periodic record: rtm[0..rn] (allocated). */
+static int record_mesh(bvp *B, const abk_solution *st, int *rn, int *rm, double **rtm)
+{
+    int ntst = st->ntst, ncol = st->ncol;
+    if (ncol < ABK_NCOL_MIN || ncol > ABK_NCOL_MAX || ntst < 1 || st->ntpl != ntst * ncol + 1) {
+        /* no usable mesh information: treat the points as one collocation mesh
+         * of the current NCOL if the count fits */
+        if ((st->ntpl - 1) % B->m == 0 && st->ntpl > 1) {
+            ncol = B->m;
+            ntst = (st->ntpl - 1) / ncol;
+        } else {
+            return abk_fail(B->w, ABK_ERR_START,
+                            "the restart record (label %d) has %d points, which is not NTST*NCOL+1 "
+                            "(NTST %d, NCOL %d)", st->lab, st->ntpl, st->ntst, st->ncol);
+        }
+    }
+    double *tm = calloc((size_t)ntst + 1, sizeof(double));
+    if (!tm) return abk_fail(B->w, ABK_ERR_NOMEM, "out of memory");
+    const double t0 = st->t[0], t1 = st->t[st->ntpl - 1];
+    const double span = (t1 > t0) ? t1 - t0 : 1.0;
+    for (int j = 0; j <= ntst; j++) tm[j] = (st->t[j * ncol] - t0) / span;
+    for (int j = 1; j <= ntst; j++)
+        if (!(tm[j] > tm[j - 1])) {
+            free(tm);
+            return abk_fail(B->w, ABK_ERR_START, "the restart record (label %d) has a non-increasing mesh",
+                            st->lab);
+        }
+    *rn = ntst;
+    *rm = ncol;
+    *rtm = tm;
+    return ABK_OK;
+}
+
+/* Put a record's solution (rn, rm, rtm, ru) onto our mesh (adapted to it). */
+static void take_solution(bvp *B, int rn, int rm, const double *rtm, const double *ru, double *u)
+{
+    if (rn == B->N) {
+        memcpy(B->tm, rtm, sizeof(double) * (rn + 1));
+    } else {
+        double *scr = malloc(sizeof(double) * ((size_t)rn * (B->n + 3) + 2));
+        if (!scr || abk_mesh_adapt(B->n, rn, rm, rtm, ru, 1, B->N, B->tm, scr) < 0)
+            abk_mesh_uniform(B->N, B->tm);
+        free(scr);
+    }
+    set_mesh(B);
+    abk_mesh_interp(B->n, rn, rm, rtm, ru, B->N, B->m, B->tm, u, B->tbuf);
+}
+
+/* Correct X onto the discrete solution set (ds = 0) and analyse it.
+ * have_dir: X->tau is a direction (arclength row), else PAR(ICP(1)) is fixed. */
+static int correct_start(bvp *B, bvp_pt *X, int have_dir)
+{
+    abk_work *w = B->w;
+    int rc = eval_upold(B, X);
+    if (rc != 0) {
+        if (user_error(B, rc) == 1) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        return rc;
+    }
+    pt_copy(B, &B->keep, X);
+    arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, have_dir ? ARC_STEP : ARC_FIXP};
+    int nit = 0;
+    rc = newton(B, X, &B->keep, &arc, &nit);
+    if (rc < 0) return rc;
+    if (rc > 0) {
+        if (B->nonfinite) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        return abk_fail(w, ABK_ERR_START, "the starting orbit does not converge (no convergence of "
+                        "the collocation system at the start)");
+    }
+    X->niter = nit;
+    rc = analyse(B, X, &arc, B->isp != 0);
+    if (rc < 0) return rc;
+    if (rc > 0)
+        return abk_fail(w, ABK_ERR_START, "the collocation system is singular at the starting orbit");
+    if (!have_dir) {
+        /* the tangent with PAR(ICP(1)) increasing */
+        if (X->tau[(size_t)B->ntpl * B->n] < 0)
+            for (int i = 0; i < B->nx; i++) X->tau[i] = -X->tau[i];
+        X->fn[EV_LP] = X->tau[(size_t)B->ntpl * B->n];
+    }
+    return ABK_OK;
+}
+
+/* The PD eigenfunction: a null vector of the variational collocation system
+ * with u(0) + u(1) = 0, by inverse iteration on the record's own mesh. */
+static int pd_eigenfunction(bvp *B, int rn, int rm, const double *rtm, const double *ru,
+                            const double *par, double *v)
+{
+    abk_work *w = B->w;
+    const int n = B->n;
+    abk_colloc col;
+    if (abk_colloc_init(&col, rm) != 0) return abk_fail(w, ABK_ERR_START, "bad NCOL in the PD record");
+    abk_bsys *S = abk_bsys_new(n, rm, rn, 0);
+    const int nr = rm * n, ntpl = rn * rm + 1;
+    double *rc_ = calloc((size_t)rn * nr, sizeof(double));
+    double *res = calloc((size_t)nr, sizeof(double));
+    double *scr = calloc((size_t)n * (3 + n + 1), sizeof(double));
+    double *rbc = calloc((size_t)n, sizeof(double));
+    int rc = ABK_OK;
+    if (!S || !rc_ || !res || !scr || !rbc) { rc = abk_fail(w, ABK_ERR_NOMEM, "out of memory"); goto done; }
+    B->cur_par = par;
+    B->rhs_np = 0;   /* no parameter columns needed here */
+    for (int j = 0; j < rn && rc == ABK_OK; j++) {
+        const double h = rtm[j + 1] - rtm[j];
+        int r = abk_colloc_interval(&col, n, 0, h, ru + (size_t)j * rm * n, rhs_fn, B, res,
+                                    S->blk + (size_t)j * nr * S->nc, NULL, scr);
+        if (r != 0) rc = r;
+    }
+    B->rhs_np = B->np;
+    if (rc != ABK_OK) goto done;
+    for (int c = 0; c < n; c++) {
+        S->bca[c + c * n] = 1.0;
+        S->bcb[c + c * n] = 1.0;
+    }
+    int f = abk_bsys_factor(S, 0);
+    if (f < 0) { rc = abk_fail(w, ABK_ERR_LAPACK, "LAPACK failure (PD eigenfunction)"); goto done; }
+    if (f > 0) {
+        /* exactly singular (the PD located exactly): perturb the boundary
+         * rows slightly so that inverse iteration has factors to work with */
+        for (int c = 0; c < n; c++) S->bcb[c + c * n] = 1.0 + 1e-12;
+        if (abk_bsys_factor(S, 0) != 0) {
+            rc = abk_fail(w, ABK_ERR_START, "the PD eigenfunction could not be computed");
+            goto done;
+        }
+    }
+    /* inverse iteration: v <- J^-1 M v, M = values at the Gauss points */
+    for (int q = 0; q < ntpl; q++)
+        for (int c = 0; c < n; c++) v[q * n + c] = sin(1.0 + 0.37 * q + 1.3 * c);
+    for (int it = 0; it < 4; it++) {
+        for (int j = 0; j < rn; j++) {
+            const double h = rtm[j + 1] - rtm[j];
+            for (int i = 0; i < rm; i++)
+                for (int c = 0; c < n; c++) {
+                    double s = 0.0;
+                    for (int k = 0; k <= rm; k++) s += col.lv[i][k] * v[(j * rm + k) * n + c];
+                    rc_[j * nr + i * n + c] = h * s;
+                }
+        }
+        memset(rbc, 0, sizeof(double) * n);
+        if (abk_bsys_solve(S, rc_, rbc, NULL, v) != 0) {
+            rc = abk_fail(w, ABK_ERR_LAPACK, "LAPACK failure (PD eigenfunction)");
+            goto done;
+        }
+        double mx = 0.0;
+        for (int q = 0; q < ntpl * n; q++) mx = fmax(mx, fabs(v[q]));
+        if (!(mx > 0.0) || !isfinite(mx)) {
+            rc = abk_fail(w, ABK_ERR_START, "the PD eigenfunction could not be computed");
+            goto done;
+        }
+        for (int q = 0; q < ntpl * n; q++) v[q] /= mx;
+    }
+done:
+    abk_bsys_free(S);
+    free(rc_); free(res); free(scr); free(rbc);
+    return rc;
+}
+
+/* Branch switching at a PD: the doubled orbit, direction = the PD eigenfunction. */
+static int start_from_pd(bvp *B, const abk_solution *st, int rn, int rm, const double *rtm)
+{
+    abk_work *w = B->w;
+    const int n = B->n, rt = rn * rm + 1;
+    bvp_pt *X = &B->cur;
+    const int nold = st->npar < B->npa ? st->npar : B->npa;
+    memcpy(X->par, st->par, sizeof(double) * nold);
+    const int dn = 2 * rn, dt = dn * rm + 1;
+    double *v = calloc((size_t)rt * n, sizeof(double));
+    double *du = calloc((size_t)dt * n, sizeof(double));
+    double *dv = calloc((size_t)dt * n, sizeof(double));
+    double *dtm = calloc((size_t)dn + 1, sizeof(double));
+    int rc = ABK_OK;
+    if (!v || !du || !dv || !dtm) { rc = abk_fail(w, ABK_ERR_NOMEM, "out of memory"); goto done; }
+    rc = pd_eigenfunction(B, rn, rm, rtm, st->u, X->par, v);
+    if (rc != ABK_OK) {
+        if (rc > 0) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        goto done;
+    }
+    for (int j = 0; j <= rn; j++) {
+        dtm[j] = 0.5 * rtm[j];
+        dtm[rn + j] = 0.5 + 0.5 * rtm[j];
+    }
+    for (int q = 0; q < rt; q++)
+        for (int c = 0; c < n; c++) {
+            du[q * n + c] = st->u[q * n + c];
+            dv[q * n + c] = v[q * n + c];
+            du[(rt - 1 + q) * n + c] = st->u[q * n + c];
+            dv[(rt - 1 + q) * n + c] = -v[q * n + c];
+        }
+    X->par[10] = 2.0 * st->par[10];
+    take_solution(B, dn, rm, dtm, du, X->u);
+    abk_mesh_interp(n, dn, rm, dtm, dv, B->N, B->m, B->tm, X->tau, B->tbuf);
+    for (int l = 0; l < B->np; l++) X->tau[(size_t)B->ntpl * n + l] = 0.0;
+    if (wnormalize(B, X->tau) != 0) { rc = abk_fail(w, ABK_ERR_START, "degenerate PD eigenfunction"); goto done; }
+    rc = eval_upold(B, X);
+    if (rc != 0) {
+        if (user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        goto done;
+    }
+    X->have_ev = 0;
+    X->stable = -1;
+    X->niter = 0;
+    for (int e = 0; e < BVP_MAXEV; e++) X->fn[e] = NAN;
+    X->bp_sign = 0;
+    X->bp_log = NAN;
+    {
+        double uz[2 * ABK_MAXLIST];
+        int nuz = 0;
+        abk_uz_eval(w, X->par, uz, &nuz);
+        for (int i = 0; i < nuz; i++) X->fn[EV_UZ0 + i] = uz[i];
+    }
+done:
+    free(v); free(du); free(dv); free(dtm);
+    return rc;
+}
+
+/* ---------------------------------------------------------------- mesh */
+
+static int adapt_mesh(bvp *B, bvp_pt *X)
+{
+    const int n = B->n, N = B->N;
+    if (abk_mesh_adapt(n, N, B->m, B->tm, X->u, 1, N, B->tm2, B->mscr) < 0) return 0;
+    abk_mesh_interp(n, N, B->m, B->tm, X->u, N, B->m, B->tm2, B->ubuf, B->tbuf);
+    memcpy(X->u, B->ubuf, sizeof(double) * B->ntpl * n);
+    abk_mesh_interp(n, N, B->m, B->tm, X->tau, N, B->m, B->tm2, B->ubuf, B->tbuf);
+    memcpy(X->tau, B->ubuf, sizeof(double) * B->ntpl * n);
+    memcpy(B->tm, B->tm2, sizeof(double) * (N + 1));
+    set_mesh(B);
+    wnormalize(B, X->tau);
+    /* re-linearise on the new mesh: tangent and determinant sign there */
+    pt_copy(B, &B->keep, X);
+    arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, ARC_STEP};
+    const int have_ev = X->have_ev, nins = X->nins, stable = X->stable, bad = X->ev_bad;
+    double pd = X->fn[EV_PD], tr = X->fn[EV_TR], ang = X->tr_angle;
+    int rc = analyse(B, X, &arc, 0);
+    if (rc < 0) return rc;
+    if (rc > 0) {
+        pt_copy(B, X, &B->keep);   /* keep the interpolated data */
+        return 0;
+    }
+    memcpy(X->ev_re, B->keep.ev_re, sizeof(double) * n);
+    memcpy(X->ev_im, B->keep.ev_im, sizeof(double) * n);
+    memcpy(X->ev_log, B->keep.ev_log, sizeof(double) * n);
+    X->have_ev = have_ev; X->nins = nins; X->stable = stable; X->ev_bad = bad;
+    X->fn[EV_PD] = pd; X->fn[EV_TR] = tr; X->tr_angle = ang;
+    return 0;
+}
+
+/* ---------------------------------------------------------------- driver */
+
+static int setup(bvp *B, abk_work *w)
+{
+    const abk_settings *s = &w->s;
+    memset(B, 0, sizeof *B);
+    B->w = w;
+    B->s = s;
+    B->n = s->ndim;
+    B->m = s->ncol;
+    B->N = s->ntst;
+    B->np = BVP_NP;
+    B->rhs_np = BVP_NP;
+    B->npa = w->npar_alloc;
+    B->isp = s->isp;
+    B->far_ev = -1;
+    if (B->npa < 12)
+        return abk_fail(w, ABK_ERR_SETTINGS, "IPS = 2 needs at least 12 parameters (PAR(11) = period)");
+    if (abk_colloc_init(&B->col, s->ncol) != 0)
+        return abk_fail(w, ABK_ERR_SETTINGS, "NCOL = %d: must be 2..7", s->ncol);
+    if (s->ntst < 1) return abk_fail(w, ABK_ERR_SETTINGS, "NTST = %d: must be at least 1", s->ntst);
+    if (s->isw == 2 || s->isw == -2 || s->isw == 3)
+        return abk_fail(w, ABK_ERR_UNSUPPORTED,
+                        "ISW = %d with IPS = 2 (loci of periodic-orbit bifurcations) is not implemented",
+                        s->isw);
+    /* free parameters: ICP(1) and the next listed one (PAR(11) unless the
+     * constants say otherwise) */
+    B->ifree[0] = s->icp[0] - 1;
+    if (s->nicp >= 2) B->ifree[1] = s->icp[1] - 1;
+    else B->ifree[1] = 10;
+    if (B->ifree[0] == B->ifree[1])
+        return abk_fail(w, ABK_ERR_SETTINGS, "IPS = 2 needs two different free parameters (ICP = [%d, %d])",
+                        B->ifree[0] + 1, B->ifree[1] + 1);
+    for (int l = 0; l < B->np; l++) {
+        if (B->ifree[l] < 0 || B->ifree[l] >= B->npa)
+            return abk_fail(w, ABK_ERR_SETTINGS, "bad ICP entry %d", B->ifree[l] + 1);
+        B->icp_out[l] = B->ifree[l] + 1;
+        if (B->ifree[l] != 10) B->fdcols[B->nfdc++] = B->ifree[l];
+    }
+    B->ntpl = B->N * B->m + 1;
+    B->nr = B->m * B->n;
+    B->nx = B->ntpl * B->n + B->np;
+    if (bvp_alloc(B) != 0) return abk_fail(w, ABK_ERR_NOMEM, "out of memory for the periodic solver");
+    for (int c = 0; c < B->n; c++) B->thu[c] = 1.0;
+    for (int i = 0; i < s->nthu; i++) {
+        const int k = s->thu[i].index;
+        if (k >= 1 && k <= B->n) B->thu[k - 1] = s->thu[i].value;
+    }
+    for (int l = 0; l < B->np; l++) {
+        B->thl[l] = 1.0;
+        for (int i = 0; i < s->nthl; i++)
+            if (s->thl[i].index == B->ifree[l] + 1) B->thl[l] = s->thl[i].value;
+    }
+    double uz[2 * ABK_MAXLIST];
+    abk_uz_eval(w, B->cur.par, uz, &B->nuz);
+    abk_mesh_uniform(B->N, B->tm);
+    set_mesh(B);
+    return ABK_OK;
+}
+
+/* the start point in B->cur; *stab_known: its multipliers are meaningful */
+static int make_start(bvp *B, int *stab_known)
+{
+    abk_work *w = B->w;
+    const abk_settings *s = B->s;
+    const abk_solution *st = w->start;
+    const int n = B->n;
+    *stab_known = 1;
+    if (st && st->ndim != n)
+        return abk_fail(w, ABK_ERR_SETTINGS, "the start record (label %d) has %d components but NDIM = %d",
+                        st->lab, st->ndim, n);
+    if (!st) {
+        /* IRS = 0: stpnt sampled on the (uniform) mesh */
+        for (int q = 0; q < B->ntpl; q++) {
+            int rc = abk_call_stpnt(w, B->t[q], B->cur.u + (size_t)q * n, B->cur.par);
+            if (rc != ABK_OK) return rc;
+        }
+        if (!(B->cur.par[10] > 0.0))
+            return abk_fail(w, ABK_ERR_START, "stpnt must set the period PAR(11) > 0 (got %g)",
+                            B->cur.par[10]);
+        return correct_start(B, &B->cur, 0);
+    }
+    const int base = st->itp % 10;
+    if (st->ntpl <= 1) {
+        if (base == ABK_TY_HB || (s->start_type % 10) == ABK_TY_HB) {
+            *stab_known = 0;
+            return start_from_hb(B, st);
+        }
+        return abk_fail(w, ABK_ERR_START,
+                        "IPS = 2 restarts from a Hopf point (TY 3) or a periodic orbit; label %d is an "
+                        "equilibrium of type %d", st->lab, st->itp);
+    }
+    int rn = 0, rm = 0;
+    double *rtm = NULL;
+    int rc = record_mesh(B, st, &rn, &rm, &rtm);
+    if (rc != ABK_OK) return rc;
+    const int nold = st->npar < B->npa ? st->npar : B->npa;
+    memcpy(B->cur.par, st->par, sizeof(double) * nold);
+    if (s->isw == -1 && (base == ABK_TY_PD || (s->start_type % 10) == ABK_TY_PD)) {
+        *stab_known = 0;
+        rc = start_from_pd(B, st, rn, rm, rtm);
+        free(rtm);
+        return rc;
+    }
+    if (s->isw == -1 && base == ABK_TY_BPC) {
+        free(rtm);
+        return abk_fail(w, ABK_ERR_UNSUPPORTED,
+                        "branch switching at a BP of periodic orbits (ISW = -1 at label %d) is not "
+                        "implemented", st->lab);
+    }
+    if (!(B->cur.par[10] > 0.0)) {
+        free(rtm);
+        return abk_fail(w, ABK_ERR_START, "the periodic record (label %d) has period PAR(11) = %g",
+                        st->lab, B->cur.par[10]);
+    }
+    take_solution(B, rn, rm, rtm, st->u, B->cur.u);
+    int have_dir = record_direction(B, st, rn, rm, rtm, B->cur.tau);
+    free(rtm);
+    return correct_start(B, &B->cur, have_dir);
+}
+
+static int in_window(const bvp *B, const bvp_pt *X)
+{
+    const abk_settings *s = B->s;
+    const double p = X->par[B->ifree[0]];
+    const double meas = measure_of(B, X->u);
+    return p >= s->rl0 && p <= s->rl1 && meas >= s->a0 && meas <= s->a1;
+}
+
+static void ev_notes(bvp *B, const bvp_pt *prev, const bvp_pt *X)
+{
+    if (!X->have_ev) return;
+    if (X->ev_bad && (!prev->have_ev || !prev->ev_bad))
+        abk_msg(B->w, 1, "NOTE:Multiplier inaccurate");
+    else if (!X->ev_bad && prev->have_ev && prev->ev_bad)
+        abk_msg(B->w, 1, "NOTE:Multiplier accurate again");
+}
+
+static int run(bvp *B)
+{
+    abk_work *w = B->w;
+    const abk_settings *s = B->s;
+    int stab_known = 1;
+    int rc = make_start(B, &stab_known);
+    if (rc != ABK_OK) return rc;
+
+    w->ntot = 0;
+    w->nbranches++;
+    w->info.nbranches = w->nbranches;
+    double ds = s->ds;
+    if (fabs(ds) > s->dsmax) ds = ds < 0 ? -s->dsmax : s->dsmax;
+
+    int itp0 = s->start_labelled ? ABK_TY_EP : 0;
+    int lab0 = itp0 ? abk_new_label(w, itp0) : 0;
+    rc = emit(B, &B->cur, itp0, lab0, 1, ds, stab_known);
+    if (rc != ABK_OK) return rc;
+    if (w->stop_requested) return ABK_OK;
+    if (s->nmx > 0 && w->ntot >= s->nmx) return ABK_OK;
+
+    bvp_pt *cur = &B->cur, *nxt = &B->nxt;
+    const int nev = EV_UZ0 + B->nuz;
+    /* a restart at a special point sits on a zero of that point's test
+     * function: the first step must not "find" it again */
+    const int start_base = w->start ? (s->start_type ? s->start_type : w->start->itp) % 10 : 0;
+    int start_ev = -1;
+    if (w->start && w->start->ntpl > 1 && s->isw != -1) {
+        if (start_base == ABK_TY_LPC) start_ev = EV_LP;
+        else if (start_base == ABK_TY_BPC) start_ev = EV_BP;
+        else if (start_base == ABK_TY_PD) start_ev = EV_PD;
+        else if (start_base == ABK_TY_TR) start_ev = EV_TR;
+        else if (start_base == ABK_TY_UZ) start_ev = EV_UZ0;   /* the UZ entries that vanish there */
+    }
+    for (long step = 0;; step++) {
+        if (step >= BVP_SAFETY_STEPS) {
+            abk_msg(w, 2, "NOTE:Branch stopped after %d steps (NMX = 0 means unlimited; safety cap)",
+                    BVP_SAFETY_STEPS);
+            return ABK_OK;
+        }
+        /* ---- one continuation step, halving on failure ---- */
+        for (;;) {
+            B->nonfinite = 0;
+            rc = step_to(B, cur, ds, nxt);
+            if (rc < 0) return rc;
+            if (rc == 0) break;
+            if (fabs(ds) <= s->dsmin * (1.0 + 1e-12)) {
+                abk_msg(w, 1, "NOTE:No convergence using minimum step size");
+                if (B->nonfinite) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+                w->any_mx = 1;
+                const int lab = abk_new_label(w, ABK_TY_MX);
+                rc = emit(B, cur, ABK_TY_MX, lab, 0, ds, 1);
+                if (rc != ABK_OK) return rc;
+                snprintf(w->info.message, sizeof w->info.message,
+                         "MX: no convergence at the minimum step size DSMIN = %g", s->dsmin);
+                return ABK_MX;
+            }
+            abk_msg(w, 1, "NOTE:Retrying step");
+            double a = fabs(ds) * 0.5;
+            if (a < s->dsmin) a = s->dsmin;
+            ds = ds < 0 ? -a : a;
+        }
+        ev_notes(B, cur, nxt);
+        if (B->far_ev == EV_BP) { cur->bp_sign = B->far_sign; cur->bp_log = B->far_log; }
+        else if (B->far_ev >= 0) cur->fn[B->far_ev] = B->far_fn;
+        B->far_ev = -1;
+        const double ds_used = ds;
+        const int niter = nxt->niter;
+
+        /* ---- special points in (cur, nxt] ---- */
+        int itp = 0, uzi = -1;
+        int cand[BVP_MAXEV], ncand = 0;
+        double sest[BVP_MAXEV];
+        for (int e = 0; e < nev; e++) {
+            if (e < EV_UZ0 && !event_enabled(B, e)) continue;
+            if (step == 0 && start_ev >= 0) {
+                if (e == start_ev && e < EV_UZ0) continue;
+                /* a UZ zero within the first 0.1 % of the step is the start's own */
+                if (start_ev == EV_UZ0 && e >= EV_UZ0 &&
+                    fabs(cur->fn[e]) <= 1e-3 * fabs(nxt->fn[e] - cur->fn[e]))
+                    continue;
+            }
+            if (!crosses(B, e, cur, nxt)) continue;
+            double fa = event_value(cur, e, fmax(cur->bp_log, nxt->bp_log));
+            double fb = event_value(nxt, e, fmax(cur->bp_log, nxt->bp_log));
+            double sfrac = (isfinite(fa) && isfinite(fb) && fa != fb) ? fa / (fa - fb) : 0.5;
+            cand[ncand] = e;
+            sest[ncand++] = sfrac;
+        }
+        /* earliest estimated crossing first */
+        for (int i = 1; i < ncand; i++)
+            for (int k = i; k > 0 && sest[k] < sest[k - 1]; k--) {
+                double ts = sest[k]; sest[k] = sest[k - 1]; sest[k - 1] = ts;
+                int te = cand[k]; cand[k] = cand[k - 1]; cand[k - 1] = te;
+            }
+        int located = -1;
+        double far_fn = NAN, far_log = NAN;
+        int far_sign = 0;
+        for (int i = 0; i < ncand; i++) {
+            const int e = cand[i];
+            int found = 0;
+            rc = locate(B, e, cur, nxt, ds_used, &found);
+            if (rc < 0) return rc;
+            if (!found) continue;
+            /* the located point replaces nxt */
+            far_fn = nxt->fn[e];
+            far_sign = nxt->bp_sign;
+            far_log = nxt->bp_log;
+            pt_copy(B, nxt, &B->trial);
+            located = e;
+            itp = event_type(e);
+            if (e >= EV_UZ0) uzi = e - EV_UZ0;
+            break;
+        }
+
+        /* ---- labels, stops ---- */
+        double ds_next = ds;
+        if (s->iads > 0 && (w->ntot + 1) % s->iads == 0) ds_next = abk_adapt_ds(s, ds, niter);
+        int end = 0;
+        if (!in_window(B, nxt)) end = 1;
+        if (s->nmx > 0 && w->ntot + 1 >= s->nmx) end = 1;
+        if (end && (itp == 0)) itp = ABK_TY_EP;
+        if (itp == 0 && s->npr > 0 && (w->ntot + 1) % s->npr == 0) itp = ABK_TY_RG;
+        if (uzi >= 0 && abk_uz_stops(w, uzi)) end = 1;
+        const int lab = itp ? abk_new_label(w, itp) : 0;
+        rc = emit(B, nxt, itp, lab, 0, ds_next, 1);
+        if (rc != ABK_OK) return rc;
+        if (end || w->stop_requested) return ABK_OK;
+        /* the crossed function continues from the far side's value, so the
+         * zero just located is not detected again */
+        B->far_ev = located;
+        B->far_fn = far_fn;
+        B->far_sign = far_sign;
+        B->far_log = far_log;
+
+        /* ---- advance ---- */
+        bvp_pt tmp = *cur;
+        *cur = *nxt;
+        *nxt = tmp;
+        ds = ds_next;
+        if (s->iad > 0 && w->ntot % s->iad == 0) {
+            rc = adapt_mesh(B, cur);
+            if (rc < 0) return rc;
+        }
+    }
+}
+
+int abk_bvp_solve(abk_work *w)
+{
+    bvp B;
+    int rc = setup(&B, w);
+    if (rc == ABK_OK) {
+        rc = run(&B);
+        if (rc >= 0 && w->info.message[0] == 0)
+            snprintf(w->info.message, sizeof w->info.message, "%s",
+                     w->stop_requested ? "stopped (STOP/UZSTOP/SP)" : "normal end");
+    }
+    bvp_free(&B);
+    return rc;
+}
