@@ -147,3 +147,18 @@ def test_case2_lp_of_cycles_matches_stock_auto(case2, tmp_path):
     for a in common:
         nearest = min(ours_lp, key=lambda o: abs(o - a))
         assert nearest == pytest.approx(a, rel=1e-5)
+
+
+def test_case2_fine_mesh_multipliers_beyond_double_range(case2, tmp_path):
+    """At NTST 400 the short-period mode gives a multiplier near exp(1.9 * 1047):
+    reported as a finite log-magnitude, written to d. as such, and no false
+    bifurcation from it."""
+    from abhv_auto.io import read_d
+    out, eq, po = case2
+    fine = run(constants_dir() / "c.case2po", restart=eq, outdir=tmp_path, NTST=400, NMX=15)
+    logs = np.array([np.max(p.ev_logabs) for p in fine.points[1:]])
+    assert np.all(np.isfinite(logs)) and logs.min() > 1500.0
+    assert any(np.isinf(p.ev.real).any() for p in fine.points[1:])     # the plain value overflows
+    assert not [p for p in fine.labelled if p.type_name in ("BP", "PD", "TR")]
+    text = "".join(read_d(tmp_path / "d.case2po"))
+    assert "overflows:  log|mu| =" in text and "Infinity" not in text and "nan" not in text.lower()

@@ -771,10 +771,17 @@ class DWriter(_Writer):
                         mods = np.exp(np.asarray(p.ev_logabs, float).ravel())
                 else:
                     mods = np.abs(ev)
+                logs = None if p.ev_logabs is None else np.asarray(p.ev_logabs, float).ravel()
                 out.append(pre + "Multipliers:     Stable:%4d" % p.nins)
-                out += [pre + "Multiplier%3d " % (k + 1) + fortran_es(z.real, 14, 5)
-                        + fortran_es(z.imag, 14, 5) + "  Abs. Val." + fortran_es(m, 14, 5)
-                        for k, (z, m) in enumerate(zip(ev, mods))]
+                for k, (z, m) in enumerate(zip(ev, mods)):
+                    if np.isfinite(m) and np.isfinite(z.real) and np.isfinite(z.imag):
+                        out.append(pre + "Multiplier%3d " % (k + 1) + fortran_es(z.real, 14, 5)
+                                   + fortran_es(z.imag, 14, 5) + "  Abs. Val." + fortran_es(m, 14, 5))
+                    else:   # beyond double range: the Floquet exponent's size is what is known
+                        arg = math.atan2(z.imag, z.real) if logs is not None else 0.0
+                        out.append(pre + "Multiplier%3d  overflows:  log|mu| =" % (k + 1)
+                                   + fortran_es(logs[k] if logs is not None else math.inf, 14, 5)
+                                   + "  arg =" + fortran_es(arg, 12, 4))
         sbr = -br if p.ips in (2, 12) else br
         spt = p.pt_signed if _shows_stability(p.ips, int(self.effective["ISW"])) else pt
         out += ["", self.columns.screen_title(),
