@@ -225,12 +225,14 @@ def periodic_figures(res, outdir: Path) -> list:
     return made
 
 
-def _pick_orbits(pts, n=4):
-    lab = [p for p in pts if p.lab > 0 and p.type_name not in ("EP", "MX")]
-    if len(lab) >= n:
-        return lab[:n]
-    idx = np.linspace(1, len(pts) - 1, n).astype(int)
-    return [pts[i] for i in idx]
+def _pick_orbits(pts, n=5):
+    """A few orbits that show the branch: two small ones near the Hopf point,
+    then the labelled folds of cycles (or evenly spaced ones if none)."""
+    small = [pts[max(1, len(pts) // 40)], pts[max(2, len(pts) // 12)]]
+    lab = [p for p in pts if p.lab > 0 and p.type_name not in ("EP", "MX", "UZ", "")]
+    if not lab:
+        lab = [pts[i] for i in np.linspace(len(pts) // 4, len(pts) - 1, n - 2).astype(int)]
+    return (small + lab)[:n]
 
 
 # ------------------------------------------------------------------ driver
