@@ -1,0 +1,260 @@
+"""Time the bundled kernel against the stock AUTO-07p on the same constants files.
+
+    abhv-auto bench --out out/bench.json --repeat 5
+
+For every job of abhv_auto.compare (the shipped constants files and the examples), both
+engines run the same constants file with the same C equations file:
+
+* solver alone: ours = the kernel's own solve time (KernelRun.solve_seconds, printed as
+  'Total Time' by `abhv-auto run`), AUTO = its 'Total Time';
+* end to end: ours = the wall time of a fresh `python -m abhv_auto run CONSTANTS -e EQ
+  [-s RESTART] -o DIR` process (interpreter start, imports, cached-build lookup, run,
+  files); AUTO = the wall time of its executable (process start, run, files).
+
+No compilation is timed: every job runs once on each engine first, which fills both build
+caches and writes the s. files that restarts read (each engine restarts from its own).
+Each job is then run ``repeat`` times, ours and AUTO alternately, and the medians are
+compared as ours / AUTO.  AUTO runs single-threaded (OMP_NUM_THREADS=1, like our kernel;
+see compare.AUTO_THREADS); its solver time with OpenMP on all cores is reported beside,
+for reference ('AUTO omp').  The machine's load is recorded: on a shared machine the
+numbers move, which is why medians of alternating runs are used.
+
+Also issue 4's scaling benchmark: the Case 2 periodic branch (c.case2po) with NTST = 25,
+50, 100, 200, 400 and NMX = 20; cost per step = solver time / continuation steps (b. rows
+- 1); the ratio cost(400) / cost(25) of ours should be at most 20 (linear would be 16).
+This is a benchmark, not a test: nothing here asserts on time.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import re
+import shutil
+import statistics
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional
+
+from . import auto07p
+from .errors import AbhvAutoError
+from .compare import (AUTO_THREADS, CompareError, Job, Session, SkipJob, jobs, ours_process,
+                      ours_unavailable_reason, run_auto)
+
+NTST_SERIES = (25, 50, 100, 200, 400)
+SCALING_JOB = "case2po"
+SCALING_NMX = 20
+SCALING_LIMIT = 20.0
+
+
+@dataclass
+class Timing:
+    """Repeated timings of one engine on one job (seconds)."""
+
+    solver: List[float] = field(default_factory=list)
+    e2e: List[float] = field(default_factory=list)
+
+    def median(self, what: str) -> Optional[float]:
+        values = getattr(self, what)
+        return statistics.median(values) if values else None
+
+
+def _ratio(a: Optional[float], b: Optional[float]) -> Optional[float]:
+    return a / b if a is not None and b else None
+
+
+def bench_job(session: Session, job: Job, repeat: int, scratch: Path,
+              ours_ok: bool) -> Dict[str, Timing]:
+    """Alternate ours / AUTO ``repeat`` times on one job (after the session's warm-up run)."""
+    timings = {"ours": Timing(), "auto": Timing(), "auto_omp": Timing()}
+    equations = session.equations_for(job)
+    restarts = {e: session.run(e, session.jobs[job.restart]).s if job.restart else None
+                for e in (("ours", "auto") if ours_ok else ("auto",))}
+    for k in range(repeat):
+        if ours_ok:
+            solver, wall, _ = ours_process(job.constants, equations, restarts["ours"],
+                                           scratch / "ours")
+            timings["ours"].solver.append(solver)
+            timings["ours"].e2e.append(wall)
+        r = run_auto(job.constants, equations, restart=restarts["auto"],
+                     workdir=scratch / "auto", name=job.name)
+        if r.solver_seconds is not None:
+            timings["auto"].solver.append(r.solver_seconds)
+        timings["auto"].e2e.append(r.elapsed)
+        r = run_auto(job.constants, equations, restart=restarts["auto"], threads=None,
+                     workdir=scratch / "auto_omp", name=job.name)
+        if r.solver_seconds is not None:
+            timings["auto_omp"].solver.append(r.solver_seconds)
+        timings["auto_omp"].e2e.append(r.elapsed)
+    return timings
+
+
+def _count_steps(b_path: Path) -> int:
+    """Continuation steps of a run: the b. file's data rows of the first branch, minus 1."""
+    from .io import read_b
+    branches = read_b(b_path)
+    return max(len(branches[0].pt) - 1, 1) if branches else 1
+
+
+def ntst_scaling(session: Session, repeat: int, scratch: Path, ours_ok: bool) -> dict:
+    """Cost per continuation step of c.case2po at each NTST (NMX = 20), both engines."""
+    job = session.jobs[SCALING_JOB]
+    equations = session.equations_for(job)
+    base = job.constants.read_text()
+    rows = []
+    for ntst in NTST_SERIES:
+        text = re.sub(r"\bNTST\s*=\s*\d+", f"NTST = {ntst}", base)
+        text = re.sub(r"\bNMX\s*=\s*\d+", f"NMX = {SCALING_NMX}", text)
+        path = scratch / f"c.case2po_ntst{ntst}"
+        path.write_text(text)
+        row = {"ntst": ntst}
+        engines = ("ours", "auto") if ours_ok else ("auto",)
+        times: Dict[str, List[float]] = {e: [] for e in engines}
+        steps: Dict[str, int] = {}
+        failed: Dict[str, str] = {}
+        for _ in range(repeat):
+            for engine in engines:
+                if engine in failed:
+                    continue
+                try:
+                    restart = session.run(engine, session.jobs[job.restart]).s
+                    if engine == "ours":
+                        solver, _, _ = ours_process(path, equations, restart, scratch / "ours")
+                        times[engine].append(solver)
+                        steps[engine] = _count_steps(scratch / "ours" / f"b.{path.name[2:]}")
+                    else:
+                        r = run_auto(path, equations, restart=restart,
+                                     workdir=scratch / "auto", name=path.name[2:])
+                        times[engine].append(r.solver_seconds)
+                        steps[engine] = _count_steps(r.b)
+                except (CompareError, AbhvAutoError) as exc:
+                    failed[engine] = str(exc)
+        for engine in engines:
+            if engine in failed:
+                row[engine + "_error"] = failed[engine]
+                continue
+            solver = statistics.median(times[engine])
+            row[engine] = {"solver_seconds": solver, "steps": steps[engine],
+                           "per_step": solver / steps[engine], "runs": times[engine]}
+        rows.append(row)
+    out = {"job": SCALING_JOB, "nmx": SCALING_NMX, "limit_400_over_25": SCALING_LIMIT,
+           "rows": rows, "ratio_400_over_25": {}}
+    for engine in ("ours", "auto"):
+        if all(engine in r for r in rows):
+            first, last = rows[0][engine]["per_step"], rows[-1][engine]["per_step"]
+            out["ratio_400_over_25"][engine] = last / first if first else None
+    return out
+
+
+def _fmt(x: Optional[float], spec: str = "9.4f") -> str:
+    return f"{x:{spec}}" if x is not None else " " * (int(spec.split(".")[0]) - 1) + "-"
+
+
+def format_table(report: dict) -> str:
+    head = (f"{'job':<10}{'ours solver':>12}{'AUTO solver':>12}{'ratio':>8}   "
+            f"{'ours e2e':>10}{'AUTO e2e':>10}{'ratio':>8}   {'AUTO omp':>9}{'ratio':>7}")
+    lines = [head, "-" * len(head)]
+    for r in report["runs"]:
+        if r.get("skipped") or r.get("error"):
+            why = f"skipped: {r['skipped']}" if r.get("skipped") else "failed: " + r["error"].splitlines()[0]
+            lines.append(f"{r['job']:<10}  {why}")
+            continue
+        lines.append(f"{r['job']:<10}{_fmt(r['ours']['solver_median'], '12.4f')}"
+                     f"{_fmt(r['auto']['solver_median'], '12.4f')}{_fmt(r['ratio_solver'], '8.2f')}   "
+                     f"{_fmt(r['ours']['e2e_median'], '10.4f')}{_fmt(r['auto']['e2e_median'], '10.4f')}"
+                     f"{_fmt(r['ratio_e2e'], '8.2f')}   {_fmt(r['auto_omp']['solver_median'], '9.4f')}"
+                     f"{_fmt(r['ratio_solver_omp'], '7.2f')}")
+    lines.append(f"(seconds, medians of {report['repeat']} alternating runs; ratio = ours / AUTO; AUTO "
+                 f"single-threaded (OMP_NUM_THREADS={AUTO_THREADS}), 'AUTO omp' = its solver time "
+                 f"with OpenMP on all {report['machine']['cpus']} cores, for reference)")
+    sc = report.get("ntst_scaling")
+    if sc:
+        lines += ["", f"{sc['job']} cost per continuation step (NMX = {sc['nmx']}, solver time / steps):",
+                  f"{'NTST':>6}{'ours [ms/step]':>16}{'steps':>7}{'AUTO [ms/step]':>16}{'steps':>7}{'ratio':>8}"]
+        for row in sc["rows"]:
+            o, a = row.get("ours"), row.get("auto")
+            lines.append(f"{row['ntst']:>6}{_fmt(o and 1e3 * o['per_step'], '16.3f')}"
+                         f"{(o or {}).get('steps', '-'):>7}{_fmt(a and 1e3 * a['per_step'], '16.3f')}"
+                         f"{(a or {}).get('steps', '-'):>7}"
+                         f"{_fmt(_ratio(o and o['per_step'], a and a['per_step']), '8.2f')}")
+        rat = sc["ratio_400_over_25"]
+        lo, hi = sc["rows"][0]["ntst"], sc["rows"][-1]["ntst"]
+        lines.append(f"cost({hi})/cost({lo}): ours {_fmt(rat.get('ours'), '.2f')}, AUTO "
+                     f"{_fmt(rat.get('auto'), '.2f')} (target for ours <= {sc['limit_400_over_25']:g}; "
+                     f"linear = 16)")
+    return "\n".join(lines)
+
+
+def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
+              scaling: bool = True, log=print) -> dict:
+    """Benchmark every job (or ``only`` these), write ``out_json``, return the report."""
+    if repeat < 1:
+        raise CompareError(f"--repeat must be >= 1, got {repeat}")
+    if not auto07p.ensure_installed():
+        raise CompareError(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
+    reason = ours_unavailable_reason()
+    if reason:
+        log(f"bench: ours not timed: {reason}")
+    ours_ok = reason is None
+    job_list = [j for j in jobs() if not only or j.name in only]
+    tmp = Path(tempfile.mkdtemp(prefix="abhv-bench-"))
+    report = {"repeat": repeat, "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+              "auto_threads": AUTO_THREADS,
+              "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                          "cpus": os.cpu_count(), "processor": platform.processor()},
+              "load_average": list(os.getloadavg()), "ours_unavailable": reason, "runs": []}
+    try:
+        session = Session(tmp / "warm", jobs())
+        for job in job_list:
+            entry = {"job": job.name, "constants": str(job.constants)}
+            try:
+                for engine in (("ours", "auto") if ours_ok else ("auto",)):
+                    session.run(engine, job)  # warm-up: builds, restart files
+                scratch = tmp / "runs"
+                t = bench_job(session, job, repeat, scratch, ours_ok)
+            except SkipJob as exc:
+                entry["skipped"] = str(exc)
+                report["runs"].append(entry)
+                log(f"bench: {job.name}: skipped: {exc}")
+                continue
+            except (CompareError, AbhvAutoError) as exc:
+                entry["error"] = str(exc)
+                report["runs"].append(entry)
+                log(f"bench: {job.name}: FAILED: {exc}")
+                continue
+            for engine in ("ours", "auto", "auto_omp"):
+                entry[engine] = {"solver": t[engine].solver, "e2e": t[engine].e2e,
+                                 "solver_median": t[engine].median("solver"),
+                                 "e2e_median": t[engine].median("e2e")}
+            entry["ratio_solver"] = _ratio(entry["ours"]["solver_median"], entry["auto"]["solver_median"])
+            entry["ratio_e2e"] = _ratio(entry["ours"]["e2e_median"], entry["auto"]["e2e_median"])
+            entry["ratio_solver_omp"] = _ratio(entry["ours"]["solver_median"],
+                                               entry["auto_omp"]["solver_median"])
+            report["runs"].append(entry)
+            log(f"bench: {job.name}: solver ours/AUTO {_fmt(entry['ratio_solver'], '.2f')}, "
+                f"end to end {_fmt(entry['ratio_e2e'], '.2f')}")
+        if scaling and SCALING_JOB in session.jobs and session.jobs[SCALING_JOB].constants.is_file():
+            scratch = tmp / "scaling"
+            scratch.mkdir(parents=True, exist_ok=True)
+            report["ntst_scaling"] = ntst_scaling(session, repeat, scratch, ours_ok)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    out_json = Path(out_json)
+    out_json.parent.mkdir(parents=True, exist_ok=True)
+    report["table"] = format_table(report)
+    out_json.write_text(json.dumps(report, indent=1))
+    return report
+
+
+def main(args) -> int:
+    """`abhv-auto bench --out out/bench.json --repeat 5` (args.out, args.repeat; optional
+    args.only: comma-separated job names)."""
+    only = getattr(args, "only", None)
+    if isinstance(only, str):
+        only = [s for s in only.split(",") if s]
+    report = run_bench(Path(args.out), int(args.repeat), only=only)
+    print(report["table"])
+    print(f"bench: wrote {args.out}")
+    return 0
