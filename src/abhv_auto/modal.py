@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
 import numpy as np
-import scipy.linalg
 
 from .trim import Trim, default_equations, trim_report
 
@@ -97,6 +96,7 @@ def transmission_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray,
     M = np.block([[A, B], [C, D]])
     N = np.zeros_like(M)
     N[:n, :n] = np.eye(n)
+    import scipy.linalg   # imported here: slow, and only the zeros need it
     w = scipy.linalg.eig(M, N, right=False, homogeneous_eigvals=True)
     a, b = w
     finite = np.abs(b) > 1e-10 * np.maximum(np.abs(a), 1.0)

@@ -23,7 +23,18 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, Mapping, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
-import sympy
+
+
+class _LazySympy:
+    """sympy, imported on first use: running a cached model never needs it,
+    and it is the slowest import of the package."""
+
+    def __getattr__(self, name):
+        import sympy as _sympy
+        return getattr(_sympy, name)
+
+
+sympy = _LazySympy()
 
 from .errors import AbhvAutoError
 

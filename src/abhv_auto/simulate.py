@@ -13,8 +13,6 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
-import scipy.integrate
-from scipy.optimize import brentq
 
 from .errors import AbhvAutoError
 from .model import VALIDITY, Parameters
@@ -24,9 +22,7 @@ __all__ = ["Simulation", "SimulationError", "simulate", "validity_limits", "METH
            "STATE_KEYS"]
 
 #: scipy's one-step solvers; the implicit ones receive the generated Jacobian.
-METHODS = {"RK23": scipy.integrate.RK23, "RK45": scipy.integrate.RK45,
-           "DOP853": scipy.integrate.DOP853, "Radau": scipy.integrate.Radau,
-           "BDF": scipy.integrate.BDF, "LSODA": scipy.integrate.LSODA}
+METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")   # names in scipy.integrate
 _IMPLICIT = {"Radau", "BDF", "LSODA"}
 
 #: Quantities a limit may bound, and how to read each from the state (Ma, alpha, theta, Q).
@@ -234,7 +230,8 @@ def simulate(x0: Union[Sequence[float], Trim], de: Optional[float] = None,
     if method in _IMPLICIT:
         kwargs["jac"] = jac
     try:
-        solver = METHODS[method](fun, t0, y0, t_end, **kwargs)
+        import scipy.integrate   # imported here: a slow import most runs of the package never need
+        solver = getattr(scipy.integrate, method)(fun, t0, y0, t_end, **kwargs)
     except _NonFinite as exc:
         raise SimulationError(f"the model is not finite at the initial state "
                               f"({_state_text(y0)})") from exc
@@ -328,6 +325,7 @@ def _run(solver, y0: np.ndarray, t0: float, t_end: float, t_eval: Optional[Seque
 def _first_crossing(events: List[_Limit], g_old: List[float], y_new: np.ndarray, t_old: float,
                     t_new: float, sol) -> Optional[Tuple[float, _Limit]]:
     """The earliest limit left during the step (t_old, t_new], located by brentq."""
+    from scipy.optimize import brentq
     best: Optional[Tuple[float, _Limit]] = None
     for e, g0 in zip(events, g_old):
         if g0 >= 0 > e(y_new):
