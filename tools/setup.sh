@@ -35,6 +35,6 @@ here="$(pwd)/src/abhv_auto/__init__.py"
 there=$("$PY" -c "import abhv_auto; print(abhv_auto.__file__)" 2>/dev/null || true)
 if [ "$there" != "$here" ]; then
   echo "setup: installing abhv_auto from $(pwd) (editable)"
-  "$PY" -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps -e . 2>&1 | grep -v -i "warning" || true
+  "$PY" -m pip install -q --disable-pip-version-check --no-deps -e . 2>&1 | grep -v -i "warning" || true
 fi
 "$PY" -c "import numpy, scipy, matplotlib, cffi, sympy, pytest, abhv_auto" || { echo "setup: Python packages missing after install"; exit 1; }
