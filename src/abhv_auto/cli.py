@@ -149,6 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     cm = sub.add_parser("compare", help="labelled points: bundled kernel vs stock AUTO-07p")
     cm.add_argument("--rtol", type=float, default=1e-6)
     cm.add_argument("--out", default="out/compare")
+    cm.add_argument("--only", help="comma-separated job names (e.g. case1a,ab.1)")
+    cm.add_argument("--reuse", action="store_true",
+                    help="compare the files already in --out without running either engine")
     cm.set_defaults(fn=_cmd_compare)
 
     b = sub.add_parser("bench", help="time ours against the stock AUTO-07p")
