@@ -228,3 +228,17 @@ def test_auto_parsers_read_our_own_runs(spec_dir, tmp_path, auto_parsers):
     for s, p in zip(sols, res.labelled):
         assert s["Type name"] == p.type_name
         assert np.allclose(s["PAR"][:1] if "PAR" in s else [s.PAR[0]], p.par[:1], rtol=1e-9, atol=1e-300)
+
+
+def test_restart_with_par_override_moves_the_hopf_point_analytically(spec_dir, tmp_path):
+    """PAR overrides apply to the restart solution: the Lorenz C+ equilibrium
+    does not depend on sigma, so restarting at the UZ (r = 24) with sigma = 12
+    is a valid start, and the Hopf point must move to sigma (sigma + b + 3) /
+    (sigma - b - 1) for the new sigma."""
+    run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
+    res = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c",
+              restart=tmp_path / "s.lor.1", IRS="UZ1", PAR={"sigma": 12.0}, UZR={}, name="lor.s12")
+    sigma, b = 12.0, 8.0 / 3.0
+    assert res.points[0].par[1] == 12.0
+    hb = res["HB1"]
+    assert hb.par[0] == pytest.approx(sigma * (sigma + b + 3) / (sigma - b - 1), rel=1e-7)
