@@ -242,3 +242,19 @@ def test_restart_with_par_override_moves_the_hopf_point_analytically(spec_dir, t
     assert res.points[0].par[1] == 12.0
     hb = res["HB1"]
     assert hb.par[0] == pytest.approx(sigma * (sigma + b + 3) / (sigma - b - 1), rel=1e-7)
+
+
+def test_branch_switching_at_bp_with_isw_minus_one(spec_dir, tmp_path):
+    """ISW = -1 from the BP label continues on the bifurcating branch u^2 = p,
+    with AUTO's new branch number (max BR in the restart file + 1)."""
+    base = run(spec_dir / "auto07p_examples/pf/c.pf", EXAMPLES / "pf.c", MXBF=0, outdir=tmp_path,
+               name="pf0")
+    assert len(base.sections) == 1
+    bp = base["BP1"]
+    sw = run(spec_dir / "auto07p_examples/pf/c.pf", EXAMPLES / "pf.c", restart=tmp_path / "s.pf0",
+             IRS=bp.lab, ISW=-1, MXBF=0, NMX=20, name="pf.sw")
+    far = [p for p in sw.points if abs(p.u[0, 0]) > 0.1]
+    assert far, "the switched branch leaves u = 0"
+    for p in far:
+        assert p.u[0, 0] ** 2 == pytest.approx(p.par[0], rel=1e-8)
+    assert all(p.ibr == 2 for p in sw.points)
