@@ -258,3 +258,16 @@ def test_branch_switching_at_bp_with_isw_minus_one(spec_dir, tmp_path):
     for p in far:
         assert p.u[0, 0] ** 2 == pytest.approx(p.par[0], rel=1e-8)
     assert all(p.ibr == 2 for p in sw.points)
+
+
+def test_sp_and_stop_lists(spec_dir):
+    c = spec_dir / "auto07p_examples/ab/c.ab.1"
+    no_lp = run(c, EXAMPLES / "ab.c", SP=["LP0"], name="ab.nolp")
+    assert not no_lp.special("LP") and no_lp.special("HB")
+    stop_lp2 = run(c, EXAMPLES / "ab.c", STOP=["LP2"], name="ab.stop")
+    last = stop_lp2.points[-1]
+    assert last.type_name == "LP" and len(stop_lp2.special("LP")) == 2
+    assert not stop_lp2.special("HB")                       # stopped before the Hopf point
+    uzstop = run(c, EXAMPLES / "ab.c", UZSTOP={1: 0.12}, name="ab.uzstop")
+    assert uzstop.points[-1].type_name == "UZ"
+    assert uzstop.points[-1].par[0] == pytest.approx(0.12, rel=1e-9)
