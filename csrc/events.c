@@ -3,6 +3,7 @@
  * bookkeeping and point emission, shared by both continuation drivers.
  */
 #include "internal.h"
+#include "output.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -10,13 +11,14 @@
 
 void abk_msg(abk_work *w, int level, const char *fmt, ...)
 {
-    if (!w || !w->cb.message) return;
+    if (!w || (!w->cb.message && !w->out)) return;
     char buf[512];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    w->cb.message(w->cb.ctx, level, w->ibr, w->ntot, buf);
+    abk_output_note(w, w->ibr, w->ntot, buf);   /* d. file, when the kernel writes it */
+    if (w->cb.message) w->cb.message(w->cb.ctx, level, w->ibr, w->ntot, buf);
 }
 
 int abk_fail(abk_work *w, int status, const char *fmt, ...)
@@ -110,7 +112,9 @@ int abk_emit(abk_work *w, abk_point *p)
     w->npoints_total++;
     w->info.npoints = w->npoints_total;
     if (p->lab > 0) w->info.nlabels++;
-    if (w->cb.point && w->cb.point(w->cb.ctx, p) != 0)
+    int rc = abk_output_point(w, p);   /* files first: they keep the point if the callback aborts */
+    if (rc != ABK_OK) return rc;
+    if (w->cb.point && (p->lab > 0 || !w->cb.point_cb_labelled_only) && w->cb.point(w->cb.ctx, p) != 0)
         return abk_fail(w, ABK_ERR_USER, "the point callback aborted the run at BR %d PT %d",
                         p->ibr, p->ntot);
     return ABK_OK;

@@ -48,6 +48,9 @@ struct abk_work {
     int nbranches;         /* branch sections started */
     int any_mx;            /* some branch ended in MX */
     double *fd_dummy;      /* ndim x max(ndim, npar_alloc): arrays handed to func when the caller has none */
+
+    /* appended for the kernel's file output (output.c) */
+    struct abk_out *out;   /* open b./s./d. files, NULL when cb.output is NULL */
 };
 
 /* ---- messages and errors -------------------------------------------- */

@@ -4,6 +4,7 @@
  * on IPS), info, cleanup.
  */
 #include "internal.h"
+#include "output.h"
 
 #include <float.h>
 #include <math.h>
@@ -189,6 +190,8 @@ int abk_setup(abk_work **work, const abk_problem *prob, const abk_settings *sett
     w->prob = *prob;
     w->s = *settings;
     if (cb) w->cb = *cb;
+    int orc = abk_output_open(w);   /* opened first, as the Python writers open theirs before a run */
+    if (orc != ABK_OK) return orc;
 
     int np = w->s.npar > ABK_NPARX ? w->s.npar : ABK_NPARX;
     if (start && start->npar > np) np = start->npar;
@@ -268,6 +271,7 @@ const abk_info *abk_get_info(const abk_work *w) { return w ? &w->info : NULL; }
 void abk_cleanup(abk_work *w)
 {
     if (!w) return;
+    abk_output_close(w);
     abk_ae_free(w);
     free(w->start);
     free(w->start_store);

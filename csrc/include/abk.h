@@ -41,7 +41,8 @@ enum abk_status {
     ABK_ERR_START = -4,      /* the starting point did not converge / is singular */
     ABK_ERR_USER = -5,       /* a user routine returned non-zero, or a callback aborted */
     ABK_ERR_UNSUPPORTED = -6,/* IPS/ISW combination not implemented */
-    ABK_ERR_LAPACK = -7      /* a LAPACK routine reported failure */
+    ABK_ERR_LAPACK = -7,     /* a LAPACK routine reported failure */
+    ABK_ERR_IO = -8          /* an output file could not be opened or written; see info.message */
 };
 
 /* ---- AUTO type codes (ITP base values) ------------------------------- */
@@ -138,10 +139,44 @@ typedef int (*abk_point_cb)(void *ctx, const abk_point *p);
 /* Progress and notes ("Retrying step", "Possible special point", ...). level: 0 info, 1 note, 2 warning */
 typedef void (*abk_msg_cb)(void *ctx, int level, int ibr, int ntot, const char *msg);
 
+/* ---- optional file output in the kernel (csrc/output.c) -------------
+ * The caller decides WHAT goes into the b./s./d. files (header text, the
+ * b. columns, the flags below, all from the same rules as its own writers);
+ * the kernel only formats numbers and writes, as each point is accepted.
+ * The files are opened by abk_setup (failure: ABK_ERR_IO with the path in
+ * info.message), flushed at every labelled point and closed by abk_cleanup.
+ * Strings and arrays are copied by abk_setup. */
+enum abk_col_kind {      /* what one b./screen column holds */
+    ABK_COL_PAR = 0,     /* PAR(index) (NaN when index > npar) */
+    ABK_COL_MEASURE = 1, /* abk_point.measure (IPLT's choice) */
+    ABK_COL_U = 2        /* umax[index - 1]: U(i) for AE, MAX U(i) for periodic */
+};
+#define ABK_MAXCOLS 64
+
+typedef struct {
+    const char *b_path, *s_path, *d_path;  /* NULL: that file is not written */
+    const char *b_header;   /* full header of the first b. section, newline-terminated */
+    const char *b_titles;   /* section repeat: "   0\n" + the column-title line + "\n" */
+    const char *d_title;    /* the screen title line of d. blocks, newline-terminated */
+    int ncols;              /* b./screen columns, at most ABK_MAXCOLS */
+    int col_kind[ABK_MAXCOLS];  /* abk_col_kind */
+    int col_index[ABK_MAXCOLS]; /* 1-based PAR / U index */
+    int show_stability;     /* PT carries the stability sign (b. and d. rows) */
+    int negate_br;          /* BR printed negative (periodic problems) */
+    int ae;                 /* algebraic problem: s. t = 0, d. eigenvalue layout */
+    int iis;                /* IIS: which labelled points store their direction in s. */
+    int isw;                /* ISW written in s. headers */
+    int npar;               /* effective NPAR: PAR values per s. record */
+    int ndimu;              /* the user's NDIM (s. header field NDIMU) */
+    char ty_names[199][4];  /* d. row TY letters of ITP -99..99 (index itp + 99), "" = blank */
+} abk_output;
+
 typedef struct {
     void *ctx;
     abk_point_cb point;
     abk_msg_cb message;
+    const abk_output *output;   /* NULL: the kernel writes no files */
+    int point_cb_labelled_only; /* 1: call `point` only for labelled points (lab > 0) */
 } abk_callbacks;
 
 typedef struct {

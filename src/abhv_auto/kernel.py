@@ -22,7 +22,7 @@ STATUS_NAMES = {
     0: "ok", 1: "MX (no convergence at the minimum step size)",
     -1: "bad settings", -2: "out of memory", -3: "non-finite value from the model",
     -4: "the starting point does not converge", -5: "aborted by a user routine or callback",
-    -6: "not supported", -7: "LAPACK failure",
+    -6: "not supported", -7: "LAPACK failure", -8: "cannot write an output file",
 }
 ABK_OK, ABK_MX = 0, 1
 MAXLIST = 64
@@ -188,10 +188,13 @@ def point_from_c(p) -> Point:
 def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, lab0: int = 0,
           start_type: int = 0, start_labelled: bool = True,
           on_point: Optional[Callable[[Point], None]] = None,
-          on_message: Optional[Callable[[int, int, int, str], None]] = None) -> KernelRun:
-    """Run the kernel once.  `on_point` gets every accepted point as a Point;
-    an exception raised there aborts the run (status ABK_ERR_USER) and is
-    re-raised here after the kernel has cleaned up."""
+          on_message: Optional[Callable[[int, int, int, str], None]] = None,
+          output=None, labelled_only: bool = False) -> KernelRun:
+    """Run the kernel once.  `on_point` gets every accepted point as a Point
+    (only the labelled ones with `labelled_only`); an exception raised there
+    aborts the run (status ABK_ERR_USER) and is re-raised here after the
+    kernel has cleaned up.  `output`: a cwriter.COutput (or abk_output cdata)
+    for the kernel's own b./s./d. writer; None writes no files."""
     lib = equations.lib
     settings = settings_struct(eff, ibr=ibr, ibr_next=ibr_next, lab0=lab0,
                                start_type=start_type, start_labelled=start_labelled)
@@ -228,6 +231,8 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
     cb.ctx = ffi.NULL
     cb.point = point_cb
     cb.message = msg_cb
+    cb.output = ffi.NULL if output is None else getattr(output, "c", output)
+    cb.point_cb_labelled_only = 1 if labelled_only else 0
 
     work = ffi.new("abk_work **")
     t0 = time.perf_counter()
@@ -237,7 +242,7 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
     info = lib.abk_get_info(work[0]) if work[0] != ffi.NULL else ffi.NULL
     wall = time.perf_counter() - t0
     if info != ffi.NULL:
-        run = KernelRun(status=info.status if rc == info.status else rc,
+        run = KernelRun(status=rc,
                         message=ffi.string(info.message).decode("utf-8", "replace"),
                         npoints=info.npoints, nlabels=info.nlabels, nbranches=info.nbranches,
                         solve_seconds=info.solve_seconds, wall_seconds=wall, notes=notes)

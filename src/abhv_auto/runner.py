@@ -272,12 +272,15 @@ def _equations_from_e(c: Constants, constants, outdir) -> Optional[Path]:
 # ---------------------------------------------------------------- run
 def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] = None,
         name: Optional[str] = None, params=None, quiet: bool = True, progress=None,
-        **overrides) -> Result:
+        writer: Optional[str] = None, **overrides) -> Result:
     """Run one AUTO constants file (path, text, Constants or dict) with the
     bundled kernel.  `equations`: None (the generated ABHV model, NDIM from
     the constants), a path to an AUTO-style C file, or a loaded Equations.
     `restart`: an s. file, a previous Result, or a list of solutions (IRS
-    picks the record).  Keyword overrides set constants (e.g. DS=-0.01)."""
+    picks the record).  `writer`: who writes the b./s./d. files with `outdir`:
+    "c" (the kernel's writer, csrc/output.c; the default when the library has
+    it) or "python" (io.py's writers); the files are byte-identical.
+    Keyword overrides set constants (e.g. DS=-0.01)."""
     from .build import load_equations
 
     c = _load_constants(constants, overrides)
@@ -341,11 +344,23 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
 
     result = Result(name=run_name, constants=c, equations=eq)
     files = None
+    # Who writes the files: the kernel itself (csrc/output.c) or io.py; byte-identical either way.
+    from . import cwriter
+    if writer is None:
+        writer = "c" if cwriter.available(eq.lib) else "python"
+    if writer not in ("c", "python"):
+        raise ValueError(f"writer={writer!r}: use 'c' or 'python'")
+    c_output = None
     if outdir is not None:
         out = Path(outdir)
         out.mkdir(parents=True, exist_ok=True)
-        files = _Files(out, run_name, c, eff)
-        result.files = dict(files.paths)
+        if writer == "c":
+            paths = {k: out / f"{k}.{run_name}" for k in ("b", "s", "d")}
+            c_output = cwriter.COutput(paths, c, eff, active_icp(eff))
+            result.files = dict(paths)
+        else:
+            files = _Files(out, run_name, c, eff)
+            result.files = dict(files.paths)
 
     def on_point(p: Point):
         result.points.append(p)
@@ -364,7 +379,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     try:
         kr = solve(eq, eff, start=start, ibr=ibr, ibr_next=max(max_br, ibr) + 1, lab0=lab0,
                    start_type=start.itp if start is not None else 0,
-                   start_labelled=start_labelled, on_point=on_point, on_message=on_message)
+                   start_labelled=start_labelled, on_point=on_point, on_message=on_message,
+                   output=c_output)
     finally:
         if files is not None:
             files.__exit__(None, None, None)

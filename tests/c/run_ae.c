@@ -454,7 +454,7 @@ static int check_case(const char *name, const run_data *d, int status)
 static int run_once(const abk_settings *s, const abk_solution *start, run_data *d, int repeat, abk_info *info)
 {
     abk_problem prob = {&user};
-    abk_callbacks cb = {d, on_point, on_msg};
+    abk_callbacks cb = {.ctx = d, .point = on_point, .message = on_msg};
     int rc = 0, quiet = d->quiet;
     for (int rep = 0; rep < repeat; rep++) {
         d->n = 0;

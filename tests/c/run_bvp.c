@@ -236,7 +236,7 @@ static int solve(const abk_settings *s, const abk_solution *start, collect *c, d
                  abk_info *info_out)
 {
     abk_problem prob = {&user};
-    abk_callbacks cb = {c, on_point, on_msg};
+    abk_callbacks cb = {.ctx = c, .point = on_point, .message = on_msg};
     abk_work *w = NULL;
     double t0 = now();
     int rc = abk_setup(&w, &prob, s, start, &cb);
