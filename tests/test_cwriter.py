@@ -155,26 +155,11 @@ def test_unopenable_output_is_a_clear_error(examples_dir, tmp_path):
     assert e.value.status == -8
 
 
-NAN_MODEL = r"""
-#include "auto_f2c.h"
-/* u' = p - u, but the model breaks (NaN) beyond p = 0.5 */
-int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
-         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
-{
-    f[0] = par[0] > 0.5 ? NAN : par[0] - u[0];
-    return 0;
-}
-int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par) { u[0] = 0; par[0] = 0; return 0; }
-int bcnd() { return 0; }
-int icnd() { return 0; }
-int fopt() { return 0; }
-int pvls() { return 0; }
-"""
+NAN_MODEL = Path(__file__).resolve().parent / "models" / "nan_beyond_half.c"
 
 
 def test_nan_run_keeps_identical_readable_files(tmp_path):
-    src = tmp_path / "nanmodel.c"
-    src.write_text(NAN_MODEL)
+    src = NAN_MODEL
     c = tmp_path / "c.nan"
     c.write_text("NDIM = 1, IPS = 1, ICP = [1], NMX = 200, DS = 0.02, DSMAX = 0.05, RL1 = 2.0, "
                  "NPR = 5\n")

@@ -22,6 +22,7 @@ from abhv_auto.runner import run
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
+MODELS = Path(__file__).resolve().parent / "models"
 
 
 def cli(*args, cwd=None):
@@ -145,44 +146,15 @@ def test_missing_restart_label_names_label(spec_dir, tmp_path):
     assert r.returncode == 1 and "s.missing" in r.stderr
 
 
-NAN_MODEL = r"""
-#include "auto_f2c.h"
-/* u' = p - u, but the model breaks (NaN) beyond p = 0.5 */
-int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
-         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
-{
-    f[0] = par[0] > 0.5 ? NAN : par[0] - u[0];
-    return 0;
-}
-int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par) { u[0] = 0; par[0] = 0; return 0; }
-int bcnd() { return 0; }
-int icnd() { return 0; }
-int fopt() { return 0; }
-int pvls() { return 0; }
-"""
+NAN_MODEL = MODELS / "nan_beyond_half.c"       # u' = p - u, NaN beyond p = 0.5
 
-SINGULAR_MODEL = r"""
-#include "auto_f2c.h"
-/* u' = u^2 + p^2: at (0, 0) the whole augmented Jacobian vanishes */
-int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
-         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
-{
-    f[0] = u[0] * u[0] + par[0] * par[0];
-    return 0;
-}
-int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par) { u[0] = 0; par[0] = 0; return 0; }
-int bcnd() { return 0; }
-int icnd() { return 0; }
-int fopt() { return 0; }
-int pvls() { return 0; }
-"""
+SINGULAR_MODEL = MODELS / "singular_start.c"  # u' = u^2 + p^2 from (0, 0)
 
 ONE_DIM = "NDIM = 1, IPS = 1, ICP = [1], NMX = 200, DS = 0.02, DSMAX = 0.05, RL1 = 2.0, NPR = 5\n"
 
 
 def test_nan_from_model_is_a_kernel_error_and_files_are_kept(tmp_path):
-    src = tmp_path / "nanmodel.c"
-    src.write_text(NAN_MODEL)
+    src = NAN_MODEL
     c = tmp_path / "c.nan"
     c.write_text(ONE_DIM)
     with pytest.raises(KernelError) as e:
@@ -200,8 +172,7 @@ def test_nan_from_model_is_a_kernel_error_and_files_are_kept(tmp_path):
 
 
 def test_singular_start_is_a_kernel_error_not_a_hang(tmp_path):
-    src = tmp_path / "singular.c"
-    src.write_text(SINGULAR_MODEL)
+    src = SINGULAR_MODEL
     c = tmp_path / "c.sing"
     c.write_text(ONE_DIM)
     with pytest.raises(KernelError) as e:
