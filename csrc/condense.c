@@ -263,7 +263,7 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
         if (K > 0) {
             memcpy(lu, bj + (size_t)nr * n, sizeof(double) * nr * K);
             if (abk_dk_lu(nr, K, lu, nr, ip) != 0) { S->singular = 1; return 1; }
-            lu_det(K, lu, nr, ip, &fsign, &flog);
+            if (want_b) lu_det(K, lu, nr, ip, &fsign, &flog);
             swap_rows(ne, ex, nr, K, ip);
             lower_solve(K, ne, lu, nr, ex, nr);
             sub_mul(n, ne, K, lu + K, nr, ex, nr, ex + K, nr);
@@ -316,7 +316,7 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
         }
         int *ip = S->ipr + (size_t)(k - 1) * n;
         if (abk_dk_lu(n2, n, stk, n2, ip) != 0) { S->singular = 1; return 1; }
-        lu_det(n, stk, n2, ip, &rsign, &rlog);
+        if (want_b) lu_det(n, stk, n2, ip, &rsign, &rlog);
         swap_rows(ne, O, n2, n, ip);
         lower_solve(n, ne, stk, n2, O, n2);
         sub_mul(n, ne, n, stk + n, n2, O, n2, O + n, n2);
@@ -355,11 +355,18 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
         }
     }
     info = abk_dk_lu(nf, nf, F, nf, S->ipf);
-    if (info == 0) lu_det(nf, F, nf, S->ipf, &rsign, &rlog);
+    if (info == 0) { if (want_b) lu_det(nf, F, nf, S->ipf, &rsign, &rlog); }
     else rlog = -INFINITY;
 
-    S->det_sign = fsign * rsign;
-    S->det_log = flog + rlog;
+    /* determinants only on request (want_b): the Newton iterations never read
+     * them, and their logarithms are a noticeable part of a factorisation */
+    if (want_b) {
+        S->det_sign = fsign * rsign;
+        S->det_log = flog + rlog;
+    } else {
+        S->det_sign = 0;
+        S->det_log = NAN;
+    }
     if (want_b && isfinite(blog)) {
         S->sdet_sign = rsign * bsign;
         S->sdet_log = rlog - blog;

@@ -67,7 +67,8 @@ typedef struct {
     double *blu;       /* N * n*n: LU of B_j */
     int *ipb;          /* N * n */
 
-    /* ---- determinants of the last factorisation ---- */
+    /* ---- determinants of the last factorisation (computed with want_b only;
+     *      det_sign = 0, det_log = NAN otherwise) ---- */
     int det_sign;      /* sign of det(full), up to a fixed permutation sign */
     double det_log;    /* log|det(full)| */
     int sdet_sign;     /* sign of det(full)/prod det(G_j) (needs want_b) */
@@ -87,7 +88,8 @@ void abk_bsys_free(abk_bsys *S);
 
 /* Factor the system currently held in blk/bca/bcb/bcp/brd (brd is used as
  * workspace and must be refilled before the next factorisation).  want_b:
- * also factor the B_j blocks (transfer matrices, scaled determinant).
+ * also factor the B_j blocks (transfer matrices) and compute the determinants
+ * (det_*, sdet_*); without it they are not computed.
  * Returns 0, or 1 if the system is singular (an exactly zero pivot). */
 int abk_bsys_factor(abk_bsys *S, int want_b);
 

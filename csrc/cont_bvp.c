@@ -396,6 +396,22 @@ static int liouville_ok(const bvp *B, const bvp_pt *X)
     return (neg % 2) == 0 && fabs(sum - B->trace_int) <= 0.1 * (1.0 + mx);
 }
 
+/* The Floquet multipliers of X from the factorisation of X's own Jacobian,
+ * which must be the last one in B->S (analyse), with the stability and the
+ * PD / TR test functions that depend on them. */
+static void multipliers(bvp *B, bvp_pt *X)
+{
+    const int n = B->n;
+    if (abk_floquet_bsys(B->fw, B->S, X->ev_re, X->ev_im, X->ev_log) != 0) return;
+    abk_floquet_sort(n, X->ev_re, X->ev_im, X->ev_log);
+    X->have_ev = 1;
+    X->nins = abk_floquet_nins(n, X->ev_log);
+    X->stable = X->nins == n;
+    const double d1 = (X->ev_log[0] > 700.0) ? INFINITY : hypot(X->ev_re[0] - 1.0, X->ev_im[0]);
+    X->ev_bad = !(d1 <= BVP_EV_TOL) || !liouville_ok(B, X);
+    abk_floquet_tests(n, X->ev_re, X->ev_im, X->ev_log, &X->fn[EV_PD], &X->fn[EV_TR], &X->tr_angle);
+}
+
 /* Everything at a converged point X: upold, the Jacobian with X's own
  * phase row and the arclength row of arc, its factorisation, the tangent,
  * the scaled determinant, the multipliers and the test functions.
@@ -427,20 +443,7 @@ static int analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
     X->stable = -1;
     X->nins = 0;
     X->ev_bad = 0;
-    if (want_ev) {
-        rc = abk_floquet_bsys(B->fw, B->S, X->ev_re, X->ev_im, X->ev_log);
-        if (rc == 0) {
-            abk_floquet_sort(n, X->ev_re, X->ev_im, X->ev_log);
-            X->have_ev = 1;
-            X->nins = abk_floquet_nins(n, X->ev_log);
-            X->stable = X->nins == n;
-            const double d1 = (X->ev_log[0] > 700.0) ? INFINITY
-                            : hypot(X->ev_re[0] - 1.0, X->ev_im[0]);
-            X->ev_bad = !(d1 <= BVP_EV_TOL) || !liouville_ok(B, X);
-            abk_floquet_tests(n, X->ev_re, X->ev_im, X->ev_log, &X->fn[EV_PD], &X->fn[EV_TR],
-                              &X->tr_angle);
-        }
-    }
+    if (want_ev) multipliers(B, X);
     double uz[2 * ABK_MAXLIST];
     int nuz = 0;
     abk_uz_eval(B->w, X->par, uz, &nuz);
@@ -601,8 +604,9 @@ static double event_value(const bvp_pt *X, int ev, double bpref)
 }
 
 /* A step from base along base->tau by ds into X (predictor + Newton +
- * analysis).  Returns 0 ok, 1 failed, < 0 fatal. */
-static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X)
+ * analysis, with the multipliers if want_ev).  Returns 0 ok, 1 failed,
+ * < 0 fatal. */
+static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X, int want_ev)
 {
     const int n = B->n, ntpl = B->ntpl;
     const size_t nu = (size_t)ntpl * n;
@@ -615,7 +619,7 @@ static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X)
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP};
-    rc = analyse(B, X, &arc0, B->isp != 0);
+    rc = analyse(B, X, &arc0, want_ev);
     return rc;
 }
 
@@ -628,6 +632,10 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
     const double ref = (ev == EV_BP) ? fmax(A->bp_log, E->bp_log) : 0.0;
     const double va = event_value(A, ev, ref), vb = event_value(E, ev, ref);
     if (!isfinite(va) || !isfinite(vb)) return 0;
+    /* only PD and TR are functions of the multipliers; for the other events
+     * the multipliers are computed at the located point alone (below), from
+     * the factorisation its analysis left in B->S */
+    const int ev_each = (ev == EV_PD || ev == EV_TR) && B->isp != 0;
     abk_bracket br;
     abk_bracket_init(&br, 0.0, va, ds, vb);
     double sprev = ds, v = NAN;
@@ -635,7 +643,7 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
     const int itmx = s->itmx > 0 ? s->itmx : 1;
     for (int it = 0; it < itmx; it++) {
         const double st = abk_bracket_next(&br);
-        int rc = step_to(B, A, st, &B->trial);
+        int rc = step_to(B, A, st, &B->trial, ev_each);
         if (rc < 0) return rc;
         if (rc > 0) {
             abk_msg(B->w, 1, "NOTE:Location of special point failed (no convergence)");
@@ -651,6 +659,7 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
         abk_bracket_update(&br, st, v);
         sprev = st;
     }
+    if (!ev_each && B->isp != 0) multipliers(B, &B->trial);
     /* a genuine zero: at the located point the function really vanishes on
      * the scale of the bracket (a sign flip through a pole or a jump, e.g.
      * spurious BPs, overflowed multipliers or mesh noise, does not) */
@@ -1188,7 +1197,7 @@ static int run(bvp *B)
         /* ---- one continuation step, halving on failure ---- */
         for (;;) {
             B->nonfinite = 0;
-            rc = step_to(B, cur, ds, nxt);
+            rc = step_to(B, cur, ds, nxt, B->isp != 0);
             if (rc < 0) return rc;
             if (rc == 0) break;
             if (fabs(ds) <= s->dsmin * (1.0 + 1e-12)) {

@@ -34,27 +34,32 @@ static int first_nonfinite(const double *v, int n)
     return -1;
 }
 
-static int raw_func(abk_work *w, const double *u, const double *par, int ijac,
-                    double *f, double *dfdu, double *dfdp, const char *what)
+/* The failure report of func (rc != 0, or F(k+1) not finite): out of the
+ * hot path, which runs several times per collocation point with JAC = 0. */
+static __attribute__((noinline, cold)) int func_failed(abk_work *w, int rc, int k, const double *u,
+                                                       const double *par, const double *f,
+                                                       const char *what)
 {
-    int n = w->s.ndim;
+    char pn[96];
+    param_note(w, par, pn, sizeof pn);
+    if (rc != 0) return abk_fail(w, ABK_ERR_USER, "func returned %d%s at %s", rc, what, pn);
+    return abk_fail(w, ABK_ERR_NONFINITE,
+                    "func returned a non-finite value%s: F(%d) = %g at %s (U(1) = %g)",
+                    what, k + 1, f[k], pn, u[0]);
+}
+
+static inline int raw_func(abk_work *w, const double *u, const double *par, int ijac,
+                           double *f, double *dfdu, double *dfdp, const char *what)
+{
+    const int n = w->s.ndim;
     /* AUTO always hands func real arrays; a user file that writes them even
      * for ijac = 0 must not crash */
     if (!dfdu) dfdu = w->fd_dummy;
     if (!dfdp) dfdp = w->fd_dummy;
-    int rc = w->prob.user->func(n, u, w->s.icp, par, ijac, f, dfdu, dfdp);
-    char pn[96];
-    if (rc != 0) {
-        param_note(w, par, pn, sizeof pn);
-        return abk_fail(w, ABK_ERR_USER, "func returned %d%s at %s", rc, what, pn);
-    }
-    int k = first_nonfinite(f, n);
-    if (k >= 0) {
-        param_note(w, par, pn, sizeof pn);
-        return abk_fail(w, ABK_ERR_NONFINITE,
-                        "func returned a non-finite value%s: F(%d) = %g at %s (U(1) = %g)",
-                        what, k + 1, f[k], pn, u[0]);
-    }
+    const int rc = w->prob.user->func(n, u, w->s.icp, par, ijac, f, dfdu, dfdp);
+    if (rc != 0) return func_failed(w, rc, 0, u, par, f, what);
+    for (int i = 0; i < n; i++)
+        if (!isfinite(f[i])) return func_failed(w, 0, i, u, par, f, what);
     return ABK_OK;
 }
 
@@ -116,9 +121,8 @@ int abk_call_func_cols(abk_work *w, const double *u, const double *par, int ijac
 
     /* finite differences: dfdu unless the user gave it, then the wanted dfdp columns */
     double *uu = w->fd_u, *pp = w->fd_par, *f0 = w->fd_f0, *f1 = w->fd_f1;
-    memcpy(uu, u, sizeof(double) * n);
-    memcpy(pp, par, sizeof(double) * np);
     if (jac == 0) {
+        memcpy(uu, u, sizeof(double) * n);
         double umx = 0.0;
         for (int i = 0; i < n; i++)
             if (fabs(u[i]) > umx) umx = fabs(u[i]);
@@ -135,6 +139,7 @@ int abk_call_func_cols(abk_work *w, const double *u, const double *par, int ijac
         }
     }
     if (ijac >= 2) {
+        memcpy(pp, par, sizeof(double) * np);
         int nc = cols ? ncols : np;
         for (int q = 0; q < nc; q++) {
             int c = cols ? cols[q] : q;

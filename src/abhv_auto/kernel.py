@@ -147,39 +147,63 @@ class _StartRecord:
         return ffi.cast(ctype, ffi.from_buffer(arr))
 
 
-def _array(ptr, n, shape=None):
-    if ptr == ffi.NULL or n <= 0:
-        return None
-    a = np.frombuffer(ffi.buffer(ptr, 8 * n), dtype=float).copy()
-    return a.reshape(shape) if shape else a
+_NULL = ffi.NULL
 
 
 def point_from_c(p) -> Point:
-    ndim, ntpl = p.ndim, p.ntpl
-    nfpr = p.nfpr
-    ev = None
-    if p.nev > 0 and p.ev_re != ffi.NULL:
-        re = _array(p.ev_re, p.nev)
-        im = _array(p.ev_im, p.nev)
-        ev = re + 1j * im
-    else:
+    """A Point holding copies of the kernel's arrays (which live only during the callback).
+
+    Called once per accepted point, so it is kept cheap: all arrays are copied in one go
+    into a single block per point, and the Point's arrays are disjoint views of that
+    block (one numpy allocation instead of one per field)."""
+    ndim, ntpl, npar, nfpr, nev = p.ndim, p.ntpl, p.npar, p.nfpr, p.nev
+    nu = ntpl * ndim
+    ev_p = p.ev_re if nev > 0 else _NULL
+    # (source, length) in block order; a NULL source or a length <= 0 gives None
+    parts = [(p.t, ntpl), (p.u, nu), (p.par, npar), (p.rldot, nfpr), (p.udot, nu),
+             (p.umax, ndim), (p.umin, ndim), (ev_p, nev), (p.ev_im if ev_p != _NULL else _NULL, nev),
+             (p.ev_logabs, nev)]
+    chunks = []
+    views = []
+    off = 0
+    for ptr, n in parts:
+        if n > 0 and ptr != _NULL:
+            chunks.append(ffi.buffer(ptr, 8 * n))
+            views.append((off, off + n))
+            off += n
+        else:
+            views.append(None)
+    # one copy of everything (a writable block), then disjoint views of it
+    block = np.frombuffer(bytearray().join(chunks), dtype=np.float64)
+    views = [block[v[0]:v[1]] if v else None for v in views]
+    t, u, par, rldot, udot, umax, umin, re, im, logabs = views
+    if u is not None:
+        u = u.reshape(ntpl, ndim)
+    if udot is not None:
+        udot = udot.reshape(ntpl, ndim)
+    if re is None:
         ev = np.zeros(0, dtype=complex)
-    icp = np.array([p.icp[k] for k in range(nfpr)], dtype=int) if nfpr > 0 and p.icp != ffi.NULL \
+    elif math.isfinite(sum(ffi.unpack(p.ev_im, nev))):
+        ev = np.empty(nev, dtype=complex)
+        ev.real = re
+        ev.imag = im
+    else:
+        ev = re + 1j * im   # an infinite imaginary part makes the real part nan, as always
+    icp = np.array(ffi.unpack(p.icp, nfpr), dtype=int) if nfpr > 0 and p.icp != _NULL \
         else np.zeros(0, dtype=int)
+    stable = p.stable
     return Point(
         ibr=p.ibr, ntot=p.ntot,
-        stable=None if p.stable < 0 else bool(p.stable),
+        stable=None if stable < 0 else bool(stable),
         itp=p.itp, lab=p.lab, new_branch=bool(p.new_branch), ips=p.ips,
         ndim=ndim, ntst=p.ntst, ncol=p.ncol,
-        t=_array(p.t, ntpl) if p.t != ffi.NULL else np.zeros(ntpl),
-        u=_array(p.u, ntpl * ndim, (ntpl, ndim)),
-        par=_array(p.par, p.npar),
-        icp=icp,
-        rldot=_array(p.rldot, nfpr) if nfpr > 0 else None,
-        udot=_array(p.udot, ntpl * ndim, (ntpl, ndim)) if p.udot != ffi.NULL else None,
+        t=t if t is not None else np.zeros(ntpl),
+        u=u, par=par, icp=icp,
+        rldot=rldot if nfpr > 0 else None,
+        udot=udot,
         measure=p.measure,
-        umax=_array(p.umax, ndim), umin=_array(p.umin, ndim),
-        ev=ev, ev_logabs=_array(p.ev_logabs, p.nev) if p.nev > 0 else None,
+        umax=umax, umin=umin,
+        ev=ev, ev_logabs=logabs,
         nins=p.nins, niter=p.niter, ds_next=p.ds_next,
         fn={"LP": p.fn_lp, "BP": p.fn_bp, "HB": p.fn_hb, "PD": p.fn_pd, "TR": p.fn_tr},
     )
