@@ -692,6 +692,22 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
 /* ---------------------------------------------------------------- starts */
 
 /* From a Hopf point: u = u_hb + eps Re(e^{2 pi i t} v), T = 2 pi / omega. */
+/* A start orbit built by hand (from a HB or a PD) has no stability yet: it is
+ * emitted with stable = -1, and only its UZ test functions are known. */
+static void mark_unanalysed(abk_work *w, bvp_pt *X)
+{
+    X->have_ev = 0;
+    X->stable = -1;
+    X->niter = 0;
+    for (int e = 0; e < BVP_MAXEV; e++) X->fn[e] = NAN;
+    X->bp_sign = 0;
+    X->bp_log = NAN;
+    double uz[2 * ABK_MAXLIST];
+    int nuz = 0;
+    abk_uz_eval(w, X->par, uz, &nuz);
+    for (int i = 0; i < nuz; i++) X->fn[EV_UZ0 + i] = uz[i];
+}
+
 static int start_from_hb(bvp *B, const abk_solution *st)
 {
     abk_work *w = B->w;
@@ -736,17 +752,8 @@ static int start_from_hb(bvp *B, const abk_solution *st)
         rc = abk_fail(w, ABK_ERR_START, "degenerate Hopf eigenvector at label %d", st->lab);
         goto done;
     }
-    X->have_ev = 0;
-    X->stable = -1;
-    X->niter = 0;
-    for (int e = 0; e < BVP_MAXEV; e++) X->fn[e] = NAN;
+    mark_unanalysed(w, X);
     X->fn[EV_LP] = 0.0;
-    X->bp_sign = 0;
-    X->bp_log = NAN;
-    double uz[2 * ABK_MAXLIST];
-    int nuz = 0;
-    abk_uz_eval(w, X->par, uz, &nuz);
-    for (int i = 0; i < nuz; i++) X->fn[EV_UZ0 + i] = uz[i];
 done:
     free(J); free(vr); free(wr); free(wi); free(work);
     return rc;
@@ -967,18 +974,7 @@ static int start_from_pd(bvp *B, const abk_solution *st, int rn, int rm, const d
         if (user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
         goto done;
     }
-    X->have_ev = 0;
-    X->stable = -1;
-    X->niter = 0;
-    for (int e = 0; e < BVP_MAXEV; e++) X->fn[e] = NAN;
-    X->bp_sign = 0;
-    X->bp_log = NAN;
-    {
-        double uz[2 * ABK_MAXLIST];
-        int nuz = 0;
-        abk_uz_eval(w, X->par, uz, &nuz);
-        for (int i = 0; i < nuz; i++) X->fn[EV_UZ0 + i] = uz[i];
-    }
+    mark_unanalysed(w, X);
 done:
     free(v); free(du); free(dv); free(dtm);
     return rc;
