@@ -63,6 +63,26 @@ static inline int raw_func(abk_work *w, const double *u, const double *par, int 
     return ABK_OK;
 }
 
+/* One central-difference column: x is the working copy (of u or of par) in
+ * which entry j is perturbed by +-ep; u and par are what func receives (one
+ * of them is x).  x[j] is restored from its unperturbed value. */
+static inline int central_column(abk_work *w, const double *u, const double *par, double *x, int j,
+                                 double ep, double *f0, double *f1, double *col, const char *what)
+{
+    const int n = w->s.ndim;
+    const double xj = x[j];
+    x[j] = xj - ep;
+    int rc = raw_func(w, u, par, 0, f0, NULL, NULL, what);
+    if (rc == ABK_OK) {
+        x[j] = xj + ep;
+        rc = raw_func(w, u, par, 0, f1, NULL, NULL, what);
+    }
+    x[j] = xj;
+    if (rc != ABK_OK) return rc;
+    for (int i = 0; i < n; i++) col[i] = (f1[i] - f0[i]) / (2.0 * ep);
+    return ABK_OK;
+}
+
 int abk_call_func_cols(abk_work *w, const double *u, const double *par, int ijac,
                        double *f, double *dfdu, double *dfdp, int ncols, const int *cols)
 {
@@ -128,14 +148,9 @@ int abk_call_func_cols(abk_work *w, const double *u, const double *par, int ijac
             if (fabs(u[i]) > umx) umx = fabs(u[i]);
         double ep = FD_REL * (1.0 + umx);
         for (int j = 0; j < n; j++) {
-            uu[j] = u[j] - ep;
-            rc = raw_func(w, uu, par, 0, f0, NULL, NULL, " (finite-difference dF/dU)");
+            rc = central_column(w, uu, par, uu, j, ep, f0, f1, dfdu + (size_t)j * n,
+                                " (finite-difference dF/dU)");
             if (rc != ABK_OK) return rc;
-            uu[j] = u[j] + ep;
-            rc = raw_func(w, uu, par, 0, f1, NULL, NULL, " (finite-difference dF/dU)");
-            if (rc != ABK_OK) return rc;
-            uu[j] = u[j];
-            for (int i = 0; i < n; i++) dfdu[i + (size_t)j * n] = (f1[i] - f0[i]) / (2.0 * ep);
         }
     }
     if (ijac >= 2) {
@@ -145,14 +160,9 @@ int abk_call_func_cols(abk_work *w, const double *u, const double *par, int ijac
             int c = cols ? cols[q] : q;
             if (c < 0 || c >= np) continue;
             double ep = FD_REL * (1.0 + fabs(par[c]));
-            pp[c] = par[c] - ep;
-            rc = raw_func(w, u, pp, 0, f0, NULL, NULL, " (finite-difference dF/dPAR)");
+            rc = central_column(w, u, pp, pp, c, ep, f0, f1, dfdp + (size_t)c * n,
+                                " (finite-difference dF/dPAR)");
             if (rc != ABK_OK) return rc;
-            pp[c] = par[c] + ep;
-            rc = raw_func(w, u, pp, 0, f1, NULL, NULL, " (finite-difference dF/dPAR)");
-            if (rc != ABK_OK) return rc;
-            pp[c] = par[c];
-            for (int i = 0; i < n; i++) dfdp[i + (size_t)c * n] = (f1[i] - f0[i]) / (2.0 * ep);
         }
     }
     return ABK_OK;

@@ -254,6 +254,18 @@ def generate_c(params: Optional[Parameters] = None, ndim: Optional[int] = None,
     return "\n".join(out) + "\n"
 
 
+def _pvls_head(ndim_ok: str, phi_src: str) -> List[str]:
+    """pvls up to PAR(7): the outputs every generated model has (MODEL.md's contract)."""
+    return ["int pvls(integer ndim, const doublereal *u, doublereal *par)",
+            "{",
+            f"    const double rad2deg = {_RAD2DEG};",
+            f"    if ({ndim_ok}) return -1;",
+            "    par[3] = (u[2] - u[1]) * rad2deg; /* gamma [deg] */",
+            "    par[4] = u[1] * rad2deg;          /* alpha [deg] */",
+            "    par[5] = u[2] * rad2deg;          /* theta [deg] */",
+            f"    par[6] = {phi_src}; /* phi */"]
+
+
 def _auto_routines(ndims: Sequence[int], schedule: Optional[PhiSchedule]) -> List[str]:
     """func, stpnt, pvls and the bcnd/icnd/fopt stubs with AUTO's prototypes."""
     t = NOMINAL_TRIM
@@ -290,16 +302,8 @@ def _auto_routines(ndims: Sequence[int], schedule: Optional[PhiSchedule]) -> Lis
         phi_src = "u[4]"
     else:
         phi_src = "par[1]"
-    out += ["    return 0;", "}", "",
-            "int pvls(integer ndim, const doublereal *u, doublereal *par)",
-            "{",
-            f"    const double rad2deg = {_RAD2DEG};",
-            f"    if ({ndim_ok}) return -1;",
-            "    par[3] = (u[2] - u[1]) * rad2deg; /* gamma [deg] */",
-            "    par[4] = u[1] * rad2deg;          /* alpha [deg] */",
-            "    par[5] = u[2] * rad2deg;          /* theta [deg] */",
-            f"    par[6] = {phi_src}; /* phi */",
-            "    return 0;",
+    out += ["    return 0;", "}", ""] + _pvls_head(ndim_ok, phi_src)
+    out += ["    return 0;",
             "}", "",
             "int bcnd(integer ndim, const doublereal *par, const integer *icp, integer nbc,",
             "         const doublereal *u0, const doublereal *u1, integer ijac, doublereal *fb,",
@@ -435,15 +439,7 @@ def _constrained_routines(ndims: Sequence[int], cs) -> List[str]:
             de_src = f"u[{4 + j}]"
     if n not in ndims:
         phi_src, de_src = "par[1]", None
-    routines += ["    return 0;", "}", "",
-                 "int pvls(integer ndim, const doublereal *u, doublereal *par)",
-                 "{",
-                 f"    const double rad2deg = {_RAD2DEG};",
-                 f"    if ({ndim_ok}) return -1;",
-                 "    par[3] = (u[2] - u[1]) * rad2deg; /* gamma [deg] */",
-                 "    par[4] = u[1] * rad2deg;          /* alpha [deg] */",
-                 "    par[5] = u[2] * rad2deg;          /* theta [deg] */",
-                 f"    par[6] = {phi_src}; /* phi */"]
+    routines += ["    return 0;", "}", ""] + _pvls_head(ndim_ok, phi_src)
     if de_src is not None:
         routines.append(f"    if (ndim == {n}) par[9] = {de_src}; /* delta_e [deg] */")
     routines += ["    return 0;", "}", ""]

@@ -263,15 +263,20 @@ def format_branch(branch: Branch) -> str:
     return "".join(ln + "\n" for ln in lines)
 
 
-def write_bifurcation(path_or_file: PathOrFile, branches: Iterable[Branch]) -> None:
-    """Write Branch objects (e.g. from ``read_b``) back as a b. file."""
+def _write_all(path_or_file: PathOrFile, items: Iterable, fmt) -> None:
+    """Write fmt(item) for every item to a path or an open file."""
     f, own = _open_out(path_or_file)
     try:
-        for br in branches:
-            f.write(format_branch(br))
+        for it in items:
+            f.write(fmt(it))
     finally:
         if own:
             f.close()
+
+
+def write_bifurcation(path_or_file: PathOrFile, branches: Iterable[Branch]) -> None:
+    """Write Branch objects (e.g. from ``read_b``) back as a b. file."""
+    _write_all(path_or_file, branches, format_branch)
 
 
 # --------------------------------------------------------------------------
@@ -379,13 +384,7 @@ def format_solution(sol: Solution) -> str:
 
 def write_solutions(path_or_file: PathOrFile, solutions: Iterable[Solution]) -> None:
     """Write Solution records (e.g. from ``read_s``) as an s. file."""
-    f, own = _open_out(path_or_file)
-    try:
-        for s in solutions:
-            f.write(format_solution(s))
-    finally:
-        if own:
-            f.close()
+    _write_all(path_or_file, solutions, format_solution)
 
 
 # --------------------------------------------------------------------------

@@ -703,25 +703,35 @@ static void pd2_each(void *ctx, const abk_point *p)
     h->n++;
 }
 
+/* The BP / PD / TR models (NDIM 3 / 4 / 5) share one run: lambda = PAR(1) from
+ * -0.5 through the bifurcation at 0, NMX steps.  Returns the status; *lab_p1
+ * is PAR(1) at the last label of type ty (NAN if none); *s keeps the settings. */
+static int run_cycle_model(abk_settings *s, int ndim, int nmx, collect *c, int ty, double *lab_p1)
+{
+    periodic_settings(s, ndim);
+    s->nmx = nmx;
+    s->ds = 0.05;
+    s->dsmax = 0.1;
+    s->dsmin = 1e-4;
+    s->rl1 = 1.0;
+    s->epss = 1e-7;
+    s->npr = 0;
+    c->verbose = 1;
+    int rc = solve(s, NULL, c, NULL, NULL);
+    *lab_p1 = NAN;
+    for (int i = 0; i < c->nlabs; i++)
+        if (c->lab_itp[i] == ty) *lab_p1 = c->lab_p1[i];
+    return rc;
+}
+
 static void run_pd(void)
 {
-    abk_settings s;
-    periodic_settings(&s, 4);
-    s.nmx = 30;
-    s.ds = 0.05;
-    s.dsmax = 0.1;
-    s.dsmin = 1e-4;
-    s.rl1 = 1.0;
-    s.epss = 1e-7;
-    s.npr = 0;
     collect c;
     memset(&c, 0, sizeof c);
     c.keep_type = 7;
-    c.verbose = 1;
-    int rc = solve(&s, NULL, &c, NULL, NULL);
-    double lpd = NAN;
-    for (int i = 0; i < c.nlabs; i++)
-        if (c.lab_itp[i] == 7) lpd = c.lab_p1[i];
+    abk_settings s;
+    double lpd;
+    int rc = run_cycle_model(&s, 4, 30, &c, 7, &lpd);
     check(rc == ABK_OK && c.pd_count == 1 && fabs(lpd) < 1e-6 && c.bp_count == 0 && c.lp_count == 0 &&
               c.tr_count == 0,
           "PD model: one PD at lambda = %.3e (exact 0), no other bifurcation; status %d", lpd, rc);
@@ -792,24 +802,14 @@ static void tr_each(void *ctx, const abk_point *p)
 
 static void run_tr(void)
 {
-    abk_settings s;
-    periodic_settings(&s, 5);
-    s.nmx = 25;
-    s.ds = 0.05;
-    s.dsmax = 0.1;
-    s.dsmin = 1e-4;
-    s.rl1 = 1.0;
-    s.epss = 1e-7;
     collect c;
     memset(&c, 0, sizeof c);
-    c.verbose = 1;
     tr_chk h = {0, 0};
     c.each = tr_each;
     c.each_ctx = &h;
-    int rc = solve(&s, NULL, &c, NULL, NULL);
-    double ltr = NAN;
-    for (int i = 0; i < c.nlabs; i++)
-        if (c.lab_itp[i] == 8) ltr = c.lab_p1[i];
+    abk_settings s;
+    double ltr;
+    int rc = run_cycle_model(&s, 5, 25, &c, 8, &ltr);
     check(rc == ABK_OK && c.tr_count == 1 && fabs(ltr) < 1e-6 && c.pd_count + c.bp_count + c.lp_count == 0 &&
               h.angle_err < 1e-6,
           "TR model: one TR at lambda = %.3e (exact 0), PAR(12) = torus angle to %.1e; status %d", ltr,
@@ -818,21 +818,11 @@ static void run_tr(void)
 
 static void run_bp(void)
 {
-    abk_settings s;
-    periodic_settings(&s, 3);
-    s.nmx = 25;
-    s.ds = 0.05;
-    s.dsmax = 0.1;
-    s.dsmin = 1e-4;
-    s.rl1 = 1.0;
-    s.epss = 1e-7;
     collect c;
     memset(&c, 0, sizeof c);
-    c.verbose = 1;
-    int rc = solve(&s, NULL, &c, NULL, NULL);
-    double lbp = NAN;
-    for (int i = 0; i < c.nlabs; i++)
-        if (c.lab_itp[i] == 6) lbp = c.lab_p1[i];
+    abk_settings s;
+    double lbp;
+    int rc = run_cycle_model(&s, 3, 25, &c, 6, &lbp);
     check(rc == ABK_OK && c.bp_count == 1 && fabs(lbp) < 1e-6 && c.pd_count + c.tr_count + c.lp_count == 0,
           "BP model (pitchfork of cycles): one BP at lambda = %.3e (exact 0), no other bifurcation; "
           "status %d", lbp, rc);
