@@ -11,8 +11,8 @@ import sys
 from pathlib import Path
 
 import abhv_auto
-from abhv_auto.cases import constants_dir
-from abhv_auto.plotting import diagram_figure
+from abhv_auto.study.cases import constants_dir
+from abhv_auto.study.plotting import diagram_figure
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "out")
 down = abhv_auto.run(constants_dir() / "c.case1a", outdir=out)   # toward the fold

@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 import abhv_auto
-from abhv_auto.cases import constants_dir, periodic_figures
-from abhv_auto.plotting import diagram_figure
+from abhv_auto.study.cases import constants_dir, periodic_figures
+from abhv_auto.study.plotting import diagram_figure
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "out")
 s_case1 = out / "s.case1a"

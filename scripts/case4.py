@@ -7,7 +7,7 @@ by Extended Bifurcation Analysis.
 import sys
 from pathlib import Path
 
-from abhv_auto import eba
+from abhv_auto.study import eba
 
 gamma = float(sys.argv[1]) if len(sys.argv) > 1 else 0.0
 out = Path(sys.argv[2] if len(sys.argv) > 2 else "out")

@@ -1,4 +1,4 @@
-"""The stock AUTO-07p wrapper (abhv_auto.auto07p) against AUTO's own golden runs.
+"""The stock AUTO-07p wrapper (abhv_auto.oracle.auto07p) against AUTO's own golden runs.
 
 Our compile of the user files must reproduce the runs in shared/spec/auto07p_examples, and each
 failure mode of the always-exit-0 executable must surface as Auto07pError naming its cause.
@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from abhv_auto import auto07p
-from abhv_auto.auto07p import Auto07pError
-from abhv_auto.errors import AbhvAutoError
-from abhv_auto.io import read_b
+from abhv_auto.oracle import auto07p
+from abhv_auto.oracle.auto07p import Auto07pError
+from abhv_auto.engine.errors import AbhvAutoError
+from abhv_auto.engine.io import read_b
 
 pytestmark = pytest.mark.auto07p
 

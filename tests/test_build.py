@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
-from abhv_auto import build
-from abhv_auto.build import BUILD_STATS, ffi, load_equations
-from abhv_auto.errors import BuildError
-from abhv_auto.model import NOMINAL_TRIM, ParameterError, Parameters
+from abhv_auto.engine import build
+from abhv_auto.engine.build import BUILD_STATS, ffi
+from abhv_auto.vehicle.equations import load_equations, model_source
+from abhv_auto.engine.errors import BuildError
+from abhv_auto.vehicle.model import NOMINAL_TRIM, ParameterError, Parameters
 
 from test_model import MODEL_MD, reference_rhs
 
@@ -255,8 +256,8 @@ int pvls() { return 0; }
 
 
 def test_asan_build_is_a_separate_library():
-    plain = build.build_library(build._model_source(Parameters.default(), None), kernel=False)
-    asan = build.build_library(build._model_source(Parameters.default(), None), kernel=False, asan=True)
+    plain = build.build_library(model_source(Parameters.default(), None), kernel=False)
+    asan = build.build_library(model_source(Parameters.default(), None), kernel=False, asan=True)
     assert asan != plain and "-asan" in asan.name and asan.is_file()
 
 

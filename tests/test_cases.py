@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from abhv_auto import auto07p, codegen
-from abhv_auto.cases import constants_dir
-from abhv_auto.io import read_b
-from abhv_auto.runner import run
+from abhv_auto.oracle import auto07p
+from abhv_auto.vehicle import codegen
+from abhv_auto.study.cases import constants_dir
+from abhv_auto.engine.io import read_b
+from abhv_auto.engine.runner import run
 
 COMPARED = ("BP", "LP", "HB", "UZ")
 DEG = 180.0 / math.pi

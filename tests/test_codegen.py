@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from abhv_auto import codegen
-from abhv_auto.build import csrc_dir
-from abhv_auto.model import Parameters
+from abhv_auto.vehicle import codegen
+from abhv_auto.engine.build import csrc_dir
+from abhv_auto.vehicle.model import Parameters
 
 STOCK_HEADER = Path("/usr/include/auto_f2c.h")
 SCHEDULE = ([0.0, 4.0, 8.0, 12.0, 16.0], [0.15, 0.22, 0.31, 0.42, 0.6])
@@ -77,7 +77,7 @@ def test_header_and_constants(sources):
 
 
 def test_generation_is_deterministic_across_hash_seeds():
-    code = ("import hashlib; from abhv_auto.codegen import generate_c; "
+    code = ("import hashlib; from abhv_auto.vehicle.codegen import generate_c; "
             f"print(hashlib.sha256(generate_c(schedule={SCHEDULE!r}).encode()).hexdigest())")
     outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            env=dict(os.environ, PYTHONHASHSEED=s)).stdout for s in ("0", "5")}

@@ -1,4 +1,4 @@
-"""Labelled points of the bundled kernel against the stock AUTO-07p (abhv_auto.compare).
+"""Labelled points of the bundled kernel against the stock AUTO-07p (abhv_auto.oracle.compare).
 
 Every shipped constants file and every example runs on both engines; their labelled points
 must agree to 1e-6 except for the differences listed in data/known_differences.json, which
@@ -16,8 +16,9 @@ from dataclasses import replace
 
 import pytest
 
-from abhv_auto import auto07p, compare
-from abhv_auto.compare import (DEFAULT_RTOL, EngineRun, KnownDifference, compare_all,
+from abhv_auto.oracle import auto07p
+from abhv_auto.oracle import compare
+from abhv_auto.oracle.compare import (DEFAULT_RTOL, EngineRun, KnownDifference, compare_all,
                                compare_job, compare_runs, deviation, job_by_name, jobs,
                                load_known)
 

@@ -10,10 +10,10 @@ import sys
 
 import pytest
 
-from abhv_auto.constants import (DEFAULTS, HUGE, KEYS, Constants, effective,
+from abhv_auto.engine.constants import (DEFAULTS, HUGE, KEYS, Constants, effective,
                                  parse_constants, parse_constants_runs, parse_number,
                                  parse_spec, ty_code, ty_name)
-from abhv_auto.errors import AbhvAutoError, ConstantsError
+from abhv_auto.engine.errors import AbhvAutoError, ConstantsError
 
 C_FILES = ["ab/c.ab.1", "ab/c.ab.1old", "ab/c.ab.2", "ab/c.ab.2n100", "ab/c.ab.2n300",
            "ab/c.ab.3", "ab/c.ab.4", "ab8/c.ab8.1", "lor/c.lor.1", "lor/c.lor.2", "pf/c.pf"]

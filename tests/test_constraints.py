@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 import sympy
 
-from abhv_auto import codegen, model, reference
-from abhv_auto.build import csrc_dir, load_equations
-from abhv_auto.constraints import (ConstraintError, FixedAlpha, FixedMach, FlightPathAngle,
+from abhv_auto.vehicle import codegen
+from abhv_auto.vehicle import model
+from abhv_auto.vehicle import reference
+from abhv_auto.engine.build import csrc_dir, load_equations
+from abhv_auto.vehicle.constraints import (ConstraintError, FixedAlpha, FixedMach, FlightPathAngle,
                                    as_constraints, augmented_names, augmented_rhs, freed_value,
                                    is_ndim5_contract)
 

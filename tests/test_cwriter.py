@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from abhv_auto import io as aio
-from abhv_auto.errors import KernelError
-from abhv_auto.runner import run
+from abhv_auto.engine import io as aio
+from abhv_auto.engine.errors import KernelError
+from abhv_auto.engine.runner import run
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
@@ -242,10 +242,10 @@ def test_c_number_fields_match_fortran_es(tmp_path):
 
 def test_point_callback_for_labelled_points_only(examples_dir):
     """abk_callbacks.point_cb_labelled_only: the callback sees exactly the labelled points."""
-    from abhv_auto.build import load_equations
-    from abhv_auto.constants import effective, parse_constants
-    from abhv_auto.kernel import solve
-    from abhv_auto.runner import _Start
+    from abhv_auto.engine.build import load_equations
+    from abhv_auto.engine.constants import effective, parse_constants
+    from abhv_auto.engine.kernel import solve
+    from abhv_auto.engine.runner import _Start
 
     full = run(examples_dir / "pf/c.pf", EXAMPLES / "pf.c")
     eq = load_equations(EXAMPLES / "pf.c")

@@ -7,12 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from abhv_auto import auto07p, reference
-from abhv_auto.build import load_equations
-from abhv_auto.constraints import ConstraintError, FixedAlpha, FixedMach, FlightPathAngle
-from abhv_auto.eba import (ConstrainedRun, constants_dir, constrained_branches, eba_cli,
+from abhv_auto.oracle import auto07p
+from abhv_auto.vehicle import reference
+from abhv_auto.engine.build import load_equations
+from abhv_auto.vehicle.constraints import ConstraintError, FixedAlpha, FixedMach, FlightPathAngle
+from abhv_auto.study.eba import (ConstrainedRun, constants_dir, constrained_branches, eba_cli,
                            level_flight, optimal_combination, run_case4, schedule_from)
-from abhv_auto.io import read_s
+from abhv_auto.engine.io import read_s
 
 DEG = 180.0 / math.pi
 # the nominal level trim (MODEL.md), typed in again

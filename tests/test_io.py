@@ -13,13 +13,13 @@ import re
 import numpy as np
 import pytest
 
-from abhv_auto.constants import effective, parse_constants
-from abhv_auto.errors import FormatError, RestartError
-from abhv_auto.io import (BWriter, DWriter, SWriter, format_branch, format_solution,
+from abhv_auto.engine.constants import effective, parse_constants
+from abhv_auto.engine.errors import FormatError, RestartError
+from abhv_auto.engine.io import (BWriter, DWriter, SWriter, format_branch, format_solution,
                           fortran_e, fortran_es, read_b, read_constants, read_d, read_s,
                           screen_summary, write_b, write_bifurcation, write_s,
                           write_solutions)
-from abhv_auto.results import Point, Solution
+from abhv_auto.engine.results import Point, Solution
 
 B_FILES = ["ab/b.ab.1", "ab/b.ab.1old", "ab/b.ab.2", "ab/b.ab.2n100", "ab/b.ab.3",
            "ab/b.ab.4", "ab8/b.ab8.1", "lor/b.lor.1", "lor/b.lor.2", "pf/b.pf"]

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from abhv_auto import reference
-from abhv_auto.modal import Modal, modal, modal_report, normalise_eigenvector, transmission_zeros
-from abhv_auto.trim import trim
+from abhv_auto.vehicle import reference
+from abhv_auto.vehicle.modal import Modal, modal, modal_report, normalise_eigenvector, transmission_zeros
+from abhv_auto.vehicle.trim import trim
 
 # MODEL.md, "Measured there": unit 2-norm eigenvectors, order (Ma, alpha, theta, Q)
 MODEL_MD_VECTORS = {

@@ -1,4 +1,4 @@
-"""abhv_auto.model against MODEL.md and the paper, with an independent numpy model."""
+"""abhv_auto.vehicle.model against MODEL.md and the paper, with an independent numpy model."""
 import math
 import os
 import subprocess
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import sympy
 
-from abhv_auto import model
-from abhv_auto.model import (NOMINAL_TRIM, PARNAMES, UNAMES, VALIDITY, ParameterError,
+from abhv_auto.vehicle import model
+from abhv_auto.vehicle.model import (NOMINAL_TRIM, PARNAMES, UNAMES, VALIDITY, ParameterError,
                              Parameters, PhiSchedule)
 
 # MODEL.md, typed in again (not read from the package)
@@ -75,7 +75,7 @@ def test_content_hash_changes_with_values_and_is_stable_across_processes():
     p = Parameters.default()
     assert p.content_hash() == Parameters.default().content_hash()
     assert p.replace(cbar=17.000000001).content_hash() != p.content_hash()
-    code = "from abhv_auto.model import Parameters; print(Parameters.default().content_hash())"
+    code = "from abhv_auto.vehicle.model import Parameters; print(Parameters.default().content_hash())"
     out = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                           env=dict(os.environ, PYTHONHASHSEED=s)).stdout.strip() for s in ("1", "7")}
     assert out == {p.content_hash()}

@@ -5,10 +5,10 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from abhv_auto.model_figures import (case1_stable_equilibrium, case2_hopf_equilibrium,
+from abhv_auto.study.model_figures import (case1_stable_equilibrium, case2_hopf_equilibrium,
                                      make_model_figures)
-from abhv_auto.modal import modal
-from abhv_auto.simulate import simulate
+from abhv_auto.vehicle.modal import modal
+from abhv_auto.vehicle.simulate import simulate
 
 EXPECTED = {"aero_data.png", "cm_total_vs_aero.png", "pole_zero_map.png",
             "open_loop_nominal.png", "settling_case1_stable.png", "hopf_case2_response.png"}

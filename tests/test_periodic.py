@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from abhv_auto import auto07p, codegen
-from abhv_auto.cases import constants_dir
-from abhv_auto.runner import run
+from abhv_auto.oracle import auto07p
+from abhv_auto.vehicle import codegen
+from abhv_auto.study.cases import constants_dir
+from abhv_auto.engine.runner import run
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
@@ -153,7 +154,7 @@ def test_case2_fine_mesh_multipliers_beyond_double_range(case2, tmp_path):
     """At NTST 400 the short-period mode gives a multiplier near exp(1.9 * 1047):
     reported as a finite log-magnitude, written to d. as such, and no false
     bifurcation from it."""
-    from abhv_auto.io import read_d
+    from abhv_auto.engine.io import read_d
     out, eq, po = case2
     fine = run(constants_dir() / "c.case2po", restart=eq, outdir=tmp_path, NTST=400, NMX=15)
     logs = np.array([np.max(p.ev_logabs) for p in fine.points[1:]])

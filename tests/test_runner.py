@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from abhv_auto import io as aio
-from abhv_auto.errors import ConstantsError, KernelError, RestartError
-from abhv_auto.runner import run
+from abhv_auto.engine import io as aio
+from abhv_auto.engine.errors import ConstantsError, KernelError, RestartError
+from abhv_auto.engine.runner import run
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from abhv_auto import reference
-from abhv_auto.model import Parameters
-from abhv_auto.simulate import SimulationError, simulate, validity_limits
-from abhv_auto.trim import default_equations, trim
+from abhv_auto.vehicle import reference
+from abhv_auto.vehicle.model import Parameters
+from abhv_auto.vehicle.simulate import SimulationError, simulate, validity_limits
+from abhv_auto.vehicle.trim import default_equations, trim
 
 T_END = 2000.0
 

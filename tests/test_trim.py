@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from abhv_auto import reference
-from abhv_auto.errors import AbhvAutoError
-from abhv_auto.trim import Trim, TrimError, trim, trim_report
+from abhv_auto.vehicle import reference
+from abhv_auto.engine.errors import AbhvAutoError
+from abhv_auto.vehicle.trim import Trim, TrimError, trim, trim_report
 
 STABLE_GUESS = [3.1, math.radians(-17.0), math.radians(174.0), 0.0]
 
@@ -158,7 +158,7 @@ def test_report_and_dict(nominal):
 
 def test_reference_constants_are_the_model_defaults():
     # the reference keeps its own copy of MODEL.md's numbers; they must be the defaults
-    from abhv_auto.model import Parameters
+    from abhv_auto.vehicle.model import Parameters
     rename = {"c_e": "ce", "z_T": "zT"}
     p = Parameters.default().to_dict()
     assert {rename.get(k, k): v for k, v in p.items()} == reference.REFERENCE_CONSTANTS

@@ -21,7 +21,7 @@ from pathlib import Path
 
 
 def _cmd_run(a) -> int:
-    from .runner import run
+    from .engine.runner import run
     res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True)
     print(res.summary(), end="")
     k = res.kernel
@@ -34,14 +34,14 @@ def _cmd_run(a) -> int:
 
 
 def _cmd_cases(a) -> int:
-    from .cases import run_cases
+    from .study.cases import run_cases
     only = [s.strip() for s in a.only.split(",")] if a.only else None
     run_cases(Path(a.out), only=only)
     return 0
 
 
 def _trim_from_args(a):
-    from .trim import trim
+    from .vehicle.trim import trim
     kw = {}
     if a.phi is not None and a.de is not None:
         raise SystemExit("abhv-auto: give --phi or --de, not both (the other one is solved for)")
@@ -54,14 +54,14 @@ def _trim_from_args(a):
 
 
 def _cmd_trim(a) -> int:
-    from .trim import trim_report
+    from .vehicle.trim import trim_report
     tr = _trim_from_args(a)
     print(json.dumps(tr.to_dict(), indent=2) if a.json else trim_report(tr))
     return 0
 
 
 def _cmd_modal(a) -> int:
-    from .modal import modal, modal_report
+    from .vehicle.modal import modal, modal_report
     m = modal(_trim_from_args(a))
     print(json.dumps(m.to_dict(), indent=2) if a.json else modal_report(m))
     return 0
@@ -69,8 +69,8 @@ def _cmd_modal(a) -> int:
 
 def _cmd_simulate(a) -> int:
     import numpy as np
-    from .simulate import simulate
-    from .trim import trim
+    from .vehicle.simulate import simulate
+    from .vehicle.trim import trim
     if a.x0:
         x0 = np.array([float(v) for v in a.x0.split(",")])
         if a.de is None:
@@ -92,17 +92,17 @@ def _cmd_simulate(a) -> int:
 
 
 def _cmd_eba(a) -> int:
-    from .eba import eba_cli
+    from .study.eba import eba_cli
     return eba_cli(a)
 
 
 def _cmd_compare(a) -> int:
-    from .compare import main as compare_main
+    from .oracle.compare import main as compare_main
     return compare_main(a)
 
 
 def _cmd_bench(a) -> int:
-    from .bench import main as bench_main
+    from .oracle.bench import main as bench_main
     return bench_main(a)
 
 
@@ -165,7 +165,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if os.environ.get("ABHV_AUTO_DEBUG"):
         return args.fn(args)
-    from .errors import AbhvAutoError
+    from .engine.errors import AbhvAutoError
     try:
         return args.fn(args)
     except (AbhvAutoError, FileNotFoundError, ValueError, KeyError) as exc:

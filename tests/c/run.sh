@@ -99,14 +99,14 @@ run sqrt-nonfinite  sqrtend sqrtend --status -3 --msg "func returned a non-finit
 # ABHV Case 1 (constants/c.case1a): the fold with a Hopf point on each side,
 # which the stock AUTO-07p misses at DSMAX = 0.2.  Needs the Python code
 # generator for the model file.
-if python3 -c "from abhv_auto.codegen import write_model_c; write_model_c('$OUT/abhv.c')" 2>"$OUT/codegen.txt"; then
+if python3 -c "from abhv_auto.vehicle.codegen import write_model_c; write_model_c('$OUT/abhv.c')" 2>"$OUT/codegen.txt"; then
     build abhv "$OUT/abhv.c" && {
         run case1a       abhv case1a --check
         run case1a-ds2   abhv case1a DSMAX=2 --check
         run case1b       abhv case1b --status 0
     }
 else
-    note "skip  case1a (abhv_auto.codegen not importable: $(tail -1 "$OUT/codegen.txt"))"
+    note "skip  case1a (abhv_auto.vehicle.codegen not importable: $(tail -1 "$OUT/codegen.txt"))"
 fi
 
 if [ $fail -ne 0 ]; then note "SOME CHECKS FAILED (logs in $OUT)"; exit 1; fi

@@ -31,7 +31,7 @@ import sympy
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import precedence
 
-from . import __version__
+from .. import __version__
 from .model import (NOMINAL_TRIM, Parameters, PhiSchedule, ScheduleLike, SymbolicRHS,
                     as_schedule, symbolic_rhs)
 

@@ -47,8 +47,8 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from . import auto07p
-from .constants import fortran_mod, ty_name
-from .errors import AbhvAutoError
+from ..engine.constants import fortran_mod, ty_name
+from ..engine.errors import AbhvAutoError
 
 DEFAULT_RTOL = 1e-6
 VALUE_FLOOR = 1e-2
@@ -77,7 +77,7 @@ class SkipJob(CompareError):
 # ============================================================================ jobs
 
 def repo_root() -> Path:
-    return Path(__file__).resolve().parents[2]
+    return Path(__file__).resolve().parents[3]
 
 
 def spec_examples_dir() -> Path:
@@ -184,8 +184,8 @@ def ours_unavailable_reason() -> Optional[str]:
     global _OURS_REASON
     if _OURS_REASON is None:
         try:
-            from .build import load_equations
-            from . import runner  # noqa: F401  (the runner must import too)
+            from ..vehicle.equations import load_equations
+            from ..engine import runner# noqa: F401  (the runner must import too)
             load_equations(ndim=4)
             _OURS_REASON = ""
         except Exception as exc:  # noqa: BLE001 -- any failure means 'not usable yet'
@@ -204,7 +204,7 @@ def _eba_step2_equations(workdir: Path) -> Path:
     which builds the schedule from step 1 (c.case4a/b) run on the bundled kernel; SkipJob
     when eba.py or the kernel cannot provide it."""
     try:
-        from . import eba
+        from ..study import eba
     except ImportError as exc:
         raise SkipJob(f"eba.py not importable ({exc}); Case 4 step 2 skipped") from exc
     provider = getattr(eba, "step2_equations_c", None)
@@ -243,7 +243,7 @@ class Session:
                 raise CompareError(f"job {job.name}: equations file {job.equations} not found")
             return job.equations
         if self._model_c is None:
-            from .codegen import write_model_c
+            from ..vehicle.codegen import write_model_c
             self.workdir.mkdir(parents=True, exist_ok=True)
             self._model_c = self.workdir / "abhv.c"
             write_model_c(self._model_c)
@@ -389,7 +389,7 @@ def type_label(code: int) -> str:
 
 def load_points(b_path: Path, s_path: Optional[Path] = None) -> List[LabelledPoint]:
     """The compared labelled points of a b. file, in file order (RG, EP, MX left out)."""
-    from .io import read_s
+    from ..engine.io import read_s
     try:
         rows = auto07p.labelled_points(b_path)
     except Exception as exc:  # noqa: BLE001 -- every reader error names the file

@@ -14,7 +14,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import AbhvAutoError
+from ..engine.errors import AbhvAutoError
 from .model import VALIDITY, Parameters
 from .trim import Trim, default_equations
 

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 from . import auto07p
-from .errors import AbhvAutoError
+from ..engine.errors import AbhvAutoError
 from .compare import (AUTO_THREADS, CompareError, Job, Session, SkipJob, jobs, ours_process,
                       ours_unavailable_reason, run_auto)
 
@@ -93,7 +93,7 @@ def bench_job(session: Session, job: Job, repeat: int, scratch: Path,
 
 def _count_steps(b_path: Path) -> int:
     """Continuation steps of a run: the b. file's data rows of the first branch, minus 1."""
-    from .io import read_b
+    from ..engine.io import read_b
     branches = read_b(b_path)
     return max(len(branches[0].pt) - 1, 1) if branches else 1
 

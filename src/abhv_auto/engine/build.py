@@ -28,10 +28,10 @@ import cffi
 import numpy as np
 
 from .errors import AbhvAutoError, BuildError
-from .model import NPARX, Parameters, ScheduleLike, as_schedule
+from .constants import NPARX
 
-__all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "load_equations", "Equations",
-           "UserRoutineError", "BUILD_STATS", "NPARX"]
+__all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "load_equations", "load_source",
+           "Equations", "UserRoutineError", "BUILD_STATS", "NPARX", "atomic_write", "sha"]
 
 #: Counters of this process: 'compiles' (gcc runs), 'cache_hits' (library found in the
 #: cache), 'generated' (model C files printed from sympy).
@@ -53,7 +53,7 @@ class UserRoutineError(AbhvAutoError):
 def csrc_dir() -> Path:
     """The kernel sources: $ABHV_AUTO_CSRC, else <repo>/csrc."""
     env = os.environ.get("ABHV_AUTO_CSRC")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "csrc"
+    return Path(env) if env else Path(__file__).resolve().parents[3] / "csrc"
 
 
 def cache_dir() -> Path:
@@ -156,11 +156,11 @@ def _kernel_files(kernel: bool) -> Tuple[List[Path], List[Path]]:
     return sources, headers
 
 
-def _sha(data: Union[bytes, str]) -> str:
+def sha(data: Union[bytes, str]) -> str:
     return hashlib.sha256(data.encode() if isinstance(data, str) else data).hexdigest()
 
 
-def _atomic_write(path: Path, data: Union[str, bytes]) -> None:
+def atomic_write(path: Path, data: Union[str, bytes]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
     try:
@@ -182,9 +182,9 @@ def _user_source(equations_c: Union[str, os.PathLike]) -> Path:
             raise BuildError(f"equations file not found: {path}")
         return path.resolve()
     text = str(equations_c)
-    path = cache_dir() / "src" / f"user-{_sha(text)[:20]}.c"
+    path = cache_dir() / "src" / f"user-{sha(text)[:20]}.c"
     if not path.is_file():
-        _atomic_write(path, text)
+        atomic_write(path, text)
     return path
 
 
@@ -221,7 +221,7 @@ def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
             raise BuildError(f"compiling {source} failed (gcc exit status {r.returncode}):\n"
                              f"{r.stderr.strip()}\ncommand: {' '.join(cmd)}")
         if r.stderr.strip():  # keep warnings next to the library for later inspection
-            _atomic_write(so.with_suffix(".log"), r.stderr)
+            atomic_write(so.with_suffix(".log"), r.stderr)
         os.replace(tmp, so)
     finally:
         if os.path.exists(tmp):
@@ -243,43 +243,6 @@ def build_library(equations_c: Union[str, os.PathLike], *, asan: Optional[bool] 
     Raises BuildError with the compiler's messages on failure.
     """
     return _build(_user_source(equations_c), asan, tuple(extra_cflags), kernel)
-
-
-# ---------------------------------------------------------------------------
-# the generated model's source
-
-_GENERATED: Dict[str, Path] = {}  # key -> file already in the cache
-_FINGERPRINT: Optional[str] = None
-
-
-def _generator_fingerprint() -> str:
-    """Everything besides the inputs that can change the generated text: the generator's
-    version, sympy's, and the source of codegen.py and model.py (as imported)."""
-    global _FINGERPRINT
-    if _FINGERPRINT is None:
-        import sympy
-
-        from . import codegen, model
-        parts = [codegen.GENERATOR_VERSION, sympy.__version__]
-        parts += [_sha(Path(m.__file__).read_bytes()) for m in (codegen, model)]
-        _FINGERPRINT = _sha(json.dumps(parts))
-    return _FINGERPRINT
-
-
-def _model_source(params: Parameters, schedule) -> Path:
-    """The generated ABHV file for (params, schedule), in the cache, generated once."""
-    key_parts = [_generator_fingerprint(), params.content_hash(),
-                 None if schedule is None else schedule.content_hash()]
-    key = _sha(json.dumps(key_parts))[:20]
-    path = cache_dir() / "src" / f"abhv-{key}.c"
-    if _GENERATED.get(key) == path and path.is_file():
-        return path
-    if not path.is_file():
-        from .codegen import generate_c
-        _atomic_write(path, generate_c(params, ndim=None, schedule=schedule))
-        BUILD_STATS["generated"] += 1
-    _GENERATED[key] = path
-    return path
 
 
 # ---------------------------------------------------------------------------
@@ -337,12 +300,13 @@ class Equations:
 
     Attributes: lib (cffi dlopen handle; kernel functions abk_* when built with
     the kernel), user (``user_function_list *``), so_path, source_path, ndim (None
-    when unknown), params and schedule (for the generated ABHV model, else None).
+    when unknown), params and schedule (set by a model provider such as the
+    generated ABHV model, else None; `params` set means the file serves several NDIM).
     The wrappers reuse internal buffers: not thread-safe, one instance per thread.
     """
 
     def __init__(self, lib, so_path: Path, source_path: Path, ndim: Optional[int] = None,
-                 params: Optional[Parameters] = None, schedule=None):
+                 params=None, schedule=None):
         self.lib = lib
         self.user = ffi.addressof(lib, "user")
         self.so_path = Path(so_path)
@@ -432,35 +396,31 @@ class Equations:
 
 
 def load_equations(equations_c: Union[str, os.PathLike, None] = None, *,
-                   params: Union[Parameters, Mapping[str, float], None] = None,
-                   ndim: Optional[int] = None, schedule: ScheduleLike = None,
-                   asan: Optional[bool] = None, kernel: bool = True,
-                   extra_cflags: Sequence[str] = ()) -> Equations:
+                   ndim: Optional[int] = None, asan: Optional[bool] = None, kernel: bool = True,
+                   extra_cflags: Sequence[str] = (), provider: Optional[str] = None,
+                   **provider_args) -> Equations:
     """Build (or fetch from the cache) and load a model library.
 
-    equations_c None: the generated ABHV model for (params, schedule) (params: a
-    Parameters, or a mapping of changes to the defaults); the generated
-    file serves NDIM 4 and 5 (4 only with a schedule), `ndim` (default 4) is the NDIM
-    the numpy wrappers use.  Otherwise a path to (or the text of) an AUTO-style C file;
-    params/schedule must then be None and ndim is recorded as given.
+    equations_c: a path to (or the text of) an AUTO-style C file; ndim is recorded as
+    given.  None: the model of a registered provider (`provider`, default the first
+    registered: the generated ABHV model once abhv_auto.vehicle is imported), which
+    receives `provider_args` (e.g. params=, schedule=) and ndim.
     """
     if equations_c is None:
-        if params is None:
-            params = Parameters.default()
-        elif isinstance(params, Mapping):
-            params = Parameters.from_dict(params)
-        elif not isinstance(params, Parameters):
-            raise TypeError(f"params must be an abhv_auto.model.Parameters or a mapping of "
-                            f"changes, got {type(params).__name__}")
-        schedule = as_schedule(schedule)
-        ndim = 4 if ndim is None else int(ndim)
-        if ndim not in (4, 5) or (schedule is not None and ndim != 4):
-            raise ValueError(f"the ABHV model has NDIM 4 or 5 (4 with a schedule), got {ndim}")
-        source = _model_source(params, schedule)
-    else:
-        if params is not None or schedule is not None:
-            raise ValueError("params and schedule apply to the generated ABHV model only, "
-                             "not to a user equations file")
-        source = _user_source(equations_c)
-    so = _build(source, asan, tuple(extra_cflags), kernel)
-    return Equations(_dlopen(so), so, source, ndim=ndim, params=params, schedule=schedule)
+        from .models import get_provider
+        return get_provider(provider)(ndim=ndim, asan=asan, kernel=kernel,
+                                      extra_cflags=extra_cflags, **provider_args)
+    for k, v in provider_args.items():
+        if v is not None:
+            raise ValueError(f"{k}= applies to a generated model only, not to a user "
+                             "equations file")
+    return load_source(_user_source(equations_c), ndim=ndim, asan=asan, kernel=kernel,
+                       extra_cflags=extra_cflags)
+
+
+def load_source(source: Path, *, ndim: Optional[int] = None, asan: Optional[bool] = None,
+                kernel: bool = True, extra_cflags: Sequence[str] = (), params=None,
+                schedule=None) -> Equations:
+    """Compile (cached) and load one C file already on disk."""
+    so = _build(Path(source), asan, tuple(extra_cflags), kernel)
+    return Equations(_dlopen(so), so, Path(source), ndim=ndim, params=params, schedule=schedule)

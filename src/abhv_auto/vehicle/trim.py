@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import AbhvAutoError
+from ..engine.errors import AbhvAutoError
 from .model import NOMINAL_TRIM, VALIDITY, Parameters, aero_coefficients, dynamic_pressure, thrust
 
 __all__ = ["TrimError", "Trim", "trim", "trim_report", "validity_violations",
@@ -64,7 +64,7 @@ _DEG = math.pi / 180.0
 
 def default_equations(params: Optional[Parameters] = None):
     """The generated ABHV model (NDIM 4) for ``params``, built or fetched from the cache."""
-    from .build import load_equations
+    from .equations import load_equations
     return load_equations(params=params, ndim=4, kernel=False)
 
 

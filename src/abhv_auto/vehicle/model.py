@@ -36,7 +36,8 @@ class _LazySympy:
 
 sympy = _LazySympy()
 
-from .errors import AbhvAutoError
+from ..engine.constants import NPARX
+from ..engine.errors import AbhvAutoError
 
 __all__ = [
     "Parameters", "ParameterRow", "ParameterError", "PhiSchedule", "SymbolicRHS", "TrimPoint",
@@ -45,8 +46,6 @@ __all__ = [
     "pitching_moment_coefficients", "flight_path_angle", "as_schedule",
 ]
 
-#: AUTO's maximum number of parameters (NPARX): the length of PAR and of dfdp's columns.
-NPARX = 36
 
 #: AUTO names (1-based indices, as in constants files) of the states and parameters.
 UNAMES: Dict[int, str] = {1: "Ma", 2: "alpha", 3: "theta", 4: "Q", 5: "phi"}

@@ -32,11 +32,11 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .constants import Constants, parse_constants
-from .constraints import (FREED_LIMITS, Constraint, ConstraintError, FlightPathAngle,
+from ..engine.constants import Constants, parse_constants
+from ..vehicle.constraints import (FREED_LIMITS, Constraint, ConstraintError, FlightPathAngle,
                           as_constraints, augmented_names, freed_value, is_ndim5_contract)
-from .errors import KernelError
-from .model import NOMINAL_TRIM, VALIDITY, Parameters, PhiSchedule
+from ..engine.errors import KernelError
+from ..vehicle.model import NOMINAL_TRIM, VALIDITY, Parameters, PhiSchedule
 
 __all__ = ["EBAResult", "ConstrainedRun", "RetraceCheck", "OptimalPoint", "level_flight",
            "constrained_branches", "constraint_equations", "schedule_from", "step2",
@@ -64,7 +64,7 @@ _INPUT_TEXT = {"de": "delta_e", "phi": "phi"}
 
 def constants_dir() -> Path:
     """The shipped constants files (constants/ beside src/)."""
-    return Path(__file__).resolve().parents[2] / "constants"
+    return Path(__file__).resolve().parents[3] / "constants"
 
 
 # ---------------------------------------------------------------------------
@@ -77,8 +77,8 @@ def constraint_equations(constraints: Sequence[Constraint], params: Optional[Par
     file (the one every constants file with NDIM = 5 runs).  Any other set of constraints
     gets its own generated file (cached by content).
     """
-    from .build import load_equations
-    from .codegen import generate_c
+    from ..vehicle.equations import load_equations
+    from ..vehicle.codegen import generate_c
     cs = as_constraints(constraints)
     if is_ndim5_contract(cs):
         return load_equations(params=params, ndim=5)
@@ -136,7 +136,7 @@ def _generic_constants(constraints: Sequence[Constraint], icp: Sequence[str]) ->
 
 def _run(constants, equations, name: str, outdir, restart=None, **overrides):
     """runner.run with the run's name in any kernel failure."""
-    from .runner import run
+    from ..engine.runner import run
     try:
         return run(constants, equations, restart=restart, outdir=outdir, name=name, **overrides)
     except KernelError as exc:
@@ -194,7 +194,7 @@ def _input_or_par(constraints, name: str, p) -> float:
     """An input ('de', 'phi') or a parnames name ('gamma_c', ...) at point p."""
     if name in ("de", "phi"):
         return freed_value(constraints, name, p.u[0], p.par)
-    from .constraints import TARGET_PARNAMES
+    from ..vehicle.constraints import TARGET_PARNAMES
     index = {v: k for k, v in TARGET_PARNAMES.items()}[name]
     return float(p.par[index - 1])
 
@@ -435,8 +435,8 @@ def step2(schedule: PhiSchedule, *, params: Optional[Parameters] = None,
     level flight, whose schedule passes through it).  base: {'a', 'b'} Constants
     (default constants/c.case4s2a, c.case4s2b).  Returns {'a': Result, 'b': Result}.
     """
-    from .build import load_equations
-    from .results import Solution
+    from ..vehicle.equations import load_equations
+    from ..engine.results import Solution
     eq = load_equations(params=params, ndim=4, schedule=schedule)
     base = base or {d: parse_constants(constants_dir() / f"c.case4s2{d}") for d in ("a", "b")}
     de_nodes = np.array(schedule.de_nodes_deg)
@@ -853,7 +853,7 @@ def make_figures(res: EBAResult, outdir) -> List[Path]:
 
 def _write_report(res: EBAResult, outdir: Path) -> Path:
     """The summary and the schedule (nodes) as text, and the step-2 C file, beside the runs."""
-    from .codegen import generate_c
+    from ..vehicle.codegen import generate_c
     outdir = Path(outdir)
     path = outdir / f"{res.prefix}_eba.txt"
     rows = "\n".join(f"{a:20.12f} {b:20.12f}" for a, b in zip(res.schedule.de_nodes_deg,
@@ -868,7 +868,7 @@ def step2_equations_c(outdir, params: Optional[Parameters] = None) -> Path:
     """The step-2 C model (phi = p1(delta_e) from level-flight step 1, c.case4a/b, run on
     the bundled kernel) written to outdir/abhv_case4s2.c: what c.case4s2a/b need, e.g. for
     `abhv-auto run constants/c.case4s2a -e <it>` or the comparison with the stock AUTO-07p."""
-    from .codegen import write_model_c
+    from ..vehicle.codegen import write_model_c
     files = {d: parse_constants(constants_dir() / f"c.case4{d}") for d in ("a", "b")}
     s1 = constrained_branches([FlightPathAngle(0.0)], parameter="de", params=params,
                               name="case4", base=files)

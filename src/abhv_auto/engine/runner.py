@@ -52,7 +52,7 @@ class Result:
     @property
     def sections(self) -> list:
         """Points grouped by branch section (as the b. file groups them)."""
-        from .plotting import split_branches
+        from .branches import split_branches
         return split_branches(self.points)
 
     def special(self, type_name: Optional[str] = None) -> list:
@@ -76,8 +76,12 @@ class Result:
                            f"{[p.lab for p in self.labelled]}")
 
     def column(self, name: str, which: str = "max") -> np.ndarray:
-        from .plotting import values
-        return values(self.points, name, which)
+        """One quantity along the branch, one value per point: a name declared in the
+        constants (parnames/unames, e.g. 'b'), 'PAR(i)', 'U(i)', 'PERIOD', 'L2-NORM',
+        or a quantity a model registered (the vehicle's 'de', 'alpha', ... in deg).
+        On periodic branches a state gives its max (which='max') or min over the orbit."""
+        from .branches import values
+        return values(self.points, name, which, constants=self.constants)
 
     def summary(self) -> str:
         return aio.screen_summary(self.points, self.constants)

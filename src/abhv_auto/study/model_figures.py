@@ -17,11 +17,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .modal import Modal, modal  # noqa: E402
-from .model import VALIDITY, Parameters, aero_coefficients, pitching_moment_coefficients  # noqa: E402
-from .model import thrust as thrust_fn  # noqa: E402
-from .simulate import Simulation, simulate  # noqa: E402
-from .trim import Trim, trim  # noqa: E402
+from ..vehicle.modal import Modal, modal  # noqa: E402
+from ..vehicle.model import VALIDITY, Parameters, aero_coefficients, pitching_moment_coefficients  # noqa: E402
+from ..vehicle.model import thrust as thrust_fn  # noqa: E402
+from ..vehicle.simulate import Simulation, simulate  # noqa: E402
+from ..vehicle.trim import Trim, trim  # noqa: E402
 
 __all__ = ["make_model_figures", "fig_aero_data", "fig_cm_total_vs_aero", "fig_pole_zero",
            "fig_open_loop", "fig_settling", "fig_hopf_response", "case1_stable_equilibrium",

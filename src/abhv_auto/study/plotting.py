@@ -13,80 +13,14 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
-DEG = 180.0 / math.pi
+from ..engine.branches import label, split_branches, values  # noqa: F401 (re-exported)
+from ..vehicle import quantities  # noqa: F401 (registers the vehicle's names)
 
-# name -> (kind, index, scale, axis label)
-QUANTITIES = {
-    "de": ("par", 0, 1.0, r"$\delta_e$ [deg]"),
-    "phi": ("par", 1, 1.0, r"$\phi$ [-]"),
-    "gamma_c": ("par", 2, 1.0, r"$\gamma_c$ [deg]"),
-    "gamma": ("gamma", None, DEG, r"$\gamma$ [deg]"),
-    "Ma": ("u", 0, 1.0, "Mach number [-]"),
-    "alpha": ("u", 1, DEG, r"$\alpha$ [deg]"),
-    "theta": ("u", 2, DEG, r"$\theta$ [deg]"),
-    "Q": ("u", 3, DEG, r"$Q$ [deg/s]"),
-    "phi_state": ("u", 4, 1.0, r"$\phi$ [-]"),
-    "period": ("par", 10, 1.0, "period [s]"),
-    "L2-NORM": ("measure", None, 1.0, "L2-norm"),
-}
+DEG = 180.0 / math.pi
 
 MARKERS = {"LP": ("s", "tab:red"), "HB": ("D", "tab:purple"), "BP": ("^", "tab:green"),
            "UZ": ("o", "tab:gray"), "PD": ("v", "tab:orange"), "TR": ("P", "tab:brown"),
            "EP": (None, None), "MX": ("x", "black"), "RG": (None, None)}
-
-
-def _resolve(name: str):
-    if name in QUANTITIES:
-        return QUANTITIES[name]
-    if name.startswith("PAR(") and name.endswith(")"):
-        i = int(name[4:-1]) - 1
-        return ("par", i, 1.0, name)
-    if name.startswith("U(") and name.endswith(")"):
-        i = int(name[2:-1]) - 1
-        return ("u", i, 1.0, name)
-    raise KeyError(f"unknown quantity {name!r}; known: {', '.join(QUANTITIES)}, PAR(i), U(i)")
-
-
-def values(points: Sequence, name: str, which: str = "max") -> np.ndarray:
-    """One quantity along a list of Points.  For periodic orbits, states give
-    the max (which='max') or min (which='min') over the orbit."""
-    kind, idx, scale, _ = _resolve(name)
-    out = np.empty(len(points))
-    for k, p in enumerate(points):
-        if kind == "par":
-            v = p.par[idx]
-        elif kind == "measure":
-            v = p.measure
-        elif kind == "gamma":
-            if p.ips == 2:
-                g = p.u[:, 2] - p.u[:, 1]
-                v = g.max() if which == "max" else g.min()
-            else:
-                v = p.u[0, 2] - p.u[0, 1]
-        else:
-            if p.ips == 2:
-                v = p.umax[idx] if which == "max" else p.umin[idx]
-            else:
-                v = p.u[0, idx]
-        out[k] = v * scale
-    return out
-
-
-def label(name: str) -> str:
-    return _resolve(name)[3]
-
-
-def split_branches(points: Sequence) -> list:
-    """Consecutive runs of points on one branch section."""
-    sections, cur = [], []
-    for p in points:
-        if cur and (p.new_branch or p.ibr != cur[-1].ibr or p.ips != cur[-1].ips):
-            sections.append(cur)
-            cur = []
-        cur.append(p)
-    if cur:
-        sections.append(cur)
-    return sections
 
 
 def _segment_stability(points) -> list:

@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 from typing import Optional, Union
 
-from .errors import AbhvAutoError
-from .io import read_b
+from ..engine.errors import AbhvAutoError
+from ..engine.io import read_b
 
 AUTO_LIB_DIR = Path("/usr/lib/auto-07p/lib")
 AUTO_LIB = AUTO_LIB_DIR / "libauto_c.a"

@@ -27,7 +27,7 @@ DEG = 180.0 / math.pi
 
 
 def constants_dir() -> Path:
-    return Path(__file__).resolve().parents[2] / "constants"
+    return Path(__file__).resolve().parents[3] / "constants"
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ def _log(msg: str):
 
 def run_case_runs(case: str, outdir: Path, results: dict) -> list:
     """Run the constants files of one case; results maps run name -> Result."""
-    from .runner import run
+    from ..engine.runner import run
     done = []
     for cr in CASES[case]:
         if cr.restart and cr.restart not in results:

@@ -42,6 +42,10 @@ for _code, _name in _SPECIAL_NAMES.items():
     _NAME_CODES.setdefault(_name, _code)
 
 
+#: AUTO's maximum number of parameters (NPARX): the length of PAR and of dfdp's columns.
+NPARX = 36
+
+
 def fortran_mod(a: int, b: int) -> int:
     """Fortran MOD: the result has the sign of ``a`` (mod(-24, 10) = -4)."""
     r = abs(a) % abs(b)

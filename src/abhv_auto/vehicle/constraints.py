@@ -31,7 +31,7 @@ from typing import ClassVar, Dict, Iterable, List, Optional, Sequence, Tuple
 import numpy as np
 import sympy
 
-from .errors import AbhvAutoError
+from ..engine.errors import AbhvAutoError
 from .model import NOMINAL_TRIM, Parameters, SymbolicRHS, symbolic_rhs
 
 __all__ = [
