@@ -375,12 +375,16 @@ class Equations:
         U = np.atleast_2d(np.asarray(U, dtype=float))
         return np.array([self.func(row, par)[0] for row in U]).reshape(U.shape)
 
-    def stpnt(self, t: float = 0.0, ndim: Optional[int] = None):
-        """(u, par) from the user's stpnt at time t; par has 36 entries (zeros unless set)."""
+    def stpnt(self, t: float = 0.0, ndim: Optional[int] = None, par=None):
+        """(u, par) from the user's stpnt at time t; par has 36 entries: zeros, or the
+        given `par` (e.g. PAR(11) preset by a dat= start), unless stpnt sets them."""
         n = self._ndim(ndim)
         b = self._buf(n)
         b.u[:] = 0.0
-        b.par[:] = 0.0
+        if par is None:
+            b.par[:] = 0.0
+        else:
+            self._load_par(b, par)
         self._check(self.user.stpnt(n, float(t), b.pu, b.ppar), "stpnt", n)
         return b.u.copy(), b.par.copy()
 

@@ -42,6 +42,10 @@ for _code, _name in _SPECIAL_NAMES.items():
     _NAME_CODES.setdefault(_name, _code)
 
 
+#: Parameter names AUTO-07p resolves by itself (after the user's parnames, before
+#: reading the name as a number): only the period of periodic problems, case-sensitive.
+BUILTIN_PAR_NAMES: Dict[str, int] = {"PERIOD": 11}
+
 #: AUTO's maximum number of parameters (NPARX): the length of PAR and of dfdp's columns.
 NPARX = 36
 
@@ -428,15 +432,17 @@ class Constants:
 
     # -- names and indices
     def par_index(self, name_or_int: Union[int, str], *, key: Optional[str] = None) -> int:
-        """PAR index of an int, 'PAR(3)', '3' or a ``parnames`` name."""
-        return self._index(name_or_int, self.get("parnames"), "PAR", "parameter", key)
+        """PAR index of an int, 'PAR(3)', '3', a ``parnames`` name or AUTO's own
+        'PERIOD' (= 11; a parnames entry of that name wins, as in AUTO)."""
+        return self._index(name_or_int, self.get("parnames"), "PAR", "parameter", key,
+                           builtin=BUILTIN_PAR_NAMES)
 
     def u_index(self, name_or_int: Union[int, str], *, key: Optional[str] = None) -> int:
         """State index of an int, 'U(2)', '2' or a ``unames`` name."""
         return self._index(name_or_int, self.get("unames"), "U", "state", key)
 
     def _index(self, v: Union[int, str], names: Dict[int, str], prefix: str,
-               what: str, key: Optional[str]) -> int:
+               what: str, key: Optional[str], builtin: Optional[Dict[str, int]] = None) -> int:
         i = _as_int(v)
         if i is not None:
             return i
@@ -450,6 +456,8 @@ class Constants:
             for idx, nm in names.items():
                 if nm == s:
                     return idx
+            if builtin and s in builtin:
+                return builtin[s]
         where = f" in {key}" if key else ""
         raise ConstantsError(f"Unknown {what} name {v!r}{where}", key=key,
                              line=self._lines.get(key) if key else None, path=self.path)

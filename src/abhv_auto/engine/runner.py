@@ -27,6 +27,9 @@ from .results import Point, Solution, ty_code
 
 PathLike = Union[str, os.PathLike]
 
+#: e='NAME' finds NAME plus one of these, in AUTO's order (Fortran before C)
+USER_FILE_EXTENSIONS = (".f90", ".f", ".c")
+
 
 # ---------------------------------------------------------------- the result
 @dataclass
@@ -251,26 +254,48 @@ def _apply_overrides(start: _Start, c: Constants):
 
 
 def _equations_from_e(c: Constants, constants, outdir) -> Optional[Path]:
-    """AUTO's `e='NAME'`: the user file NAME.c, looked for beside the constants
+    """AUTO's `e='NAME'`: the user file NAME.f90, NAME.f or NAME.c, looked for beside the constants
     file, in the current directory and in the output directory.  `e='abhv'`
     (or no e) without such a file means the generated ABHV model."""
     e = c.get("e")
     if not e:
         return None
+    places = _places(constants, outdir)
+    for d in places:
+        for ext in USER_FILE_EXTENSIONS:
+            f = d / f"{e}{ext}"
+            if f.exists():
+                return f
+    if e == "abhv":
+        return None
+    raise FileNotFoundError(f"equations file for e='{e}' not found: looked for "
+                            f"{e}{'/'.join(USER_FILE_EXTENSIONS)} in "
+                            f"{', '.join(str(d) for d in places)}; pass it with -e")
+
+
+def _places(constants, outdir) -> list:
+    """Where AUTO-style names (e=, dat=) are looked for: beside the constants file, the
+    current directory, the output directory."""
     places = []
     if not isinstance(constants, (Constants, dict)) and "\n" not in str(constants):
         places.append(Path(str(constants)).resolve().parent)
     places.append(Path.cwd())
     if outdir is not None:
         places.append(Path(outdir))
-    for d in places:
-        f = d / f"{e}.c"
-        if f.exists():
-            return f
-    if e == "abhv":
-        return None
-    raise FileNotFoundError(f"equations file for e='{e}' not found: looked for {e}.c in "
-                            f"{', '.join(str(d) for d in places)}; pass it with -e")
+    return places
+
+
+def _periodic_start(eq, c: Constants, constants, outdir, ndim: int) -> _Start:
+    """The IRS = 0 start of a periodic run: the dat= table, else stpnt(t) on the mesh."""
+    from . import startdata
+    ntst, ncol = int(c.get("NTST")), int(c.get("NCOL"))
+    dat = c.get("dat")
+    if dat:
+        path = startdata.find_dat(str(dat), _places(constants, outdir))
+        t, u, par, _ = startdata.dat_start(path, eq, ndim, ntst, ncol)
+    else:
+        t, u, par = startdata.stpnt_orbit(eq, ndim, ntst, ncol)
+    return _Start(t=t, u=u, par=par, ntst=ntst, ncol=ncol)
 
 
 # ---------------------------------------------------------------- run
@@ -329,7 +354,12 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         restart_npar = len(start.par)
     else:
         if ips == 2:
-            start = None   # the kernel samples stpnt(t) on its mesh
+            start = _periodic_start(eq, c, constants, outdir, ndim)
+        elif c.get("dat"):
+            raise RestartError(f"dat='{c.get('dat')}' (starting data) applies to periodic "
+                               f"orbits (IPS = 2); IPS = {ips} "
+                               + ("boundary-value problems are not supported by the bundled "
+                                  "kernel" if ips == 4 else "starts from stpnt"))
         else:
             u0, par0 = eq.stpnt(0.0, ndim=ndim)
             start = _Start(t=np.zeros(1), u=np.asarray(u0[:ndim], float).reshape(1, ndim),
@@ -339,6 +369,10 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         restart_npar = None
     if start is not None:
         _apply_overrides(start, c)
+    if start is not None and ips == 2 and start.itp == 0 and len(start.t) > 1 \
+            and not (len(start.par) > 10 and start.par[10] > 0):
+        raise RestartError("the periodic start needs the period PAR(11) > 0: set it in "
+                           "stpnt, in PAR={11: ...} or give dat='NAME' (a table of t, U)")
     if int(c.get("IBR") or 0) > 0:
         ibr = int(c.get("IBR"))
     lab0 = max_lab

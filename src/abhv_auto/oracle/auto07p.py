@@ -40,6 +40,8 @@ _TOTAL_TIME = re.compile(r"Total Time\s+([-+0-9.EeDd]+)")
 # Constants keys that redirect AUTO's files (section 2): s='x' reads s.x, sv='x' writes b.x...
 _S_KEY = re.compile(r"""(?<![A-Za-z0-9_])s\s*=\s*['"]([^'"]+)['"]""")
 _SV_KEY = re.compile(r"""(?<![A-Za-z0-9_])sv\s*=\s*['"]([^'"]+)['"]""")
+# dat='x': AUTO's executable reads the starting data x.dat from its working directory
+_DAT_KEY = re.compile(r"""(?<![A-Za-z0-9_])dat\s*=\s*['"]([^'"]+)['"]""")
 
 _install_failure: Optional[str] = None
 _apt_updated = False
@@ -238,10 +240,13 @@ def run(constants: Union[Path, str], equations_c: Union[Path, str], *,
     exe = build_executable(equations_c)
     text, default_name, origin = _constants_text(constants)
     name = name or default_name
+    data_file = _dat_file(text, constants, equations_c)
     rundir = Path(tempfile.mkdtemp(prefix=f"auto07p-{re.sub(r'[^A-Za-z0-9_.-]', '_', name)}-"))
     try:
         where = f"stock AUTO-07p run '{name}' ({origin}"
         where += f", restart {restart})" if restart is not None else ")"
+        if data_file is not None:
+            shutil.copyfile(data_file, rundir / data_file.name)
         result = _run_in(rundir, exe, text, name, where, restart, timeout)
         if workdir is None:
             return result
@@ -256,6 +261,24 @@ def run(constants: Union[Path, str], equations_c: Union[Path, str], *,
     except BaseException:
         shutil.rmtree(rundir, ignore_errors=True)
         raise
+
+
+def _dat_file(text: str, constants, equations_c) -> Optional[Path]:
+    """The NAME.dat a constants text names with dat='NAME', looked for beside the
+    constants file, then beside the equations file; None without dat=."""
+    m = _DAT_KEY.search(text)
+    if m is None:
+        return None
+    places = []
+    if not (isinstance(constants, str) and "\n" in constants):
+        places.append(Path(constants).resolve().parent)
+    places.append(Path(equations_c).resolve().parent)
+    for d in places:
+        f = d / f"{m.group(1)}.dat"
+        if f.is_file():
+            return f
+    raise Auto07pError(f"dat='{m.group(1)}': no {m.group(1)}.dat in "
+                       + ", ".join(str(d) for d in places))
 
 
 def _run_in(rundir: Path, exe: Path, text: str, name: str, where: str,
