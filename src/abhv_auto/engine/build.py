@@ -195,6 +195,9 @@ def _env_asan() -> bool:
 def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
            kernel: bool) -> Path:
     asan = _env_asan() if asan is None else bool(asan)
+    from . import fortran   # Fortran user files: their own recipe (fortran.py)
+    if fortran.is_fortran(source):
+        return fortran.build_fortran(source, asan, extra_cflags, kernel)
     sources, headers = _kernel_files(kernel)
     root = csrc_dir()
     flags = list(_BASE_FLAGS) + list(_ASAN_FLAGS if asan else _OPT_FLAGS) + list(extra_cflags)

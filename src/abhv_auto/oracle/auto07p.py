@@ -36,6 +36,9 @@ LINK_FLAGS = ("-O2", "-fPIC", "-std=legacy", "-fopenmp")
 # Screen messages of a failed run (the exit status is 0 regardless).
 FAILURE_MARKERS = ("not found", "Unknown AUTO constant", "Error in fort.2", "could not be found")
 
+# user files in AUTO's Fortran interface (FUNC, STPNT, BCND, ICND, FOPT, PVLS)
+FORTRAN_SUFFIXES = (".f90", ".f", ".f77", ".F90", ".F")
+
 _TOTAL_TIME = re.compile(r"Total Time\s+([-+0-9.EeDd]+)")
 # Constants keys that redirect AUTO's files (section 2): s='x' reads s.x, sv='x' writes b.x...
 _S_KEY = re.compile(r"""(?<![A-Za-z0-9_])s\s*=\s*['"]([^'"]+)['"]""")
@@ -163,7 +166,8 @@ def _compile_step(cmd: list[str], cwd: Path, what: str, source: Path) -> None:
 
 
 def build_executable(equations_c: Union[Path, str]) -> Path:
-    """Compile and link an AUTO-style C user file against the stock AUTO-07p; return the exe.
+    """Compile and link an AUTO-style C or Fortran user file against the stock AUTO-07p;
+    return the exe.
 
     Cached by content hash in :func:`cache_dir`.  The file is compiled from a private copy,
     so ``#include "auto_f2c.h"`` always finds the stock header in /usr/include and never a
@@ -177,18 +181,27 @@ def build_executable(equations_c: Union[Path, str]) -> Path:
     except OSError as exc:
         raise Auto07pError(f"cannot read equations file {source}: {exc}") from exc
     stem = re.sub(r"[^A-Za-z0-9_.-]", "_", source.stem) or "user"
-    target = cache_dir() / f"{stem}-{_build_key(text)}.exe"
+    target = cache_dir() / f"{stem}-{_build_key(text + source.suffix.encode())}.exe"
     if target.is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as tmp:
         tmpdir = Path(tmp)
-        (tmpdir / f"{stem}.c").write_bytes(text)
-        _compile_step(["gcc", *CC_FLAGS, "-c", f"{stem}.c", "-o", f"{stem}.o"],
-                      tmpdir, "compiling", source)
         objects = sorted(str(p) for p in AUTO_LIB_DIR.glob("*.o"))
-        _compile_step(["gfortran", *LINK_FLAGS, f"{stem}.o", "-o", "a.exe", *objects,
-                       f"-L{AUTO_LIB_DIR}", "-lauto_c"], tmpdir, "linking", source)
+        if source.suffix in FORTRAN_SUFFIXES:
+            # AUTO's own Fortran interface: FUNC, STPNT, ... link straight to its objects
+            # (libauto_c.a would add the C-interface wrappers of the same names)
+            (tmpdir / f"{stem}{source.suffix}").write_bytes(text)
+            _compile_step(["gfortran", *LINK_FLAGS, "-c", f"{stem}{source.suffix}", "-o",
+                           f"{stem}.o"], tmpdir, "compiling", source)
+            _compile_step(["gfortran", *LINK_FLAGS, f"{stem}.o", "-o", "a.exe", *objects],
+                          tmpdir, "linking", source)
+        else:
+            (tmpdir / f"{stem}.c").write_bytes(text)
+            _compile_step(["gcc", *CC_FLAGS, "-c", f"{stem}.c", "-o", f"{stem}.o"],
+                          tmpdir, "compiling", source)
+            _compile_step(["gfortran", *LINK_FLAGS, f"{stem}.o", "-o", "a.exe", *objects,
+                           f"-L{AUTO_LIB_DIR}", "-lauto_c"], tmpdir, "linking", source)
         os.replace(tmpdir / "a.exe", target)  # atomic: concurrent builders agree
     return target
 
