@@ -124,6 +124,12 @@ _EXAMPLE_RUNS = [("ab.1", "ab", "ab.c", None), ("ab.2", "ab", "ab.c", "ab.1"),
                  ("pf", "pf", "pf.c", None), ("ab8.1", "ab8", "ab8.c", None)]
 
 
+# (name, user file, restart-from) of runs whose constants live in examples/ beside their
+# user files: AUTO's own name 'PERIOD', a dat= start, Fortran user files (issue 10)
+_LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
+               ("abf.1", "ab.f90", None)]
+
+
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
          user_files: Optional[Path] = None) -> List["Job"]:
     """Every comparison job: the shipped constants files present in constants/, then the
@@ -143,6 +149,9 @@ def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
     for name, folder, c_file, restart in _EXAMPLE_RUNS:
         out.append(Job(name, examples / folder / f"c.{name}", equations=user_files / c_file,
                        restart=restart, golden=examples / folder / f"b.{name}", group="example"))
+    for name, user_file, restart in _LOCAL_RUNS:
+        out.append(Job(name, user_files / f"c.{name}", equations=user_files / user_file,
+                       restart=restart, group="example"))
     return out
 
 
