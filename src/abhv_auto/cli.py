@@ -1,6 +1,7 @@
 """Command line: `abhv-auto SUBCOMMAND ...` (also `python -m abhv_auto`).
 
-    abhv-auto run CONSTANTS [-e EQUATIONS.c] [-s RESTART] [-o OUTDIR]
+    abhv-auto run CONSTANTS [-e EQUATIONS.c|.f90] [-s RESTART] [-o OUTDIR]
+    abhv-auto script FILE.auto       (AUTO-07p-style Python script, abhv_auto.clui)
     abhv-auto cases [--out DIR] [--only 1,3]
     abhv-auto trim  [--phi X | --de DEG] [--gamma DEG] [--json]
     abhv-auto modal [--phi X | --de DEG] [--gamma DEG] [--json]
@@ -30,6 +31,12 @@ def _cmd_run(a) -> int:
         print(f"wrote {', '.join(str(p) for p in res.files.values())}")
     if k.status != 0:
         print(f"abhv-auto: run ended in MX: {k.message}", file=sys.stderr)
+    return 0
+
+
+def _cmd_script(a) -> int:
+    from .clui import run_script
+    run_script(a.script)
     return 0
 
 
@@ -116,6 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-s", "--restart", help="restart solution file (s.NAME) for IRS != 0")
     r.add_argument("-o", "--outdir", default=".", help="where b.NAME, s.NAME, d.NAME go (default .)")
     r.set_defaults(fn=_cmd_run)
+
+    sc = sub.add_parser("script", help="run an AUTO-07p-style Python script (run, load, save, "
+                        "rl, ...; see docs/clui.md) in the current directory")
+    sc.add_argument("script", help="the script, e.g. ab.auto (Python 3 syntax)")
+    sc.set_defaults(fn=_cmd_script)
 
     c = sub.add_parser("cases", help="the paper's Cases 1-4: AUTO files, diagrams, summary")
     c.add_argument("--out", default="out")

@@ -353,3 +353,34 @@ def labelled_points(b_path: Union[Path, str]) -> list[dict]:
             point.update(zip(branch.columns, (float(v) for v in branch.data[row])))
             points.append(point)
     return points
+
+
+# ----------------------------------------------------------------------------- scripts
+
+AUTO_DIR = AUTO_LIB_DIR.parent
+AUTO_DRIVER = AUTO_DIR / "python" / "auto" / "interactiveBindings.py"
+
+
+def script_available() -> bool:
+    """True when the stock AUTO-07p's own Python driver can run scripts here."""
+    return available() and AUTO_DRIVER.is_file()
+
+
+def run_script(script: Union[Path, str], workdir: Union[Path, str],
+               timeout: float = 600.0) -> subprocess.CompletedProcess:
+    """Run an AUTO script (e.g. ab.auto) with the stock AUTO-07p's own Python driver in
+    ``workdir`` (which holds the script's equations and constants files), single-threaded
+    like every oracle run.  Auto07pError when the driver fails or reports an error."""
+    if not script_available():
+        raise Auto07pError(unavailable_reason() or f"{AUTO_DRIVER} not found")
+    env = dict(os.environ, AUTO_DIR=str(AUTO_DIR), OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    try:
+        proc = subprocess.run(["python3", str(AUTO_DRIVER), str(script)], cwd=workdir,
+                              env=env, stdin=subprocess.DEVNULL, capture_output=True,
+                              text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        raise Auto07pError(f"stock AUTO-07p script {script} timed out after {timeout:g} s") from exc
+    if proc.returncode != 0 or "Traceback" in proc.stderr or "Error" in proc.stderr:
+        raise Auto07pError(f"stock AUTO-07p script {script} failed (exit {proc.returncode}):\n"
+                           f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
+    return proc
