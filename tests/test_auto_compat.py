@@ -207,6 +207,29 @@ def test_fortran_compile_error_is_one_line_with_file_and_line(tmp_path):
     assert "\n" not in msg and f"bad.f90 line {line}: Error" in msg
 
 
+def test_fixed_form_f77_user_file(tmp_path):
+    # the same ab model in fixed form (columns 7-72), as old AUTO demos are written
+    f = tmp_path / "abfix.f77"
+    f.write_text(
+        "      SUBROUTINE FUNC(NDIM,U,ICP,PAR,IJAC,F,DFDU,DFDP)\n"
+        "      IMPLICIT DOUBLE PRECISION (A-H,O-Z)\n"
+        "      DIMENSION U(NDIM),PAR(*),F(NDIM),DFDU(NDIM,NDIM),DFDP(NDIM,*)\n"
+        "      E=EXP(U(2))\n"
+        "      F(1)=-U(1)+PAR(1)*(1-U(1))*E\n"
+        "      F(2)=-U(2)+PAR(1)*PAR(2)*(1-U(1))*E-PAR(3)*U(2)\n"
+        "      END\n"
+        "      SUBROUTINE STPNT(NDIM,U,PAR,T)\n"
+        "      IMPLICIT DOUBLE PRECISION (A-H,O-Z)\n"
+        "      DIMENSION U(NDIM),PAR(*)\n"
+        "      PAR(1)=0.0D0\n      PAR(2)=14.0D0\n      PAR(3)=2.0D0\n"
+        "      U(1)=0.0D0\n      U(2)=0.0D0\n      END\n")
+    fort, c = load_equations(f), load_equations(EXAMPLES / "ab.c")
+    u, par = np.array([0.3, 1.2]), np.r_[0.11, 14.0, 2.0, np.zeros(33)]
+    assert np.array_equal(fort.func(u, par)[0], c.func(u, par)[0])
+    res = run({"NDIM": 2, "ICP": [1], "NMX": 60, "RL1": 0.15, "ISP": 1}, f)
+    assert res.special("LP")[0].par[0] == pytest.approx(0.105738978272, abs=1e-9)
+
+
 def test_fortran_file_without_func_is_named(tmp_path):
     f = tmp_path / "nofunc.f"
     f.write_text("      SUBROUTINE STPNT(NDIM,U,PAR,T)\n      END\n")

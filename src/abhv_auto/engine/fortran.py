@@ -101,7 +101,9 @@ def build_fortran(source: Path, asan: bool, extra_cflags: Sequence[str], kernel:
     with tempfile.TemporaryDirectory(dir=so.parent, prefix=".fbuild-") as tmp:
         obj = Path(tmp) / "user_f90.o"
         # -J: module files of the user's MODULEs stay in the temporary directory
-        fcmd = [_FC] + fflags + ["-J", tmp, "-c", str(source), "-o", str(obj)]
+        # gfortran knows .f/.f90 by their suffix; .f77 is fixed form named explicitly
+        lang = ["-x", "f77"] if source.suffix.lower() == ".f77" else []
+        fcmd = [_FC] + fflags + ["-J", tmp, "-c"] + lang + [str(source), "-o", str(obj)]
         r = subprocess.run(fcmd, capture_output=True, text=True)
         b.BUILD_STATS["compiles"] += 1
         if r.returncode != 0:

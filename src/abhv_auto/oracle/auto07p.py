@@ -191,8 +191,9 @@ def build_executable(equations_c: Union[Path, str]) -> Path:
         if source.suffix in FORTRAN_SUFFIXES:
             # AUTO's own Fortran interface: FUNC, STPNT, ... link straight to its objects
             # (libauto_c.a would add the C-interface wrappers of the same names)
-            (tmpdir / f"{stem}{source.suffix}").write_bytes(text)
-            _compile_step(["gfortran", *LINK_FLAGS, "-c", f"{stem}{source.suffix}", "-o",
+            suffix = ".f" if source.suffix.lower() == ".f77" else source.suffix  # fixed form
+            (tmpdir / f"{stem}{suffix}").write_bytes(text)
+            _compile_step(["gfortran", *LINK_FLAGS, "-c", f"{stem}{suffix}", "-o",
                            f"{stem}.o"], tmpdir, "compiling", source)
             _compile_step(["gfortran", *LINK_FLAGS, f"{stem}.o", "-o", "a.exe", *objects],
                           tmpdir, "linking", source)
