@@ -109,6 +109,13 @@ def test_file_relabel_and_clean(abdir):
     assert Path("b.x").exists()
 
 
+def test_a_result_of_abhv_auto_run_restarts_too(abdir):
+    from abhv_auto.engine.runner import run as engine_run
+    res = engine_run("c.ab.1", "ab.c", outdir="eng")
+    po = clui.run(res, IRS="HB1", e="ab", c="ab.2", NMX=5)
+    assert po.points[0].ibr == 7 and po.constants["IRS"] == 7 and po.constants["IPS"] == 2
+
+
 def test_script_syntax_error_names_file_and_line(abdir):
     Path("bad.auto").write_text("ab = run(e='ab', c='ab.1')\nprint 'x'\n")
     with pytest.raises(clui.ScriptError, match=r"bad\.auto line 2: syntax error"):

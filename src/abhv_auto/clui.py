@@ -356,6 +356,13 @@ class _Runner:
         if data is not None:
             if cfile is not None:
                 kw["c"] = cfile
+            if isinstance(data, Result) and not isinstance(data, DiagramResult):
+                # a Result of abhv_auto.run(): its files are its b./s./d. data
+                if not data.files:
+                    raise ScriptError(f"result {data.name!r} was run without outdir: it has "
+                                      "no solution records to restart from")
+                data = DiagramResult.from_files(data.files.get("b"), data.files.get("s"),
+                                                data.files.get("d"), data)
             if isinstance(data, (DiagramResult, SolutionList)):
                 sol = data.load(**kw)
             elif isinstance(data, Sol):
