@@ -28,6 +28,7 @@
  * both ways (one way for MXBF < 0).
  */
 #include "testfn.h"
+#include "loci.h"
 #include "linalg.h"
 
 #include <math.h>
@@ -202,6 +203,11 @@ static int emit_point(abk_work *w, struct abk_ae_ws *ws, const ae_pt *p, int itp
     q->fn_hb = ws->hb_on ? (p->has_cpx ? p->f_hb : 0.0) : NAN;
     q->fn_pd = NAN;
     q->fn_tr = NAN;
+    q->fn_bt = q->fn_cp = q->fn_zh = q->fn_hh = q->l1 = NAN;
+    if (itp % 10 == ABK_TY_HB && ws->ev_on && p->has_cpx) {   /* sub- or supercritical (lyapunov.c) */
+        int rc = abk_lyapunov1(w, p->x, p->par, p->omega, &q->l1);
+        if (rc != ABK_OK) return rc;
+    }
     return abk_emit(w, q);
 }
 

@@ -541,6 +541,7 @@ static int emit(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, doubl
     p.fn_hb = NAN;
     p.fn_pd = stability_known ? X->fn[EV_PD] : NAN;
     p.fn_tr = stability_known ? X->fn[EV_TR] : NAN;
+    p.fn_bt = p.fn_cp = p.fn_zh = p.fn_hh = p.l1 = NAN;
     return abk_emit(w, &p);
 }
 

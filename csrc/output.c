@@ -341,6 +341,25 @@ static void write_d_block(struct abk_out *out, const abk_point *p, const double 
                 put_es(f, fn[i], 14, 5, 0);
                 fputc('\n', f);
             }
+        /* codimension-2 test functions of loci, l1 at Hopf points (io._codim2_lines) */
+        static const char *const loc_lab[2][4] = {
+            {"BT   Function:", "Cusp Function:", "ZH   Function:", NULL},
+            {"BT   Function:", "GH   Function:", "ZH   Function:", "HH   Function:"}};
+        if (p->locus == 2 || p->locus == 3) {
+            const double lf[2][4] = {{p->fn_bt, p->fn_cp, p->fn_zh, NAN}, {p->fn_bt, p->l1, p->fn_zh, p->fn_hh}};
+            int r = p->locus - 2;
+            for (int i = 0; i < 4; i++)
+                if (loc_lab[r][i] && !isnan(lf[r][i])) {
+                    fprintf(f, "%s%s", pre, loc_lab[r][i]);
+                    put_es(f, lf[r][i], 14, 5, 0);
+                    if (r == 1 && i == 1) fputs(lf[r][i] < 0 ? " (supercritical)" : " (subcritical)", f);
+                    fputc('\n', f);
+                }
+        } else if (!isnan(p->l1)) {
+            fprintf(f, "%sLyapunov l1  :", pre);
+            put_es(f, p->l1, 14, 5, 0);
+            fputs(p->l1 < 0 ? " (supercritical)\n" : " (subcritical)\n", f);
+        }
     } else {
         const double fn[4] = {p->fn_lp, p->fn_bp, p->fn_pd, p->fn_tr};
         for (int i = 0; i < 4; i++)

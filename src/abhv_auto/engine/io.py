@@ -723,6 +723,30 @@ _BVP_FN = (("LP", "Fold Function "), ("BP", "BP   Function "), ("PD", "PD   Func
            ("TR", "TR   Function "))
 
 
+# codimension-2 test functions of fold (2) / Hopf (3) curves, AUTO's d. labels
+_LOCUS_FN = {2: (("BT", "BT   Function:"), ("CP", "Cusp Function:"), ("ZH", "ZH   Function:")),
+             3: (("BT", "BT   Function:"), ("L1", "GH   Function:"), ("ZH", "ZH   Function:"),
+                 ("HH", "HH   Function:"))}
+
+
+def _critical(v: float) -> str:
+    return " (supercritical)" if v < 0 else " (subcritical)"
+
+
+def _codim2_lines(p: Point, pre: str) -> List[str]:
+    """d. lines of the codimension-2 test functions (loci) and of l1 at a Hopf point."""
+    out = []
+    locus = getattr(p, "locus", 0)
+    for key, label in _LOCUS_FN.get(locus, ()):
+        v = p.fn.get(key, math.nan)
+        if not math.isnan(v):
+            out.append(pre + label + fortran_es(v, 14, 5) + (_critical(v) if key == "L1" else ""))
+    l1 = p.fn.get("L1", math.nan)
+    if locus == 0 and not math.isnan(l1):
+        out.append(pre + "Lyapunov l1  :" + fortran_es(l1, 14, 5) + _critical(l1))
+    return out
+
+
 class DWriter(_Writer):
     """Writes a readable d. file: per point the test functions, eigenvalues
     or multipliers with the 'Stable:' count, the screen-format row and the
@@ -758,6 +782,7 @@ class DWriter(_Writer):
             v = p.fn.get(key, math.nan)
             if not math.isnan(v):
                 out.append(pre + label + fortran_es(v, 14, 5))
+        out += _codim2_lines(p, pre)
         ev = np.asarray(p.ev, complex).ravel()
         if len(ev):
             if ae:

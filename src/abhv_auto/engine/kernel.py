@@ -205,7 +205,9 @@ def point_from_c(p) -> Point:
         umax=umax, umin=umin,
         ev=ev, ev_logabs=logabs,
         nins=p.nins, niter=p.niter, ds_next=p.ds_next,
-        fn={"LP": p.fn_lp, "BP": p.fn_bp, "HB": p.fn_hb, "PD": p.fn_pd, "TR": p.fn_tr},
+        fn={"LP": p.fn_lp, "BP": p.fn_bp, "HB": p.fn_hb, "PD": p.fn_pd, "TR": p.fn_tr,
+            "BT": p.fn_bt, "CP": p.fn_cp, "ZH": p.fn_zh, "HH": p.fn_hh, "L1": p.l1},
+        locus=p.locus,
     )
 
 

@@ -64,6 +64,19 @@ class Point:
     niter: int = 0
     ds_next: float = math.nan
     fn: Dict[str, float] = field(default_factory=_nan_fn)
+    locus: int = 0   # 0 one-parameter branch, 2 fold curve, 3 Hopf curve (ISW = 2)
+
+    @property
+    def l1(self) -> float:
+        """First Lyapunov coefficient (Kuznetsov's normalisation) at a Hopf point or
+        along a Hopf curve; NaN elsewhere.  Negative: supercritical."""
+        return float(self.fn.get("L1", math.nan))
+
+    @property
+    def criticality(self) -> str:
+        """'supercritical' (l1 < 0), 'subcritical' (l1 > 0) or '' (no l1)."""
+        v = self.l1
+        return "" if math.isnan(v) else ("supercritical" if v < 0 else "subcritical")
 
     @property
     def type_name(self) -> str:

@@ -148,6 +148,8 @@ def active_icp(eff: dict) -> list:
     equilibria (further ICP entries are only printed), principal + period for
     periodic orbits."""
     icp = list(eff["ICP"])
+    if abs(int(eff["ISW"])) == 2 and int(eff["IPS"]) in (0, 1):
+        return icp[:2]   # fold / Hopf curves: two free parameters
     return icp[:2] if int(eff["IPS"]) == 2 else icp[:1]
 
 
@@ -379,6 +381,12 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     if int(c.get("LAB") or 0) > 0:
         lab0 = int(c.get("LAB")) - 1
     eff = _effective_for(c, restart_npar)
+    kernel_eff = eff
+    if abs(isw) == 2 and start is not None and ips in (0, 1):
+        # fold / Hopf curves: the files show AUTO's extended NDIM (2n+1, 2n+2),
+        # the kernel is told the user's NDIM and extends the system itself
+        eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp)
+        kernel_eff = dict(eff, NDIM=ndim)
 
     result = Result(name=run_name, constants=c, equations=eq)
     files = None
@@ -415,7 +423,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             print(f"{ibr_:4d}{ntot:6d} NOTE:{text}", file=sys.stderr)
 
     try:
-        kr = solve(eq, eff, start=start, ibr=ibr, ibr_next=max(max_br, ibr) + 1, lab0=lab0,
+        kr = solve(eq, kernel_eff, start=start, ibr=ibr, ibr_next=max(max_br, ibr) + 1, lab0=lab0,
                    start_type=start.itp if start is not None else 0,
                    start_labelled=start_labelled, on_point=on_point, on_message=on_message,
                    output=c_output)

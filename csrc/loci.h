@@ -1,0 +1,82 @@
+/*
+ * loci.h -- two-parameter continuation of equilibrium bifurcations (IPS = 1,
+ * ISW = 2): fold curves and Hopf curves, their codimension-2 points, and
+ * the first Lyapunov coefficient (lyapunov.c), which one-parameter runs use
+ * at their Hopf points too.
+ *
+ * Unknowns x (N = m + 1 entries), stored as AUTO stores the extended state:
+ *   fold:  u (n), v (n), p2              m = 2n + 1, then p1
+ *   Hopf:  u (n), v (n), kappa, p2       m = 2n + 2, then p1
+ * Equations (m of them), after the standard extended systems (Kuznetsov,
+ * Elements of Applied Bifurcation Theory, sec. 10.2; Govaerts 2000):
+ *   fold:  F(u, p) = 0,  A v = 0,                 <c1, v> = 1
+ *   Hopf:  F(u, p) = 0,  (A^2 + kappa I) v = 0,   <c1, v> = 1, <c2, v> = 0
+ * with A = F_u.  kappa = omega^2 on a Hopf curve; it passes through 0 at a
+ * Bogdanov-Takens point and the same equations continue as a neutral
+ * saddle curve (kappa < 0), so BT is a regular zero of kappa.  c1, c2 are
+ * refreshed from the current v at every accepted point, so the
+ * normalisation never degenerates.
+ */
+#ifndef ABK_LOCI_H
+#define ABK_LOCI_H
+
+#include "internal.h"
+
+enum { LOC_FOLD = 2, LOC_HOPF = 3 };
+
+/* codimension-2 test functions */
+enum { TF_BT = 0, TF_CP, TF_ZH, TF_GH, TF_HH, TF_N };
+
+typedef struct {
+    double *x;        /* [N] */
+    double *dir;      /* [N] unit tangent (weighted norm) */
+    double *par;      /* [np] PAR after pvls */
+    double *ev_re, *ev_im;   /* [n] eigenvalues of F_u, decreasing real part */
+    double *uz;       /* [nuz] */
+    double *w;        /* [n] left null vector (fold curves), continuous along the curve */
+    double tf[TF_N];  /* test functions, NAN where not defined */
+    double l1;        /* first Lyapunov coefficient (Hopf curves, kappa > 0), else NAN */
+    double measure;
+    int niter;
+    double t;         /* chord parameter during location */
+    void *block;
+} loc_pt;
+
+typedef struct loc_ws {
+    int kind, n, m, N, np, ip1, ip2, nuz;
+    double *wt;                  /* [N] arclength weights */
+    double *c1, *c2;             /* [n] normalisation vectors */
+    double *J;                   /* N x N, column-major */
+    int *ipiv;                   /* N (and n) */
+    double *r, *rp, *rm, *xw;    /* [N] scratch */
+    double *f, *dfdu, *dfdp, *parw;
+    double *A, *M;               /* n x n */
+    double *tmp;                 /* 8n scratch */
+    double *evA, *evwork;
+    int evlwork;
+    double *sec;                 /* [N] secant predictor */
+    int have_sec;
+    loc_pt cur, B, la, lb, lt, ev[TF_N + 2 * ABK_MAXLIST];
+    int on[TF_N];
+    abk_point out;
+    int icp2[2];
+    double rldot2[2];
+    double tzero;
+    int ibr_done;
+} loc_ws;
+
+/* lyapunov.c ------------------------------------------------------------- */
+/* First Lyapunov coefficient at a Hopf point (u, par) with frequency omega,
+ * in Kuznetsov's normalisation (<q, q> = 1, <p, q> = 1):
+ *   l1 = Re[<p, C(q,q,qb)> - 2 <p, B(q, A^-1 B(q,qb))> + <p, B(qb, (2 i omega - A)^-1 B(q,q))>] / (2 omega)
+ * B, C from central differences of F along the needed directions.
+ * Negative: supercritical.  *l1 = NAN when omega <= 0 or A is singular. */
+int abk_lyapunov1(abk_work *w, const double *u, const double *par, double omega, double *l1);
+
+/* B(x, x) = d^2 F(u)[x, x] by central differences (exact for quadratics). */
+int abk_quadform(abk_work *w, const double *u, const double *par, const double *x, double *out);
+
+/* cont_loci.c ---------------------------------------------------------------- */
+int abk_loci_solve(abk_work *w);   /* IPS = 0/1, ISW = 2 */
+
+#endif

@@ -1,0 +1,278 @@
+/*
+ * lyapunov.c -- the first Lyapunov coefficient of a Hopf point.
+ *
+ * Kuznetsov, Elements of Applied Bifurcation Theory (3rd ed.), eq. (10.61):
+ * with A q = i omega q, A^T p = -i omega p, <q, q> = 1, <p, q> = 1
+ * (<x, y> = sum conj(x_k) y_k) and F(u + x) = F(u) + A x + B(x,x)/2 +
+ * C(x,x,x)/6 + ...,
+ *   l1 = Re[ <p, C(q,q,qb)> - 2 <p, B(q, A^-1 B(q,qb))>
+ *            + <p, B(qb, (2 i omega I - A)^-1 B(q,q))> ] / (2 omega).
+ * l1 < 0: the Hopf point is supercritical (stable cycles are born), l1 > 0:
+ * subcritical.  The quadratic and cubic forms are central differences of F
+ * along real unit directions, complex arguments by multilinearity and
+ * polarisation; the cubic difference is Richardson-extrapolated, so both are
+ * exact up to rounding for polynomials of degree <= 5 (the Hopf and Bautin
+ * normal forms).
+ */
+#include "loci.h"
+#include "linalg.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define H2 1e-4   /* second differences: optimal near eps^(1/4) */
+#define H3 2e-3   /* third differences (extrapolated): near eps^(1/7) */
+
+typedef struct {
+    abk_work *w;
+    int n;
+    const double *u, *par;
+    double *up, *f1, *f2, *f0, *acc;   /* [n] scratch */
+} mlin;
+
+static double nrm(int n, const double *x)
+{
+    double s = 0.0;
+    for (int i = 0; i < n; i++) s += x[i] * x[i];
+    return sqrt(s);
+}
+
+static double dot(int n, const double *a, const double *b)
+{
+    double s = 0.0;
+    for (int i = 0; i < n; i++) s += a[i] * b[i];
+    return s;
+}
+
+/* F(u + h x) into out */
+static int fshift(mlin *m, double h, const double *x, double *out)
+{
+    for (int i = 0; i < m->n; i++) m->up[i] = m->u[i] + h * x[i];
+    return abk_call_func(m->w, m->up, m->par, 0, out, NULL, NULL);
+}
+
+/* B(x, x) for any x (scaled to a unit direction inside) */
+static int quad(mlin *m, const double *x, double *out)
+{
+    const int n = m->n;
+    double s = nrm(n, x);
+    if (!(s > 0)) {
+        memset(out, 0, sizeof(double) * n);
+        return ABK_OK;
+    }
+    double *xh = m->acc;
+    for (int i = 0; i < n; i++) xh[i] = x[i] / s;
+    int rc = fshift(m, H2, xh, m->f1);
+    if (rc == ABK_OK) rc = fshift(m, -H2, xh, m->f2);
+    if (rc != ABK_OK) return rc;
+    for (int i = 0; i < n; i++) out[i] = s * s * (m->f1[i] - 2.0 * m->f0[i] + m->f2[i]) / (H2 * H2);
+    return ABK_OK;
+}
+
+/* C(x, x, x), Richardson-extrapolated third difference */
+static int cubic(mlin *m, const double *x, double *out)
+{
+    const int n = m->n;
+    double s = nrm(n, x);
+    memset(out, 0, sizeof(double) * n);
+    if (!(s > 0)) return ABK_OK;
+    double *xh = m->acc;
+    for (int i = 0; i < n; i++) xh[i] = x[i] / s;
+    for (int pass = 0; pass < 2; pass++) {
+        double h = pass == 0 ? H3 : 2.0 * H3, wgt = pass == 0 ? 4.0 / 3.0 : -1.0 / 3.0;
+        static const double st[4] = {2.0, 1.0, -1.0, -2.0}, cf[4] = {1.0, -2.0, 2.0, -1.0};
+        for (int k = 0; k < 4; k++) {
+            int rc = fshift(m, st[k] * h, xh, m->f1);
+            if (rc != ABK_OK) return rc;
+            for (int i = 0; i < n; i++) out[i] += wgt * cf[k] * m->f1[i] / (2.0 * h * h * h);
+        }
+    }
+    for (int i = 0; i < n; i++) out[i] *= s * s * s;
+    return ABK_OK;
+}
+
+/* B(x, y) = [B(x+y, x+y) - B(x-y, x-y)] / 4 */
+static int bilin(mlin *m, const double *x, const double *y, double *out, double *t1, double *t2)
+{
+    const int n = m->n;
+    double sx = nrm(n, x), sy = nrm(n, y);
+    memset(out, 0, sizeof(double) * n);
+    if (!(sx > 0) || !(sy > 0)) return ABK_OK;
+    double *d = t2;
+    for (int i = 0; i < n; i++) d[i] = x[i] / sx + y[i] / sy;
+    int rc = quad(m, d, t1);
+    if (rc != ABK_OK) return rc;
+    for (int i = 0; i < n; i++) out[i] = t1[i];
+    for (int i = 0; i < n; i++) d[i] = x[i] / sx - y[i] / sy;
+    rc = quad(m, d, t1);
+    if (rc != ABK_OK) return rc;
+    for (int i = 0; i < n; i++) out[i] = 0.25 * sx * sy * (out[i] - t1[i]);
+    return ABK_OK;
+}
+
+/* A null vector (xr, xi) of the real 2n x 2n form of (A - i s omega) (s = +1)
+ * or of (A^T + i omega) (transpose = 1). */
+static int complex_null(int n, const double *A, double omega, int transpose, double *xr, double *xi)
+{
+    int n2 = 2 * n;
+    int lw = abk_svd_lwork(n2, n2);
+    double *M = calloc((size_t)n2 * n2, sizeof(double));
+    double *s = calloc((size_t)n2, sizeof(double));
+    double *vt = calloc((size_t)n2 * n2, sizeof(double));
+    double *wk = calloc((size_t)(lw > 1 ? lw : 1), sizeof(double));
+    if (!M || !s || !vt || !wk) {
+        free(M); free(s); free(vt); free(wk);
+        return ABK_ERR_NOMEM;
+    }
+    /* (A - i w)(xr + i xi) = 0: [A  wI; -wI  A];  (A^T + i w): [A^T  -wI; wI  A^T] */
+    double sg = transpose ? -1.0 : 1.0;
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) {
+            double a = transpose ? A[j + (size_t)i * n] : A[i + (size_t)j * n];
+            M[i + (size_t)j * n2] = a;
+            M[(i + n) + (size_t)(j + n) * n2] = a;
+        }
+    for (int i = 0; i < n; i++) {
+        M[i + (size_t)(i + n) * n2] = sg * omega;
+        M[(i + n) + (size_t)i * n2] = -sg * omega;
+    }
+    int info = abk_svd_right(n2, n2, M, n2, s, vt, wk, lw);
+    for (int j = 0; j < n; j++) {
+        xr[j] = vt[(n2 - 1) + (size_t)j * n2];
+        xi[j] = vt[(n2 - 1) + (size_t)(j + n) * n2];
+    }
+    free(M); free(s); free(vt); free(wk);
+    return info == 0 ? ABK_OK : ABK_ERR_LAPACK;
+}
+
+int abk_lyapunov1(abk_work *w, const double *u, const double *par, double omega, double *l1)
+{
+    const int n = w->s.ndim;
+    *l1 = NAN;
+    if (!(omega > 0.0) || n < 2) return ABK_OK;
+    size_t nn = (size_t)n * n;
+    double *blk = calloc(nn * 3 + (size_t)n * 24, sizeof(double));
+    int *ipiv = calloc((size_t)2 * n, sizeof(int));
+    if (!blk || !ipiv) {
+        free(blk); free(ipiv);
+        return abk_fail(w, ABK_ERR_NOMEM, "out of memory for the Lyapunov coefficient");
+    }
+    double *A = blk, *LU = A + nn, *dfdp = LU + nn, *v = dfdp + nn;
+    double *a = v, *b = a + n, *pr = b + n, *pi = pr + n, *t1 = pi + n, *t2 = t1 + n, *t3 = t2 + n;
+    double *r = t3 + n, *zr = r + n, *zi = zr + n, *sr = zi + n, *si = sr + n, *g = si + n;
+    double *h = g + n;
+    mlin m = {w, n, u, par, h, h + n, h + 2 * n, h + 3 * n, h + 4 * n};
+    /* h .. h + 5n are mlin scratch; g2 below uses the last block */
+    double *g2 = h + 5 * n;
+    int rc = abk_call_func(w, u, par, 1, m.f0, A, NULL);
+    (void)dfdp;
+    if (rc != ABK_OK) goto out;
+    rc = complex_null(n, A, omega, 0, a, b);
+    if (rc == ABK_OK) rc = complex_null(n, A, omega, 1, pr, pi);
+    if (rc != ABK_OK) {
+        rc = abk_fail(w, rc, "eigenvectors for the Lyapunov coefficient failed");
+        goto out;
+    }
+    double qn = sqrt(dot(n, a, a) + dot(n, b, b));
+    for (int i = 0; i < n; i++) {
+        a[i] /= qn;
+        b[i] /= qn;
+    }
+    /* <p, q> = pr.a + pi.b + i (pr.b - pi.a); scale p by 1 / conj(<p,q>) */
+    double cr = dot(n, pr, a) + dot(n, pi, b), ci = dot(n, pr, b) - dot(n, pi, a);
+    double d2 = cr * cr + ci * ci;
+    if (!(d2 > 0)) goto out;
+    /* alpha = 1/conj(c) = c / |c|^2 = (cr + i ci)/d2 */
+    for (int i = 0; i < n; i++) {
+        double xr = pr[i], xi = pi[i];
+        pr[i] = (cr * xr - ci * xi) / d2;
+        pi[i] = (cr * xi + ci * xr) / d2;
+    }
+    double term = 0.0;
+    /* <p, C(q,q,qb)>: Re = C(aaa) + C(abb), Im = C(aab) + C(bbb) */
+    double *Ca = t1, *Cb = t2, *Cp = t3, *Cm = g;
+    if ((rc = cubic(&m, a, Ca)) != ABK_OK) goto out;
+    if ((rc = cubic(&m, b, Cb)) != ABK_OK) goto out;
+    for (int i = 0; i < n; i++) g2[i] = a[i] + b[i];
+    if ((rc = cubic(&m, g2, Cp)) != ABK_OK) goto out;
+    for (int i = 0; i < n; i++) g2[i] = a[i] - b[i];
+    if ((rc = cubic(&m, g2, Cm)) != ABK_OK) goto out;
+    for (int i = 0; i < n; i++) {
+        double re = Ca[i] + (Cp[i] + Cm[i] - 2.0 * Ca[i]) / 6.0;
+        double im = Cb[i] + (Cp[i] - Cm[i] - 2.0 * Cb[i]) / 6.0;
+        term += pr[i] * re + pi[i] * im;
+    }
+    /* r = A^-1 B(q, qb), B(q, qb) = B(a,a) + B(b,b) */
+    if ((rc = quad(&m, a, t1)) != ABK_OK) goto out;
+    if ((rc = quad(&m, b, t2)) != ABK_OK) goto out;
+    for (int i = 0; i < n; i++) r[i] = t1[i] + t2[i];
+    /* B(q, q) = B(a,a) - B(b,b) + 2 i B(a,b) */
+    for (int i = 0; i < n; i++) zr[i] = t1[i] - t2[i];
+    if ((rc = bilin(&m, a, b, zi, t1, t2)) != ABK_OK) goto out;
+    for (int i = 0; i < n; i++) zi[i] *= 2.0;
+    memcpy(LU, A, sizeof(double) * nn);
+    if (abk_lu_factor(n, LU, n, ipiv) != 0) goto out;   /* a zero eigenvalue too: l1 undefined */
+    abk_lu_solve(n, LU, n, ipiv, r, 1);
+    /* -2 <p, B(q, r)>, B(q, r) = B(a, r) + i B(b, r) */
+    if ((rc = bilin(&m, a, r, t3, t1, t2)) != ABK_OK) goto out;
+    if ((rc = bilin(&m, b, r, g, t1, t2)) != ABK_OK) goto out;
+    for (int i = 0; i < n; i++) term -= 2.0 * (pr[i] * t3[i] + pi[i] * g[i]);
+    /* s = (2 i w - A)^-1 B(q,q): real form [[-A, -2w I], [2w I, -A]] */
+    {
+        int n2 = 2 * n;
+        double *M2 = calloc((size_t)n2 * n2, sizeof(double));
+        double *rhs = calloc((size_t)n2, sizeof(double));
+        int *ip2 = calloc((size_t)n2, sizeof(int));
+        if (!M2 || !rhs || !ip2) {
+            free(M2); free(rhs); free(ip2);
+            rc = abk_fail(w, ABK_ERR_NOMEM, "out of memory for the Lyapunov coefficient");
+            goto out;
+        }
+        for (int j = 0; j < n; j++)
+            for (int i = 0; i < n; i++) {
+                M2[i + (size_t)j * n2] = -A[i + (size_t)j * n];
+                M2[(i + n) + (size_t)(j + n) * n2] = -A[i + (size_t)j * n];
+            }
+        for (int i = 0; i < n; i++) {
+            M2[i + (size_t)(i + n) * n2] = -2.0 * omega;
+            M2[(i + n) + (size_t)i * n2] = 2.0 * omega;
+            rhs[i] = zr[i];
+            rhs[i + n] = zi[i];
+        }
+        int sing = abk_lu_factor(n2, M2, n2, ip2);
+        if (sing == 0) abk_lu_solve(n2, M2, n2, ip2, rhs, 1);
+        for (int i = 0; i < n; i++) {
+            sr[i] = rhs[i];
+            si[i] = rhs[i + n];
+        }
+        free(M2); free(rhs); free(ip2);
+        if (sing != 0) goto out;   /* 2 i omega is an eigenvalue (1:2 resonance): undefined */
+    }
+    /* <p, B(qb, s)>, B(qb, s) = B(a,sr) + B(b,si) + i (B(a,si) - B(b,sr)) */
+    {
+        double *bar = zr, *bbi = zi, *bai = r, *bbr = g;
+        if ((rc = bilin(&m, a, sr, bar, t1, t2)) != ABK_OK) goto out;
+        if ((rc = bilin(&m, b, si, bbi, t1, t2)) != ABK_OK) goto out;
+        if ((rc = bilin(&m, a, si, bai, t1, t2)) != ABK_OK) goto out;
+        if ((rc = bilin(&m, b, sr, bbr, t1, t2)) != ABK_OK) goto out;
+        for (int i = 0; i < n; i++) term += pr[i] * (bar[i] + bbi[i]) + pi[i] * (bai[i] - bbr[i]);
+    }
+    *l1 = term / (2.0 * omega);
+out:
+    free(blk);
+    free(ipiv);
+    return rc;
+}
+
+int abk_quadform(abk_work *w, const double *u, const double *par, const double *x, double *out)
+{
+    const int n = w->s.ndim;
+    double *s = calloc((size_t)n * 5, sizeof(double));
+    if (!s) return abk_fail(w, ABK_ERR_NOMEM, "out of memory for a second derivative");
+    mlin m = {w, n, u, par, s, s + n, s + 2 * n, s + 3 * n, s + 4 * n};
+    int rc = abk_call_func(w, u, par, 0, m.f0, NULL, NULL);
+    if (rc == ABK_OK) rc = quad(&m, x, out);
+    free(s);
+    return rc;
+}
