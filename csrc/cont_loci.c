@@ -169,12 +169,38 @@ static void set_par(loc_ws *ws, const double *x, const double *base)
     ws->parw[ws->ip2] = x[ws->m - 1];
 }
 
+/* F and A = F_u at (x, par) into ws->f, ws->A.  The residual contains A, so
+ * without user derivatives (JAC = 0) A gets central differences with the
+ * step that balances truncation and rounding per column (eps^(1/3)), about
+ * 1e-11 relative instead of the 1e-9 of the kernel's usual 1e-7 steps. */
+static int jac_u(abk_work *w, loc_ws *ws, const double *x, const double *par)
+{
+    const int n = ws->n;
+    if (w->s.jac != 0) return abk_call_func(w, x, par, 1, ws->f, ws->A, NULL);
+    int rc = abk_call_func(w, x, par, 0, ws->f, NULL, NULL);
+    if (rc != ABK_OK) return rc;
+    double *up = ws->tmp + 4 * n, *f1 = ws->tmp + 5 * n, *f2 = ws->tmp + 6 * n;
+    memcpy(up, x, sizeof(double) * n);
+    for (int j = 0; j < n; j++) {
+        double h = 6e-6 * (1.0 + fabs(x[j]));
+        up[j] = x[j] + h;
+        rc = abk_call_func(w, up, par, 0, f1, NULL, NULL);
+        if (rc != ABK_OK) return rc;
+        up[j] = x[j] - h;
+        rc = abk_call_func(w, up, par, 0, f2, NULL, NULL);
+        if (rc != ABK_OK) return rc;
+        up[j] = x[j];
+        for (int i = 0; i < n; i++) ws->A[i + (size_t)j * n] = (f1[i] - f2[i]) / (2.0 * h);
+    }
+    return ABK_OK;
+}
+
 /* R(x) (m values); leaves F_u in ws->A */
 static int residual(abk_work *w, loc_ws *ws, const double *x, const double *base, double *R)
 {
     const int n = ws->n;
     set_par(ws, x, base);
-    int rc = abk_call_func(w, x, ws->parw, 1, ws->f, ws->A, NULL);
+    int rc = jac_u(w, ws, x, ws->parw);
     if (rc != ABK_OK) return rc;
     const double *v = x + n, *A = ws->A;
     double *Av = ws->tmp;
@@ -599,7 +625,7 @@ static int build_start(abk_work *w, loc_ws *ws, loc_pt *p)
                         st->lab, st->ndim, n, m, ws->kind == LOC_FOLD ? "fold" : "Hopf");
     memcpy(p->x, st->u, sizeof(double) * n);
     set_par(ws, p->x, p->par);
-    int rc = abk_call_func(w, p->x, ws->parw, 1, ws->f, ws->A, NULL);
+    int rc = jac_u(w, ws, p->x, ws->parw);
     if (rc != ABK_OK) return rc;
     double *v = p->x + n;
     if (ws->kind == LOC_FOLD) {
@@ -735,7 +761,7 @@ static int run(abk_work *w, loc_ws *ws)
     if (rc != ABK_OK) return rc;
     /* normalisation from the start's v (for the Hopf c2 we need A there) */
     set_par(ws, cur->x, cur->par);
-    rc = abk_call_func(w, cur->x, ws->parw, 1, ws->f, ws->A, NULL);
+    rc = jac_u(w, ws, cur->x, ws->parw);
     if (rc != ABK_OK) return rc;
     renormalise(ws, cur);
     /* correct with PAR(ICP(1)) fixed, then with PAR(ICP(2)) fixed */
@@ -784,7 +810,7 @@ static int run(abk_work *w, loc_ws *ws)
     }
     rc = eval(w, ws, cur, B->dir, NULL);
     if (rc != ABK_OK) return rc;
-    rc = abk_call_func(w, cur->x, cur->par, 1, ws->f, ws->A, NULL);
+    rc = jac_u(w, ws, cur->x, cur->par);
     if (rc != ABK_OK) return rc;
     renormalise(ws, cur);
 
@@ -833,7 +859,7 @@ static int run(abk_work *w, loc_ws *ws)
         rc = emit(w, ws, B, itp, 0, ds_next);
         if (rc != ABK_OK) return rc;
         pt_copy(ws, cur, B);
-        rc = abk_call_func(w, cur->x, cur->par, 1, ws->f, ws->A, NULL);
+        rc = jac_u(w, ws, cur->x, cur->par);
         if (rc != ABK_OK) return rc;
         renormalise(ws, cur);
         ds = ds_next;

@@ -29,7 +29,7 @@ _BASE_NAMES = {0: "", 1: "BP", 2: "LP", 3: "HB", 4: "RG", -4: "UZ", 5: "LP",
 # Codes with their own letters; they win over mod(ITP, 10).
 _SPECIAL_NAMES = {-21: "BT", -31: "BT", -22: "CP", -32: "GH", -13: "ZH", -23: "ZH",
                   -33: "ZH", -25: "R1", -55: "R1", -85: "R1", -76: "R2", -86: "R2",
-                  -87: "R3", -88: "R4", 28: "LPD", 78: "LPD", 23: "LTR", 83: "LTR",
+                  -87: "R3", -88: "R4", 33: "HH", 28: "LPD", 78: "LPD", 23: "LTR", 83: "LTR",
                   77: "PTR", 87: "PTR", 88: "TTR"}
 _NAME_CODES = {"": 0, "BP": 1, "LP": 2, "HB": 3, "RG": 4, "UZ": -4, "PD": 7, "TR": 8,
                "EP": 9, "MX": -9}
