@@ -230,3 +230,23 @@ def test_hopf_normal_form_l1_value_and_bautin_gh(tmp_path):
     assert gh[0].par[1] == pytest.approx(0.3, abs=1e-8)
     d = (tmp_path / "d.ba.2").read_text()   # the run towards b2 < 0.3, written last
     assert "GH   Function:" in d and "(supercritical)" in d
+
+
+def test_c_and_python_writers_agree_on_loci(tmp_path):
+    """The kernel's writer (csrc/output.c) and io.py's write the same b./s./d. bytes for
+    Hopf curves (GH, l1 with its criticality) and for the l1 line of a located HB."""
+    src = _model(tmp_path, "bautin", BAUTIN)
+    files = {}
+    for writer in ("c", "python"):
+        out = tmp_path / writer
+        one = run(f"NDIM = 2, IPS = 1, ICP = [1], NMX = 30, DS = 0.05, DSMAX = 0.05, RL1 = 0.2, {TIGHT}\n",
+                  src, name="w.1", outdir=out, writer=writer)
+        run(f"NDIM = 2, IPS = 1, ISW = 2, IRS = 'HB1', ICP = [1, 2], NMX = 20, DS = -0.05, "
+            f"DSMAX = 0.05, {TIGHT}\n", src, restart=one, name="w.2", outdir=out, writer=writer)
+        files[writer] = {f.name: f.read_bytes() for f in sorted(out.glob("[bsd].w.*"))}
+    assert files["c"].keys() == files["python"].keys() and len(files["c"]) == 6
+    for name in files["c"]:
+        assert files["c"][name] == files["python"][name], name
+    d1 = files["c"]["d.w.1"].decode()
+    assert "Lyapunov l1  :" in d1 and "(supercritical)" in d1
+    assert "GH   Function:" in files["c"]["d.w.2"].decode()

@@ -116,7 +116,11 @@ class Job:
 # (name, restart-from) of the shipped constants files, in dependency order
 _CASE_RUNS = [("case1a", None), ("case1b", None), ("case3a", "case1a"), ("case3b", "case1a"),
               ("case2a", "case1a"), ("case2b", "case1a"), ("case2po", "case2a"),
-              ("case4a", None), ("case4b", None)]
+              ("case4a", None), ("case4b", None),
+              # Case 5: two-parameter loci (ISW = 2)
+              ("case5a", "case1a"), ("case5b", "case1a"), ("case5c", "case2a"), ("case5d", "case2a"),
+              ("case5s", "case1a"), ("case5e", "case5s"), ("case5f", "case5s"), ("case5g", "case5s"),
+              ("case5h", "case5s")]
 _CASE4_STEP2 = ["case4s2a", "case4s2b"]
 # (name, example directory, user file, restart-from)
 _EXAMPLE_RUNS = [("ab.1", "ab", "ab.c", None), ("ab.2", "ab", "ab.c", "ab.1"),

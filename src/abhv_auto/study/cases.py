@@ -8,6 +8,7 @@ diagrams and the summary table of every labelled point.
     Case 2  phi continuation at delta_e = 12.5, Hopf -> periodic      c.case2a, c.case2b, c.case2po
     Case 3  phi continuation at delta_e = 8.79 (alpha ~ 0 start)      c.case3a, c.case3b
     Case 4  level flight by EBA (see eba.py)
+    Case 5  stability map: fold / Hopf curves in (de, phi) (see stability_map.py)  c.case5a .. h
 """
 from __future__ import annotations
 
@@ -40,8 +41,12 @@ CASES = {
     "1": [CaseRun("case1a"), CaseRun("case1b")],
     "3": [CaseRun("case3a", "case1a"), CaseRun("case3b", "case1a")],
     "2": [CaseRun("case2a", "case1a"), CaseRun("case2b", "case1a"), CaseRun("case2po", "case2a")],
+    # Case 5: fold and Hopf curves in (de, phi) from the special points of Cases 1 and 2
+    "5": [CaseRun(n, r) for n, r in (("case5a", "case1a"), ("case5b", "case1a"), ("case5c", "case2a"),
+                                     ("case5d", "case2a"), ("case5s", "case1a"), ("case5e", "case5s"),
+                                     ("case5f", "case5s"), ("case5g", "case5s"), ("case5h", "case5s"))],
 }
-ORDER = ["1", "3", "2", "4"]
+ORDER = ["1", "3", "2", "4", "5"]
 
 
 def _log(msg: str):
@@ -104,9 +109,11 @@ def format_summary(rows: list) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_summary(results: dict, outdir: Path) -> str:
+def write_summary(results: dict, outdir: Path, notes: Optional[list] = None) -> str:
     rows = summary_rows(results)
     text = format_summary(rows)
+    if notes:
+        text += "\n" + "\n".join(notes) + "\n"
     (outdir / "summary.txt").write_text(text)
     with open(outdir / "summary.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -245,7 +252,10 @@ def run_cases(outdir: Path, only=None) -> dict:
     needed = set(wanted)
     if wanted & {"2", "3"}:
         needed.add("1")
+    if "5" in wanted:
+        needed |= {"1", "2", "3"}
     figures = []
+    notes: list = []
     t0 = time.perf_counter()
     for case in ORDER:
         if case not in needed:
@@ -254,6 +264,11 @@ def run_cases(outdir: Path, only=None) -> dict:
         if case == "4":
             from .eba import run_case4
             figures.extend(run_case4(outdir, results))
+            continue
+        if case == "5":
+            from .stability_map import findings, run_case5
+            figures.extend(run_case5(outdir, results))
+            notes = findings(results)
             continue
         run_case_runs(case, outdir, results)
         figures.extend(case_figures(case, results, outdir))
@@ -264,7 +279,7 @@ def run_cases(outdir: Path, only=None) -> dict:
     if make_model_figures is not None and (only is None or "model" in wanted):
         _log("Model figures (aerodynamics, modal analysis, simulations)")
         figures.extend(make_model_figures(outdir))
-    text = write_summary(results, outdir)
+    text = write_summary(results, outdir, notes)
     _log("\nLabelled points of every run (also in summary.txt / summary.csv):\n")
     print(text)
     _log(f"figures: {', '.join(Path(f).name for f in figures)}")

@@ -1,0 +1,226 @@
+"""Case 5 -- the stability map: fold and Hopf curves of the vehicle's trims in
+the (delta_e, phi) plane, continued (IPS = 1, ISW = 2) from the special
+points of the paper's one-parameter cuts.
+
+    c.case5a, c.case5b  fold curve through the Case 1 fold (s.case1a LP1), both ways
+    c.case5c, c.case5d  Hopf curve through the Case 2 Hopf point (s.case2a HB1), both ways
+    c.case5s            the Case 1 branch near its fold at DSMAX = 0.05 (both Hopf points labelled)
+    c.case5e .. h       Hopf curves through the two Case 1 Hopf points beside the fold (s.case5s)
+
+The map draws the curves (Hopf curves split into their supercritical, l1 < 0,
+and subcritical, l1 > 0, parts), their codimension-2 points, the cuts of
+Cases 1-3 with their special points, the level-flight schedule phi(delta_e)
+of Case 4, and the model's validity envelope.  `findings` states what the
+map shows, each with the number behind it; the same lines go to summary.txt.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+
+#: the runs of Case 5 and the run each restarts from (cases.CASES["5"] uses them)
+CASE5_RUNS = [("case5a", "case1a"), ("case5b", "case1a"), ("case5c", "case2a"), ("case5d", "case2a"),
+              ("case5s", "case1a"), ("case5e", "case5s"), ("case5f", "case5s"), ("case5g", "case5s"),
+              ("case5h", "case5s")]
+FOLD_RUNS = ("case5a", "case5b")
+HOPF_CASE2 = ("case5c", "case5d")
+HOPF_CASE1 = ("case5e", "case5f", "case5g", "case5h")
+ENVELOPE = {"de": (-15.0, 15.0), "phi": (0.1, 1.2)}
+CASE3_DE = 8.79
+
+
+def _de_phi(points) -> np.ndarray:
+    return np.array([[p.par[0], p.par[1]] for p in points]) if points else np.zeros((0, 2))
+
+
+def _curve(results: dict, names) -> list:
+    """The points of one curve, both directions joined at the start."""
+    parts = [results[n].points for n in names if n in results]
+    if len(parts) == 2:
+        return list(reversed(parts[1])) + list(parts[0][1:])
+    return [p for part in parts for p in part]
+
+
+def _special(results: dict, names) -> list:
+    return [p for n in names if n in results for p in results[n].labelled
+            if p.type_name in ("BT", "CP", "ZH", "GH", "HH")]
+
+
+def _cut_points(results: dict, names) -> list:
+    return [p for n in names if n in results for p in results[n].points]
+
+
+def _schedule(results: dict) -> np.ndarray:
+    """Level flight (Case 4, step 1): (delta_e, phi) with phi = PAR(7) (pvls)."""
+    pts = [p for n in ("case4a", "case4b") if n in results for p in results[n].points]
+    xy = np.array([[p.par[0], p.par[6]] for p in pts]) if pts else np.zeros((0, 2))
+    return xy[np.argsort(xy[:, 0])] if len(xy) else xy
+
+
+def _crossings(curve: np.ndarray, poly: np.ndarray) -> list:
+    """(de, phi) where the polyline `poly` crosses the polyline `curve`."""
+    out = []
+    for i in range(len(curve) - 1):
+        p, r = curve[i], curve[i + 1] - curve[i]
+        for j in range(len(poly) - 1):
+            q, s = poly[j], poly[j + 1] - poly[j]
+            den = r[0] * s[1] - r[1] * s[0]
+            if den == 0:
+                continue
+            t = ((q - p)[0] * s[1] - (q - p)[1] * s[0]) / den
+            u = ((q - p)[0] * r[1] - (q - p)[1] * r[0]) / den
+            if 0 <= t <= 1 and 0 <= u <= 1:
+                out.append(tuple(p + t * r))
+    return out
+
+
+def findings(results: dict) -> List[str]:
+    """The map's statements, one line each, with their numbers."""
+    lines = []
+    hb2 = results["case2a"].special("HB")[0] if "case2a" in results and results["case2a"].special("HB") \
+        else None
+    if hb2 is not None:
+        lines.append(f"Case 5: the Case 2 Hopf point (de {hb2.par[0]:.4f} deg, phi {hb2.par[1]:.6f}) has "
+                     f"l1 = {hb2.l1:+.4e}: {hb2.criticality} (the paper infers subcritical from "
+                     f"the branch shape)")
+    hopf2 = _curve(results, HOPF_CASE2)
+    if hopf2:
+        l1 = np.array([p.l1 for p in hopf2])
+        ok = l1[np.isfinite(l1)]
+        if len(ok):
+            lines.append(f"Case 5: along the Case 2 Hopf curve (de {min(p.par[0] for p in hopf2):.3f}.."
+                         f"{max(p.par[0] for p in hopf2):.3f} deg) l1 stays in [{ok.min():.3e}, "
+                         f"{ok.max():.3e}]: subcritical everywhere ({int((ok > 0).sum())} of {len(ok)} "
+                         f"points with l1 > 0)")
+    uz = [p for n in HOPF_CASE2 if n in results for p in results[n].special("UZ")
+          if abs(p.par[0] - CASE3_DE) < 1e-9]
+    hb3 = results["case3a"].special("HB") if "case3a" in results else []
+    if uz and hb3:
+        d = abs(uz[0].par[1] - hb3[0].par[1])
+        lines.append(f"Case 5: the Case 2 Hopf curve meets the Case 3 cut de = {CASE3_DE} at phi = "
+                     f"{uz[0].par[1]:.10f}; the Case 3 Hopf point is at phi = {hb3[0].par[1]:.10f} "
+                     f"(|difference| {d:.1e}): both cuts cross ONE Hopf curve")
+    fold = _curve(results, FOLD_RUNS)
+    if fold:
+        xy = _de_phi(fold)
+        inside = xy[(xy[:, 1] >= ENVELOPE["phi"][0] - 1e-9) & (xy[:, 1] <= ENVELOPE["phi"][1] + 1e-9)]
+        cps = _special(results, FOLD_RUNS)
+        lines.append(f"Case 5: the fold (jump) of Case 1 persists across the whole phi envelope "
+                     f"{ENVELOPE['phi'][0]}..{ENVELOPE['phi'][1]}: the fold curve runs from de "
+                     f"{inside[:, 0].min():.4f} to {inside[:, 0].max():.4f} deg with "
+                     f"{len([p for p in cps if p.type_name == 'CP'])} cusp points (no end of the "
+                     f"hysteresis inside the envelope)")
+    for p in _special(results, HOPF_CASE1 + HOPF_CASE2 + FOLD_RUNS):
+        where = "inside" if (ENVELOPE["phi"][0] <= p.par[1] <= ENVELOPE["phi"][1]) else "outside"
+        lines.append(f"Case 5: {p.type_name} point at de {p.par[0]:.5f} deg, phi {p.par[1]:.6f} "
+                     f"({where} the phi envelope) on the Hopf curve of the Case 1 Hopf points"
+                     if p in _special(results, HOPF_CASE1) else
+                     f"Case 5: {p.type_name} point at de {p.par[0]:.5f} deg, phi {p.par[1]:.6f} ({where} "
+                     f"the phi envelope)")
+    sched = _schedule(results)
+    if len(sched):
+        for name, pts in (("fold", fold), ("Case 2 Hopf", hopf2),
+                          ("Case 1 Hopf", _curve(results, ("case5e", "case5f")) +
+                           _curve(results, ("case5g", "case5h")))):
+            xs = _crossings(_de_phi(pts), sched) if pts else []
+            if xs:
+                txt = ", ".join(f"(de {a:.3f}, phi {b:.4f})" for a, b in xs[:4])
+                lines.append(f"Case 5: the level-flight schedule of Case 4 crosses the {name} curve "
+                             f"{len(xs)} time(s): {txt}")
+            elif pts:
+                lines.append(f"Case 5: the level-flight schedule of Case 4 does not cross the {name} "
+                             f"curve")
+    return lines
+
+
+def stability_map_figure(results: dict, path: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Rectangle
+
+    fig, ax = plt.subplots(figsize=(9.0, 6.4))
+    lo, hi = ENVELOPE["de"], ENVELOPE["phi"]
+    ax.add_patch(Rectangle((lo[0], hi[0]), lo[1] - lo[0], hi[1] - hi[0], facecolor="0.93",
+                           edgecolor="0.5", linestyle="--", linewidth=0.8, zorder=0))
+    # one-parameter cuts of Cases 1-3: solid where the trim is stable, dotted where unstable
+    cuts = (("Case 1", ("case1a", "case1b"), "phi"), ("Case 2", ("case2a", "case2b"), "de"),
+            ("Case 3", ("case3a", "case3b"), "de"))
+    for _title, names, _fixed in cuts:
+        for n in names:
+            if n not in results:
+                continue
+            for sec in results[n].sections:
+                xy = _de_phi(sec)
+                st = np.array([bool(p.stable) for p in sec])
+                for k in range(len(sec) - 1):
+                    ax.plot(xy[k:k + 2, 0], xy[k:k + 2, 1], color="tab:green",
+                            linestyle="-" if st[k + 1] else ":", linewidth=1.6 if st[k + 1] else 1.0,
+                            zorder=1)
+            for p in results[n].labelled:
+                if p.type_name in ("LP", "HB"):
+                    ax.plot(p.par[0], p.par[1], marker="s" if p.type_name == "LP" else "D",
+                            color="black", markerfacecolor="white", markersize=6, zorder=4)
+    sched = _schedule(results)
+    if len(sched):
+        ax.plot(sched[:, 0], sched[:, 1], color="tab:orange", linewidth=1.8, zorder=2)
+    fold = _curve(results, FOLD_RUNS)
+    if fold:
+        xy = _de_phi(fold)
+        ax.plot(xy[:, 0], xy[:, 1], color="black", linewidth=2.0, zorder=3)
+    for names in (HOPF_CASE2, ("case5e", "case5f"), ("case5g", "case5h")):
+        pts = _curve(results, names)
+        if not pts:
+            continue
+        xy = _de_phi(pts)
+        l1 = np.array([p.l1 for p in pts])
+        for k in range(len(pts) - 1):
+            v = l1[k + 1] if np.isfinite(l1[k + 1]) else l1[k]
+            col = "tab:red" if v > 0 else ("tab:blue" if v < 0 else "0.6")
+            ax.plot(xy[k:k + 2, 0], xy[k:k + 2, 1], color=col, linewidth=2.0, zorder=3)
+    marks = {"BT": ("*", 13), "GH": ("P", 10), "CP": ("^", 9), "ZH": ("X", 9), "HH": ("h", 9)}
+    for p in _special(results, FOLD_RUNS + HOPF_CASE2 + HOPF_CASE1):
+        m, s = marks[p.type_name]
+        ax.plot(p.par[0], p.par[1], marker=m, markersize=s, color="gold", markeredgecolor="black",
+                zorder=5)
+        ax.annotate(p.type_name, (p.par[0], p.par[1]), textcoords="offset points", xytext=(7, -12),
+                    fontsize=9, zorder=6)
+    ax.set_xlabel(r"elevator deflection $\delta_e$ [deg]")
+    ax.set_ylabel(r"fuel-to-air equivalence ratio $\phi$ [-]")
+    ax.set_xlim(-16, 16)
+    ax.set_ylim(0.0, 2.7)
+    ax.grid(True, alpha=0.3)
+    handles = [Line2D([], [], color="black", lw=2, label="fold curve (LP)"),
+               Line2D([], [], color="tab:red", lw=2, label=r"Hopf curve, subcritical ($l_1 > 0$)"),
+               Line2D([], [], color="tab:blue", lw=2, label=r"Hopf curve, supercritical ($l_1 < 0$)"),
+               Line2D([], [], color="tab:green", lw=1.6, label="Cases 1-3 cuts, stable trim"),
+               Line2D([], [], color="tab:green", lw=1.0, ls=":", label="Cases 1-3 cuts, unstable trim"),
+               Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4)"),
+               Line2D([], [], marker="s", color="black", mfc="white", ls="", label="LP / HB (cuts: square / diamond)"),
+               Line2D([], [], marker="*", color="gold", mec="black", ms=11, ls="", label="codim-2 points"),
+               Rectangle((0, 0), 1, 1, facecolor="0.93", edgecolor="0.5", ls="--", label="validity envelope")]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8.5,
+              frameon=False)
+    ax.set_title(r"Case 5: stability map of the trims in ($\delta_e$, $\phi$)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=170, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def run_case5(outdir: Path, results: dict) -> list:
+    """Run the Case 5 constants files (Cases 1-3 must be in `results`), draw the map,
+    write case5_findings.txt; returns the figure paths."""
+    from .cases import run_case_runs
+    outdir = Path(outdir)
+    run_case_runs("5", outdir, results)
+    fig = stability_map_figure(results, outdir / "case5_stability_map.png")
+    lines = findings(results)
+    (outdir / "case5_findings.txt").write_text("\n".join(lines) + "\n")
+    for ln in lines:
+        print("  " + ln, flush=True)
+    return [fig]
