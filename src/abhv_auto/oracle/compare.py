@@ -426,7 +426,13 @@ def load_points(b_path: Path, s_path: Optional[Path] = None) -> List[LabelledPoi
             raise CompareError(f"b. file {b_path} has LAB {row['lab']} ({row['type_name']}) "
                                f"but s. file {s_path} has no record with that label")
         if rec is not None and len(rec.t) == 1:  # algebraic: the whole state and PAR
-            for i, v in enumerate(rec.u[0]):
+            # ISW = 2 loci store an extended state (u, null vector, ...); only the user's
+            # NDIMU states are unique: a null vector's scale, sign and basis are each
+            # engine's own normalisation
+            nu = len(rec.u[0])
+            if getattr(rec, "ndimu", 0) and 0 < int(rec.ndimu) < nu:
+                nu = int(rec.ndimu)
+            for i, v in enumerate(rec.u[0][:nu]):
                 values[f"s:U({i + 1})"] = float(v)
             for i, v in enumerate(rec.par):
                 if i != 10 or code == 3:
