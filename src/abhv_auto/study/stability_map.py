@@ -197,6 +197,7 @@ def stability_map_figure(results: dict, path: Path) -> Path:
     handles = [Line2D([], [], color="black", lw=2, label="fold curve (LP)"),
                Line2D([], [], color="tab:red", lw=2, label=r"Hopf curve, subcritical ($l_1 > 0$)"),
                Line2D([], [], color="tab:blue", lw=2, label=r"Hopf curve, supercritical ($l_1 < 0$)"),
+               Line2D([], [], color="0.6", lw=2, label=r"neutral saddle ($\omega^2 < 0$, past a BT)"),
                Line2D([], [], color="tab:green", lw=1.6, label="Cases 1-3 cuts, stable trim"),
                Line2D([], [], color="tab:green", lw=1.0, ls=":", label="Cases 1-3 cuts, unstable trim"),
                Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4)"),
