@@ -23,7 +23,7 @@ note() { printf '%s\n' "$*"; }
 
 # The kernel's AE files must compile without warnings with the project flags.
 for f in csrc/work.c csrc/usercall.c csrc/events.c csrc/linalg.c csrc/newton.c \
-         csrc/cont_ae.c csrc/testfn.c csrc/stepctl.c; do
+         csrc/cont_ae.c csrc/testfn.c csrc/stepctl.c csrc/cont_loci.c csrc/lyapunov.c; do
     gcc -O2 -Wall -Wextra -Werror -std=gnu17 -fPIC -Icsrc/include -Icsrc -c "$f" -o "$OUT/k.o" \
         || { note "FAIL: warnings/errors compiling $f"; fail=1; }
 done
