@@ -86,6 +86,9 @@ def findings(results: dict) -> List[str]:
         lines.append(f"Case 5: the Case 2 Hopf point (de {hb2.par[0]:.4f} deg, phi {hb2.par[1]:.6f}) has "
                      f"l1 = {hb2.l1:+.4e}: {hb2.criticality} (the paper infers subcritical from "
                      f"the branch shape)")
+    for k, hb in enumerate(results["case1a"].special("HB") if "case1a" in results else []):
+        lines.append(f"Case 5: Case 1 Hopf point {k + 1} (de {hb.par[0]:.5f} deg, phi {hb.par[1]:.3f}) has "
+                     f"l1 = {hb.l1:+.4e}: {hb.criticality}")
     hopf2 = _curve(results, HOPF_CASE2)
     if hopf2:
         l1 = np.array([p.l1 for p in hopf2])
