@@ -124,6 +124,7 @@ _CASE_RUNS = [("case1a", None), ("case1b", None), ("case3a", "case1a"), ("case3b
 _CASE4_STEP2 = ["case4s2a", "case4s2b"]
 # (name, example directory, user file, restart-from)
 _EXAMPLE_RUNS = [("ab.1", "ab", "ab.c", None), ("ab.2", "ab", "ab.c", "ab.1"),
+                 ("ab.3", "ab", "ab.c", "ab.1"), ("ab.4", "ab", "ab.c", "ab.1"),
                  ("lor.1", "lor", "lor.c", None), ("lor.2", "lor", "lor.c", "lor.1"),
                  ("pf", "pf", "pf.c", None), ("ab8.1", "ab8", "ab8.c", None)]
 
