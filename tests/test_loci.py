@@ -250,3 +250,71 @@ def test_c_and_python_writers_agree_on_loci(tmp_path):
     d1 = files["c"]["d.w.1"].decode()
     assert "Lyapunov l1  :" in d1 and "(supercritical)" in d1
     assert "GH   Function:" in files["c"]["d.w.2"].decode()
+
+
+ZH_FOLD = r"""
+#include "auto_f2c.h"
+/* x' = a + x^2, y' = b y - z, z' = y + b z: fold curve a = 0 (x = 0), a pair b +- i
+ * crosses at b = 0: zero-Hopf at a = b = 0; a = PAR(1), b = PAR(2) */
+int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
+         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
+{
+    double x = u[0], y = u[1], z = u[2], a = par[0], b = par[1];
+    f[0] = a + x * x; f[1] = b * y - z - y * (y * y + z * z); f[2] = y + b * z - z * (y * y + z * z);
+    return 0;
+}
+int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)
+{ u[0] = -1.0; u[1] = 0.0; u[2] = 0.0; par[0] = -1.0; par[1] = -0.5; return 0; }
+""" + TAIL
+
+HH_HOPF = r"""
+#include "auto_f2c.h"
+/* two oscillators, damping a (frequency 1) and b (frequency 2), cubic damping:
+ * Hopf curve a = 0, double Hopf at a = b = 0; a = PAR(1), b = PAR(2) */
+int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
+         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
+{
+    double a = par[0], b = par[1];
+    double r1 = u[0] * u[0] + u[1] * u[1], r2 = u[2] * u[2] + u[3] * u[3];
+    f[0] = a * u[0] - u[1] - u[0] * r1; f[1] = u[0] + a * u[1] - u[1] * r1;
+    f[2] = b * u[2] - 2 * u[3] - u[2] * r2; f[3] = 2 * u[2] + b * u[3] - u[3] * r2;
+    return 0;
+}
+int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)
+{ for (int i = 0; i < 4; i++) u[i] = 0.0; par[0] = -0.5; par[1] = -0.5; return 0; }
+""" + TAIL
+
+
+def test_zero_hopf_on_a_fold_curve(tmp_path):
+    src = _model(tmp_path, "zh", ZH_FOLD)
+    one = run(f"NDIM = 3, IPS = 1, ICP = [1], NMX = 100, DS = 0.05, DSMAX = 0.05, RL1 = 0.5, {TIGHT}\n",
+              src, name="zh.1", outdir=tmp_path)
+    lp = one["LP1"]
+    assert abs(lp.par[0]) < 1e-9
+    curves = [run(f"NDIM = 3, IPS = 1, ISW = 2, IRS = {lp.lab}, ICP = [1, 2], NMX = 40, DS = {ds}, "
+                  f"DSMAX = 0.05, {TIGHT}, UZSTOP = {{2: [-1.0, 1.0]}}\n", src, restart=one,
+                  name="zh.2", outdir=tmp_path) for ds in (0.05, -0.05)]
+    pts = [p for c in curves for p in c.points]
+    assert max(abs(p.par[0]) for p in pts) < 1e-9 and max(p.par[1] for p in pts) > 0.99
+    zh = [p for c in curves for p in c.special("ZH")]
+    assert len(zh) == 1 and zh[0].itp == -23
+    assert abs(zh[0].par[1]) < 1e-9
+    assert [p for c in curves for p in c.special("BT") + c.special("CP")] == []
+
+
+def test_double_hopf_on_a_hopf_curve(tmp_path):
+    src = _model(tmp_path, "hh", HH_HOPF)
+    one = run(f"NDIM = 4, IPS = 1, ICP = [1], NMX = 100, DS = 0.05, DSMAX = 0.05, RL1 = 0.2, {TIGHT}\n",
+              src, name="hh.1", outdir=tmp_path)
+    hb = one["HB1"]
+    assert abs(hb.par[0]) < 1e-9
+    assert hb.l1 == pytest.approx(-2.0, abs=1e-6)   # l1 = 2 c / omega with c = -1, omega = 1
+    curves = [run(f"NDIM = 4, IPS = 1, ISW = 2, IRS = {hb.lab}, ICP = [1, 2], NMX = 40, DS = {ds}, "
+                  f"DSMAX = 0.05, {TIGHT}, UZSTOP = {{2: [-1.0, 1.0]}}\n", src, restart=one,
+                  name="hh.2", outdir=tmp_path) for ds in (0.05, -0.05)]
+    pts = [p for c in curves for p in c.points]
+    assert max(abs(p.par[0]) for p in pts) < 1e-9 and max(p.par[1] for p in pts) > 0.99
+    hh = [p for c in curves for p in c.special("HH")]
+    assert len(hh) == 1 and hh[0].itp == 33
+    assert abs(hh[0].par[1]) < 1e-9
+    assert [p for c in curves for p in c.special("GH") + c.special("ZH") + c.special("BT")] == []
