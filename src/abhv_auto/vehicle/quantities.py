@@ -17,6 +17,13 @@ def _gamma(p, which: str) -> float:
     return p.u[0, 2] - p.u[0, 1]
 
 
+def _inside(p, which: str) -> float:
+    """1.0 when the point (over its whole orbit, if periodic) lies inside the model's
+    validity envelope (paper Table 1, envelope.py), else 0.0."""
+    from .envelope import envelope
+    return 1.0 if envelope().point_inside(p) else 0.0
+
+
 VEHICLE_QUANTITIES = {
     "de": Quantity("par", 0, 1.0, r"$\delta_e$ [deg]"),
     "phi": Quantity("par", 1, 1.0, r"$\phi$ [-]"),
@@ -29,6 +36,7 @@ VEHICLE_QUANTITIES = {
     "phi_state": Quantity("u", 4, 1.0, r"$\phi$ [-]"),
     "period": Quantity("par", 10, 1.0, "period [s]"),
     "L2-NORM": Quantity("measure", None, 1.0, "L2-norm"),
+    "inside": Quantity("fn", None, 1.0, "inside the validity envelope [1/0]", _inside),
 }
 
 for _name, _q in VEHICLE_QUANTITIES.items():

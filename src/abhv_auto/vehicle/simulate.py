@@ -18,7 +18,7 @@ from ..engine.errors import AbhvAutoError
 from .model import VALIDITY, Parameters
 from .trim import Trim, default_equations
 
-__all__ = ["Simulation", "SimulationError", "simulate", "validity_limits", "METHODS",
+__all__ = ["Simulation", "SimulationError", "simulate", "validity_limits", "envelope_exit", "METHODS",
            "STATE_KEYS"]
 
 #: scipy's one-step solvers; the implicit ones receive the generated Jacobian.
@@ -50,11 +50,10 @@ def validity_limits(params: Optional[Parameters] = None) -> Dict[str, Tuple[floa
     alpha within its range; Mach within the range the dynamic-pressure bounds give at
     the model's fixed altitude (qbar = rho (v Ma)^2 / 2, so Ma = sqrt(2 qbar / rho) / v).
     """
-    p = Parameters.default() if params is None else params
-    q = VALIDITY["qbar"]
-    a = VALIDITY["alpha_deg"]
-    mach = tuple(math.sqrt(2.0 * x / p.rho) / p.v for x in (q.lo, q.hi))
-    return {"alpha_deg": (a.lo, a.hi), "Ma": (mach[0], mach[1])}
+    from .envelope import envelope
+    env = envelope(params)
+    a = env.ranges["alpha_deg"]
+    return {"alpha_deg": (a.lo, a.hi), "Ma": env.mach}
 
 
 def _resolve_limits(limits: LimitsLike, p: Parameters) -> Dict[str, Tuple[float, float]]:
@@ -98,6 +97,15 @@ class Simulation:
     nfev: int = 0
     njev: int = 0
     params: Parameters = field(default_factory=Parameters.default, repr=False)
+    #: Where the state first leaves the validity envelope (envelope.py), whatever the
+    #: limits: {'t', 'violations', 'at_start'}; None when it stays inside throughout.
+    envelope_exit: Optional[Dict[str, Any]] = None
+
+    @property
+    def inside(self) -> np.ndarray:
+        """Per sample: inside the validity envelope (states and the constant inputs)?"""
+        from .envelope import envelope
+        return envelope(self.params).state_inside(self.states, self.de_deg, self.phi)
 
     @property
     def success(self) -> bool:
@@ -136,6 +144,7 @@ class Simulation:
             "message": self.message, "method": self.method,
             "limits": {k: list(v) for k, v in self.limits.items()},
             "event": self.event, "nfev": self.nfev, "njev": self.njev,
+            "envelope_exit": self.envelope_exit,
             "t": self.t.tolist(), "Ma": self.Ma.tolist(), "alpha_deg": self.alpha_deg.tolist(),
             "theta_deg": self.theta_deg.tolist(), "Q_deg_s": self.Q_deg.tolist(),
             "gamma_deg": self.gamma_deg.tolist(),
@@ -237,10 +246,42 @@ def simulate(x0: Union[Sequence[float], Trim], de: Optional[float] = None,
                               f"({_state_text(y0)})") from exc
 
     outcome, states = _run(solver, y0, t0, t_end, t_eval, events)
-    return Simulation(t=np.array(outcome.times), states=np.array(states).reshape(-1, 4),
-                      de_deg=float(de), phi=float(phi), status=outcome.status,
-                      message=outcome.message, method=method, limits=bounds,
-                      event=outcome.event, nfev=counts["nfev"], njev=counts["njev"], params=p)
+    t = np.array(outcome.times)
+    states = np.array(states).reshape(-1, 4)
+    return Simulation(t=t, states=states, de_deg=float(de), phi=float(phi),
+                      status=outcome.status, message=outcome.message, method=method,
+                      limits=bounds, event=outcome.event, nfev=counts["nfev"],
+                      njev=counts["njev"], params=p,
+                      envelope_exit=envelope_exit(t, states, float(de), float(phi), p))
+
+
+def envelope_exit(t: np.ndarray, states: np.ndarray, de_deg: float, phi: float,
+                  params: Optional[Parameters] = None) -> Optional[Dict[str, Any]]:
+    """The first moment a time history is outside the validity envelope: {'t' (linearly
+    interpolated between the last sample inside and the first outside), 'violations'
+    (the ranges left there, e.g. ['alpha']), 'at_start' (outside from the first sample:
+    the inputs, or the initial state)}; None if every sample is inside."""
+    from .envelope import envelope
+    env = envelope(params)
+    inside = env.state_inside(states, de_deg, phi)
+    if inside.all():
+        return None
+    k = int(np.argmin(inside))
+    y = states[k]
+    why = env.violations(de_deg=de_deg, phi=phi, alpha_deg=math.degrees(y[1]), Ma=y[0])
+    if k == 0:
+        return {"t": float(t[0]), "violations": why, "at_start": True}
+
+    def margin(s: np.ndarray) -> float:
+        a = math.degrees(s[1])
+        r = env.ranges["alpha_deg"]
+        return min((a - r.lo) / 20.0, (r.hi - a) / 20.0, (s[0] - env.mach[0]) / env.mach[0],
+                   (env.mach[1] - s[0]) / env.mach[1])
+
+    g0, g1 = margin(states[k - 1]), margin(y)
+    frac = g0 / (g0 - g1) if g0 != g1 else 1.0
+    return {"t": float(t[k - 1] + min(max(frac, 0.0), 1.0) * (t[k] - t[k - 1])),
+            "violations": why, "at_start": False}
 
 
 @dataclass

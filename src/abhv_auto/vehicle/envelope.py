@@ -1,0 +1,106 @@
+"""The model's validity envelope (paper Table 1, from Parker et al. 2007) as data.
+
+The curve fits of the aerodynamics and the thrust hold for
+
+    altitude h      25 .. 40 km        (the model flies at a fixed h0 = 85,000 ft = 25.9 km)
+    phi             0.1 .. 1.2
+    delta_e         -15 .. 15 deg
+    alpha           -10 .. 10 deg
+    qbar            500 .. 2000 lbf/ft^2
+
+At the fixed altitude the dynamic-pressure range is a Mach range (qbar = rho (v Ma)^2 / 2),
+Ma 3.42 .. 6.85 with the default parameters: the nominal trim (Ma 6.84, qbar = 1998) sits
+just inside its upper end.  Everything that draws, tabulates or simulates asks this module
+whether a state is inside, so the one table decides everywhere.
+
+    env = envelope()                       # default parameters
+    env.violations(de_deg=12.5, phi=0.8, alpha_deg=0.77, Ma=7.68)   # -> ['qbar']
+    env.point_violations(p)                # a continuation Point (equilibrium or orbit)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .model import VALIDITY, Parameters, Range
+
+__all__ = ["Envelope", "envelope", "ALTITUDE_KM", "ENVELOPE_NOTE"]
+
+#: The model's fixed altitude h0 = 85,000 ft (MODEL.md: rho is taken there).
+ALTITUDE_KM = 85000.0 * 0.3048 / 1000.0
+
+#: One line for captions and legends.
+ENVELOPE_NOTE = "validity envelope (paper Table 1)"
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """The validity ranges, with qbar turned into the Mach range at the model's altitude.
+
+    ranges: {'phi', 'de_deg', 'alpha_deg', 'qbar', 'h_km'} -> Range (paper Table 1);
+    mach: (lo, hi) Mach numbers giving qbar = 500 and 2000 lbf/ft^2.
+    """
+
+    ranges: Dict[str, Range]
+    mach: Tuple[float, float]
+    altitude_km: float = ALTITUDE_KM
+
+    def violations(self, *, de_deg=None, phi=None, alpha_deg=None, Ma=None) -> List[str]:
+        """Names of the ranges a state leaves ('de', 'phi', 'alpha', 'qbar', 'h'), empty when
+        inside.  Each argument may be a scalar or an array (then: leaves it anywhere)."""
+        out = []
+        if not self.ranges["h_km"].contains(self.altitude_km):
+            out.append("h")
+        for name, key, x in (("de", "de_deg", de_deg), ("phi", "phi", phi),
+                             ("alpha", "alpha_deg", alpha_deg)):
+            if x is not None and not np.all(self.ranges[key].contains(np.asarray(x, float))):
+                out.append(name)
+        if Ma is not None:
+            m = np.asarray(Ma, float)
+            if not np.all((m >= self.mach[0]) & (m <= self.mach[1])):
+                out.append("qbar")
+        return out
+
+    def inside(self, **state) -> bool:
+        return not self.violations(**state)
+
+    def state_inside(self, states: np.ndarray, de_deg: float, phi: float) -> np.ndarray:
+        """Per row of `states` (Ma, alpha [rad], theta, Q): inside the envelope?"""
+        s = np.atleast_2d(np.asarray(states, float))
+        ok = (s[:, 0] >= self.mach[0]) & (s[:, 0] <= self.mach[1])
+        ok &= self.ranges["alpha_deg"].contains(np.degrees(s[:, 1]))
+        inputs_ok = not self.violations(de_deg=de_deg, phi=phi)
+        return ok & inputs_ok
+
+    def point_violations(self, p) -> List[str]:
+        """The ranges a continuation Point leaves: its inputs (PAR(1) = delta_e, phi from
+        U(5) for the EBA problem, else PAR(7) = phi as pvls reports it) and, over the whole
+        orbit for a periodic solution, its Mach number and angle of attack."""
+        u = np.atleast_2d(np.asarray(p.u, float))
+        if u.shape[1] >= 5:
+            phi = u[:, 4]
+        else:
+            phi = p.par[6] if p.par[6] != 0.0 else p.par[1]
+        return self.violations(de_deg=p.par[0], phi=phi, alpha_deg=np.degrees(u[:, 1]),
+                               Ma=u[:, 0])
+
+    def point_inside(self, p) -> bool:
+        return not self.point_violations(p)
+
+    def describe(self) -> str:
+        r = self.ranges
+        return (f"phi {r['phi'].lo:g}..{r['phi'].hi:g}, delta_e {r['de_deg'].lo:g}..{r['de_deg'].hi:g}"
+                f" deg, alpha {r['alpha_deg'].lo:g}..{r['alpha_deg'].hi:g} deg, qbar "
+                f"{r['qbar'].lo:g}..{r['qbar'].hi:g} lbf/ft^2 (Ma {self.mach[0]:.2f}.."
+                f"{self.mach[1]:.2f} at h = {self.altitude_km:.1f} km)")
+
+
+def envelope(params: Optional[Parameters] = None) -> Envelope:
+    """The envelope for `params` (default parameters if None)."""
+    p = Parameters.default() if params is None else params
+    q = VALIDITY["qbar"]
+    mach = tuple(math.sqrt(2.0 * x / p.rho) / p.v for x in (q.lo, q.hi))
+    return Envelope(dict(VALIDITY), (mach[0], mach[1]))
