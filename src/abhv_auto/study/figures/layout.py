@@ -1,0 +1,176 @@
+"""The layout rules of every figure, checked on the rendered figure (Agg, window extents).
+
+`check_layout(fig)` draws the figure, records every text and legend as actually drawn,
+and returns one sentence per broken rule (an empty list when the figure is fine):
+
+* no two texts overlap, and no legend covers a text that is not its own;
+* no text or legend reaches beyond the figure;
+* every legend entry names an artist drawn in the figure (visible, with data);
+* every axis with tick labels has a label with a unit in brackets ('[deg]', '[-]');
+* no panel is constant (all of its data on one horizontal line);
+* no inset (an Axes labelled 'inset') covers data of the panel it sits in.
+"""
+from __future__ import annotations
+
+import re
+from typing import List
+
+import numpy as np
+
+_UNIT = re.compile(r"\[[^\]]+\]")
+
+
+def _drawn(fig):
+    """(texts, legends) with their window extents, as drawn by a full Agg draw."""
+    import matplotlib.legend
+    import matplotlib.text
+    texts, legends = [], []
+    orig_text, orig_leg = matplotlib.text.Text.draw, matplotlib.legend.Legend.draw
+
+    def text_draw(self, renderer):
+        orig_text(self, renderer)
+        if self.get_visible() and self.get_text().strip():
+            # the text alone: an Annotation's own extent includes its leader line
+            texts.append((self, matplotlib.text.Text.get_window_extent(self, renderer)))
+
+    def legend_draw(self, renderer):
+        orig_leg(self, renderer)
+        if self.get_visible():
+            legends.append((self, self.get_window_extent(renderer)))
+
+    matplotlib.text.Text.draw = text_draw
+    matplotlib.legend.Legend.draw = legend_draw
+    try:
+        fig.canvas.draw()
+    finally:
+        matplotlib.text.Text.draw = orig_text
+        matplotlib.legend.Legend.draw = orig_leg
+    return texts, legends
+
+
+def _name(t) -> str:
+    s = t.get_text().replace("\n", " ")
+    return repr(s if len(s) < 40 else s[:37] + "...")
+
+
+def _overlap(a, b, tol: float = 1.0) -> bool:
+    return (a.x0 + tol < b.x1 and b.x0 + tol < a.x1 and a.y0 + tol < b.y1 and b.y0 + tol < a.y1)
+
+
+def _has_data(artist) -> bool:
+    from matplotlib.collections import Collection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    if not artist.get_visible():
+        return False
+    if isinstance(artist, Line2D):
+        x = np.asarray(artist.get_xdata(), float)
+        return bool(np.any(np.isfinite(x)))
+    if isinstance(artist, Collection):
+        return len(artist.get_offsets()) > 0 or len(artist.get_paths()) > 0
+    if isinstance(artist, Patch):
+        return True
+    return True
+
+
+def _labelled_artists(fig) -> dict:
+    out: dict = {}
+    for ax in fig.axes:
+        for a in list(ax.lines) + list(ax.collections) + list(ax.patches) + list(ax.images):
+            lab = a.get_label()
+            if lab and not lab.startswith("_") and _has_data(a):
+                out.setdefault(lab, a)
+    return out
+
+
+def _panel_data_y(ax) -> List[np.ndarray]:
+    ys = []
+    for ln in ax.lines:
+        if ln.get_visible() and ln.get_transform() == ax.transData:
+            y = np.asarray(ln.get_ydata(), float)
+            y = y[np.isfinite(y)]
+            if y.size:
+                ys.append(y)
+    for col in ax.collections:
+        off = np.asarray(col.get_offsets(), float)
+        if col.get_visible() and off.size:
+            ys.append(off[:, 1])
+    return ys
+
+
+def _is_colorbar(ax) -> bool:
+    return ax.get_label() == "<colorbar>"
+
+
+def check_layout(fig) -> List[str]:
+    """Every broken layout rule of `fig` as a sentence (see the module docstring)."""
+    from .placement import data_samples
+    problems: List[str] = []
+    texts, legends = _drawn(fig)
+    fb = fig.bbox
+    own = {}
+    for leg, _ in legends:
+        for t in list(leg.get_texts()) + [leg.get_title()]:
+            own[id(t)] = leg
+    # 1. texts against texts, legends against foreign texts
+    for i in range(len(texts)):
+        ti, bi = texts[i]
+        for j in range(i + 1, len(texts)):
+            tj, bj = texts[j]
+            if _overlap(bi, bj):
+                problems.append(f"texts {_name(ti)} and {_name(tj)} overlap")
+    for leg, lb in legends:
+        for t, b in texts:
+            if own.get(id(t)) is not leg and _overlap(lb, b):
+                problems.append(f"a legend covers the text {_name(t)}")
+    # 2. inside the figure
+    for t, b in texts:
+        if b.x0 < fb.x0 - 1 or b.y0 < fb.y0 - 1 or b.x1 > fb.x1 + 1 or b.y1 > fb.y1 + 1:
+            problems.append(f"text {_name(t)} extends beyond the figure")
+    for leg, b in legends:
+        if b.x0 < fb.x0 - 1 or b.y0 < fb.y0 - 1 or b.x1 > fb.x1 + 1 or b.y1 > fb.y1 + 1:
+            problems.append("a legend extends beyond the figure")
+    # 3. legend entries are drawn artists
+    drawn = _labelled_artists(fig)
+    for leg, _ in legends:
+        for t in leg.get_texts():
+            if t.get_text() not in drawn:
+                problems.append(f"legend entry {_name(t)} names nothing drawn")
+    # 4. axis labels with units; 5. constant panels; 6. insets over data
+    renderer = fig.canvas.get_renderer()
+    drawn_ids = {id(t) for t, _ in texts}
+    for ax in fig.axes:
+        if not ax.get_visible() or not ax.axison:
+            continue
+        inset = ax.get_label() == "inset"
+        axes_ = [("x", ax.xaxis), ("y", ax.yaxis)]
+        if hasattr(ax, "zaxis"):
+            axes_.append(("z", ax.zaxis))
+        for which, axis in axes_:
+            ticks = any(id(t) in drawn_ids for t in axis.get_ticklabels(which="both"))
+            if ticks and not inset and not _UNIT.search(axis.get_label_text()):
+                problems.append(f"the {which} axis of panel {ax.get_title(loc='left') or ax.get_title() or ax.get_label() or '?'}"
+                                f" has no label with a unit ({axis.get_label_text()!r})")
+        if inset or _is_colorbar(ax) or hasattr(ax, "zaxis"):
+            continue
+        ys = _panel_data_y(ax)
+        if ys:
+            y = np.concatenate(ys)
+            scale = max(1.0, float(np.max(np.abs(y))))
+            if float(np.ptp(y)) <= 1e-9 * scale:
+                problems.append(f"panel {ax.get_ylabel()!r} is constant ({y[0]:.6g})")
+        for child in ax.child_axes:
+            if child.get_label() != "inset":
+                continue
+            cb = child.get_tightbbox(renderer)
+            s = data_samples(ax)
+            if len(s):
+                pb = ax.get_window_extent(renderer)
+                s = s[(s[:, 0] >= pb.x0) & (s[:, 0] <= pb.x1) & (s[:, 1] >= pb.y0)
+                      & (s[:, 1] <= pb.y1)]
+                n = np.count_nonzero((s[:, 0] > cb.x0 + 1) & (s[:, 0] < cb.x1 - 1)
+                                     & (s[:, 1] > cb.y0 + 1) & (s[:, 1] < cb.y1 - 1))
+                if n:
+                    problems.append(f"an inset covers data of panel {ax.get_ylabel()!r} "
+                                    f"({n} samples)")
+    return problems
