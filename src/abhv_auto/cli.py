@@ -43,7 +43,7 @@ def _cmd_script(a) -> int:
 def _cmd_cases(a) -> int:
     from .study.cases import run_cases
     only = [s.strip() for s in a.only.split(",")] if a.only else None
-    run_cases(Path(a.out), only=only)
+    run_cases(Path(a.out), only=only, fmt=a.format)
     return 0
 
 
@@ -132,6 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("cases", help="the paper's Cases 1-4: AUTO files, diagrams, summary")
     c.add_argument("--out", default="out")
     c.add_argument("--only", help="comma-separated subset, e.g. 1,3")
+    c.add_argument("--format", default="png", choices=["png", "pdf", "svg"],
+                   help="figure file format (default png at 200 dpi; pdf/svg with embedded fonts)")
     c.set_defaults(fn=_cmd_cases)
 
     for name, fn, hlp in [("trim", _cmd_trim, "level/climbing-flight trim"),
@@ -156,6 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("eba", help="Case 4: level/climbing flight by Extended Bifurcation Analysis")
     e.add_argument("--gamma", type=float, default=0.0, help="constrained flight-path angle [deg]")
     e.add_argument("--out", default="out")
+    e.add_argument("--format", default="png", choices=["png", "pdf", "svg"],
+                   help="figure file format (default png at 200 dpi)")
     e.set_defaults(fn=_cmd_eba)
 
     cm = sub.add_parser("compare", help="labelled points: bundled kernel vs stock AUTO-07p")

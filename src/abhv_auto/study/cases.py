@@ -21,7 +21,6 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .plotting import diagram_figure, values
 
 DEG = 180.0 / math.pi
 
@@ -74,10 +73,27 @@ def run_case_runs(case: str, outdir: Path, results: dict) -> list:
 
 # ------------------------------------------------------------------ summary
 SUMMARY_COLUMNS = ["run", "BR", "PT", "TY", "LAB", "de_deg", "phi", "Ma", "alpha_deg", "theta_deg",
-                   "Q_deg_s", "gamma_deg", "stable", "period_s"]
+                   "Q_deg_s", "gamma_deg", "stable", "period_s", "inside"]
+
+
+def _wrap(a: float) -> float:
+    """An angle [deg] in (-180, 180], the convention of every table and figure."""
+    w = math.fmod(a + 180.0, 360.0)
+    w = w + 360.0 if w < 0 else w
+    return 180.0 if w == 0.0 else w - 180.0
+
+
+def inside_text(p, env=None) -> str:
+    """'yes' inside the validity envelope (vehicle/envelope.py, paper Table 1), else
+    'no:' and the ranges the point (its whole orbit, if periodic) leaves."""
+    from ..vehicle.envelope import envelope
+    out = (env or envelope()).point_violations(p)
+    return "yes" if not out else "no:" + ",".join(out)
 
 
 def summary_rows(results: dict) -> list:
+    from ..vehicle.envelope import envelope
+    env = envelope()
     rows = []
     for name, res in results.items():
         for p in res.labelled:
@@ -86,21 +102,24 @@ def summary_rows(results: dict) -> list:
             # phi from PAR(7) (pvls): PAR(2) for NDIM 4, the state U(5) for the EBA problem.
             # Stability of the augmented EBA system says nothing about the vehicle: left blank.
             rows.append([name, p.ibr, p.ntot, p.type_name, p.lab, p.par[0], p.par[6], u[0],
-                         u[1] * DEG, u[2] * DEG, u[3] * DEG, p.par[3],
+                         u[1] * DEG, _wrap(u[2] * DEG), u[3] * DEG, _wrap(p.par[3]),
                          "" if p.stable is None or p.ndim != 4 else ("S" if p.stable else "U"),
-                         p.par[10] if periodic else float("nan")])
+                         p.par[10] if periodic else float("nan"), inside_text(p, env)])
     return rows
 
 
 def format_summary(rows: list) -> str:
     head = (f"{'run':<9}{'BR':>4}{'PT':>6} {'TY':<3}{'LAB':>4}{'de[deg]':>12}{'phi':>10}{'Ma':>10}"
             f"{'alpha[deg]':>12}{'theta[deg]':>12}{'Q[deg/s]':>11}{'gamma[deg]':>12}{'st':>3}"
-            f"{'period[s]':>12}")
-    lines = [head, "-" * len(head)]
+            f"{'period[s]':>12}  inside")
+    from ..vehicle.envelope import envelope
+    lines = [f"inside: the validity envelope of the model (paper Table 1): {envelope().describe()};"
+             " 'no:' lists the ranges a point leaves (over the whole orbit if periodic)",
+             head, "-" * len(head)]
     for r in rows:
-        per = "" if math.isnan(r[13]) else f"{r[13]:12.4f}"
+        per = f"{'':12}" if math.isnan(r[13]) else f"{r[13]:12.4f}"
         lines.append(f"{r[0]:<9}{r[1]:4d}{r[2]:6d} {r[3]:<3}{r[4]:4d}{r[5]:12.6f}{r[6]:10.6f}"
-                     f"{r[7]:10.5f}{r[8]:12.5f}{r[9]:12.4f}{r[10]:11.2e}{r[11]:12.5f}{r[12]:>3}{per}")
+                     f"{r[7]:10.5f}{r[8]:12.5f}{r[9]:12.4f}{r[10]:11.2e}{r[11]:12.5f}{r[12]:>3}{per}  {r[14]}")
     return "\n".join(lines) + "\n"
 
 
@@ -116,127 +135,20 @@ def write_summary(results: dict, outdir: Path) -> str:
 
 
 # ------------------------------------------------------------------ figures
-def _sections(results: dict, names) -> list:
-    secs = []
-    for n in names:
-        if n in results:
-            secs.extend(results[n].sections)
-    return secs
-
-
-def _nominal_point(results: dict):
-    res = results.get("case1a")
-    return res.points[0] if res and res.points else None
-
-
-def case_figures(case: str, results: dict, outdir: Path) -> list:
-    start = _nominal_point(results)
-    made = []
-    if case == "1":
-        secs = _sections(results, ["case1a", "case1b"])
-        fold = [p for s in secs for p in s if p.type_name == "LP"]
-        zoom = None
-        if fold:   # magnify the fold and the Hopf points beside it
-            x0 = fold[0].par[0]
-            zoom = {"alpha": ((x0 - 0.05, x0 + 0.25), [0.55, 0.12, 0.4, 0.4]),
-                    "Ma": ((x0 - 0.05, x0 + 0.25), [0.55, 0.45, 0.4, 0.4])}
-        made.append(diagram_figure(secs, "de", ["alpha", "Ma", "theta", "Q"], outdir / "case1_states.png",
-                                   start=start, zoom=zoom,
-                                   title=r"Case 1: equilibria in $\delta_e$ at $\phi$ = 0.268"))
-        made.append(diagram_figure(secs, "de", ["gamma"], outdir / "case1_gamma.png", start=start,
-                                   title=r"Case 1: flight-path angle, $\phi$ = 0.268"))
-    elif case == "3":
-        secs = _sections(results, ["case3a", "case3b"])
-        made.append(diagram_figure(secs, "phi", ["alpha", "Ma", "theta", "Q"], outdir / "case3_states.png",
-                                   title=r"Case 3: equilibria in $\phi$ at $\delta_e$ = 8.79 deg"))
-        made.append(diagram_figure(secs, "phi", ["gamma"], outdir / "case3_gamma.png",
-                                   title=r"Case 3: flight-path angle, $\delta_e$ = 8.79 deg"))
-    elif case == "2":
-        secs = _sections(results, ["case2a", "case2b", "case2po"])
-        st2 = results["case2a"].points[0] if "case2a" in results else None
-        made.append(diagram_figure(secs, "phi", ["alpha", "Ma", "theta", "Q"], outdir / "case2_states.png",
-                                   start=st2, periodic=True,
-                                   title=r"Case 2: equilibria and periodic orbits in $\phi$ at $\delta_e$ = 12.5 deg"))
-        made.append(diagram_figure(secs, "phi", ["gamma"], outdir / "case2_gamma.png", start=st2,
-                                   periodic=True, title=r"Case 2: flight-path angle, $\delta_e$ = 12.5 deg"))
-        if "case2po" in results:
-            made.extend(periodic_figures(results["case2po"], outdir))
-    return made
-
-
-def periodic_figures(res, outdir: Path) -> list:
-    """Period along the branch; phase plots and time histories of labelled orbits."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    made = []
-    pts = [p for p in res.points if p.ips == 2]
-    if not pts:
-        return made
-    fig, ax = plt.subplots(figsize=(6.2, 4.2))
-    from .plotting import plot_branch
-    for sec in res.sections:
-        plot_branch(ax, sec, "phi", "period")
-    ax.set_xlabel(r"$\phi$ [-]")
-    ax.set_ylabel("period [s]")
-    ax.set_yscale("log")
-    ax.grid(True, alpha=0.3)
-    ax.set_title("Case 2: period of the periodic orbits")
-    fig.tight_layout()
-    fig.savefig(outdir / "case2_period.png", dpi=150)
-    plt.close(fig)
-    made.append(outdir / "case2_period.png")
-
-    chosen = _pick_orbits(pts)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
-    for p in chosen:
-        lab = f"phi={p.par[1]:.4f}, T={p.par[10]:.1f} s"
-        axes[0].plot(p.u[:, 0], p.u[:, 1] * DEG, label=lab)
-        axes[1].plot(p.u[:, 2] * DEG, p.u[:, 3] * DEG, label=lab)
-    axes[0].set_xlabel("Mach number [-]")
-    axes[0].set_ylabel(r"$\alpha$ [deg]")
-    axes[1].set_xlabel(r"$\theta$ [deg]")
-    axes[1].set_ylabel(r"$Q$ [deg/s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle("Case 2: periodic orbits, phase plots")
-    fig.tight_layout()
-    fig.savefig(outdir / "case2_phase.png", dpi=150)
-    plt.close(fig)
-    made.append(outdir / "case2_phase.png")
-
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
-    names = [("Mach [-]", 1.0), (r"$\alpha$ [deg]", DEG), (r"$\theta$ [deg]", DEG), (r"$Q$ [deg/s]", DEG)]
-    for p in chosen:
-        tt = p.t * p.par[10]
-        for k, (nm, sc) in enumerate(names):
-            axes[k].plot(tt, p.u[:, k] * sc, label=f"phi={p.par[1]:.4f}, T={p.par[10]:.1f} s")
-    for k, (nm, _) in enumerate(names):
-        axes[k].set_ylabel(nm)
-        axes[k].grid(True, alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
-    axes[0].legend(fontsize=8)
-    fig.suptitle("Case 2: time histories over one period")
-    fig.tight_layout()
-    fig.savefig(outdir / "case2_orbits_time.png", dpi=150)
-    plt.close(fig)
-    made.append(outdir / "case2_orbits_time.png")
-    return made
-
-
-def _pick_orbits(pts, n=5):
-    """A few orbits that show the branch: two small ones near the Hopf point,
-    then the labelled folds of cycles (or evenly spaced ones if none)."""
-    small = [pts[max(1, len(pts) // 40)], pts[max(2, len(pts) // 12)]]
-    lab = [p for p in pts if p.lab > 0 and p.type_name not in ("EP", "MX", "UZ", "")]
-    if not lab:
-        lab = [pts[i] for i in np.linspace(len(pts) // 4, len(pts) - 1, n - 2).astype(int)]
-    return (small + lab)[:n]
+# drawn in case_figures.py (re-exported here for older callers)
+from .case_figures import case_figures, periodic_figures  # noqa: E402,F401
 
 
 # ------------------------------------------------------------------ driver
-def run_cases(outdir: Path, only=None) -> dict:
+def run_cases(outdir: Path, only=None, fmt: str = "png") -> dict:
+    """Run the cases (all, or `only`), write their files, figures (in `fmt`: png, pdf or
+    svg), figures.md and the summary into outdir; returns {run name: Result}."""
+    from .figures import output_format
+    with output_format(fmt):
+        return _run_cases(Path(outdir), only)
+
+
+def _run_cases(outdir: Path, only=None) -> dict:
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     results: dict = {}
@@ -264,6 +176,8 @@ def run_cases(outdir: Path, only=None) -> dict:
     if make_model_figures is not None and (only is None or "model" in wanted):
         _log("Model figures (aerodynamics, modal analysis, simulations)")
         figures.extend(make_model_figures(outdir))
+    from .figure_list import write_figure_list
+    write_figure_list(outdir, figures)
     text = write_summary(results, outdir)
     _log("\nLabelled points of every run (also in summary.txt / summary.csv):\n")
     print(text)

@@ -654,198 +654,11 @@ def level_flight(gamma_c: float = 0.0, *, params: Optional[Parameters] = None, o
 # ---------------------------------------------------------------------------
 # figures
 
-def _mpl():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10,
-                         "legend.fontsize": 8, "savefig.dpi": 200})
-    return plt
-
-
-def _styled(ax, x, y, stable, color="C0", lw=1.6, label=None, zs=None):
-    """Draw y(x) (and z) solid where stable, dashed where unstable."""
-    stable = [bool(s) for s in stable]
-    a = 0
-    first = True
-    for k in range(1, len(x) + 1):
-        if k == len(x) or stable[k] != stable[a]:
-            b = min(k, len(x) - 1)
-            seg = slice(a, b + 1)
-            kw = dict(color=color, lw=lw if stable[a] else lw * 0.8, ls="-" if stable[a] else "--",
-                      label=label if first else None)
-            if zs is None:
-                ax.plot(x[seg], y[seg], **kw)
-            else:
-                ax.plot(x[seg], y[seg], zs[seg], **kw)
-            first = False
-            a = k
-    return ax
-
-
-def _special(ax, pts, xs, ys, zs=None):
-    from .plotting import MARKERS
-    for p, x, y, *z in zip(pts, xs, ys, *([zs] if zs is not None else [])):
-        if p.lab and p.type_name in ("LP", "HB", "BP"):
-            m, col = MARKERS[p.type_name]
-            if zs is None:
-                ax.plot([x], [y], m, color=col, ms=6, zorder=5)
-                ax.annotate(p.type_name, (x, y), textcoords="offset points", xytext=(4, 4),
-                            fontsize=8, color=col)
-            else:
-                ax.plot([x], [y], [z[0]], m, color=col, ms=6)
-
-
-def _step2_arrays(res: EBAResult):
-    pts = res.step2_points
-    de = np.array([p.par[0] for p in pts])
-    return pts, de, {"phi": np.array([p.par[6] for p in pts]),
-                     "alpha": np.array([p.u[0, 1] * DEG for p in pts]),
-                     "Ma": np.array([p.u[0, 0] for p in pts]),
-                     "theta": np.array([p.u[0, 2] * DEG for p in pts]),
-                     "gamma": np.array([(p.u[0, 2] - p.u[0, 1]) * DEG for p in pts]),
-                     "stable": [bool(p.stable) for p in pts]}
-
-
 def make_figures(res: EBAResult, outdir) -> List[Path]:
-    """The four Case 4 figures (PNG) for one EBA result; returns their paths."""
-    plt = _mpl()
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    pre = res.prefix
-    gtxt = "level flight" if res.gamma_c == 0 else \
-        (f"climb, $\\gamma_c$ = {res.gamma_c:g} deg" if res.gamma_c > 0
-         else f"descent, $\\gamma_c$ = {res.gamma_c:g} deg")
-    s1 = res.step1
-    de1, phi1, ma1 = s1.values("de"), s1.values("phi"), s1.values("Ma")
-    nde = np.array(res.schedule.de_nodes_deg)
-    nphi = np.array(res.schedule.phi_nodes)
-    o = res.optimal
-    made = []
-
-    # 1. the schedule with the optimal combination.  The axes are drawn to the scale the
-    # distance is measured in (OPTIMAL_SCALE), so the least distance is seen as drawn:
-    # the circle about the origin through the optimum touches the schedule there.
-    fig, ax = plt.subplots(figsize=(7.6, 4.3))
-    ax.plot(de1, phi1, "-", color="C0", lw=1.8, label=r"schedule $\phi = p_1(\delta_e)$ (step 1)")
-    ax.plot(nde, nphi, "o", color="C0", ms=2.2, mfc="white", mew=0.6, label="spline nodes")
-    th = np.linspace(0.0, math.pi / 2, 200)
-    ax.plot(o.distance * o.scale[0] * np.cos(th), o.distance * o.scale[1] * np.sin(th), ":",
-            color="tab:red", lw=1)
-    ax.plot([0, o.de_deg], [0, o.phi], "-", color="tab:red", lw=0.8)
-    ax.plot([o.de_deg], [o.phi], "*", color="tab:red", ms=13, zorder=6,
-            label=f"optimal combination: $\\delta_e$ = {o.de_deg:.2f} deg, $\\phi$ = {o.phi:.3f}")
-    p0 = s1.results["a"].points[0]
-    de0, phi0 = p0.par[0], float(p0.u[0, 4])
-    ax.plot([de0], [phi0], "o", color="k", mfc="white", ms=7, zorder=6,
-            label=("nominal trim o" if res.gamma_c == 0 else "start o")
-            + f" ($\\delta_e$ = {de0:.2f} deg, $\\phi$ = {phi0:.3f})")
-    ax.axhline(VALIDITY["phi"].hi, color="0.5", lw=0.8, ls="-.")
-    ax.axvline(VALIDITY["de_deg"].hi, color="0.5", lw=0.8, ls="-.")
-    ax.text(VALIDITY["de_deg"].hi + 0.4, 1.12, "model validity limits\n"
-            r"$\delta_e \leq$ 15 deg, $\phi \leq$ 1.2", fontsize=7, color="0.4", va="top")
-    ax.set_xlim(0, max(de1.max(), 15) * 1.03)
-    ax.set_ylim(0, max(phi1.max(), 1.2) * 1.06)
-    ax.set_aspect(o.scale[0] / o.scale[1])
-    ax.set_xlabel(r"elevator deflection $\delta_e$ [deg]")
-    ax.set_ylabel(r"fuel-equivalence ratio $\phi$ [-]")
-    ax.set_title(f"EBA step 1: $\\delta_e$-$\\phi$ schedule for {gtxt}\n(optimal: least distance "
-                 f"from the origin, with {o.scale[0]:g} deg and {o.scale[1]:g} of equal length)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right")
-    fig.tight_layout()
-    made.append(outdir / f"{pre}_schedule.png")
-    fig.savefig(made[-1])
-    plt.close(fig)
-
-    # 2. gamma and Mach along the schedule
-    pts, de2, v2 = _step2_arrays(res)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3))
-    ax = axes[0]
-    ax.plot(de1, s1.values("gamma"), "-", color="C0", lw=2.4, alpha=0.5,
-            label="step 1 (the constraint)")
-    _styled(ax, de2, v2["gamma"], v2["stable"], color="C1", label="step 2 (dashed: unstable)")
-    ax.set_ylim(res.gamma_c - 1.0, res.gamma_c + 1.0)
-    ax.set_xlabel(r"$\delta_e$ [deg]")
-    ax.set_ylabel(r"flight-path angle $\gamma$ [deg]")
-    ax.set_title(r"(a) flight-path angle along the schedule")
-    ax.legend(loc="upper right")
-    ax.grid(True, alpha=0.3)
-    inset = ax.inset_axes([0.14, 0.08, 0.8, 0.33])
-    inset.plot(de2, v2["gamma"] - res.gamma_c, "-", color="C1", lw=0.8)
-    inset.plot(nde, np.zeros_like(nde), "o", color="C0", ms=1.8)
-    inset.set_title(r"step 2: $\gamma - \gamma_c$ [deg] (spline error; 0 at the nodes)",
-                    fontsize=7)
-    inset.tick_params(labelsize=6)
-    inset.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
-    inset.yaxis.get_offset_text().set_fontsize(6)
-    ax = axes[1]
-    sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=10, zorder=2, label="step 1")
-    _styled(ax, de2, v2["Ma"], v2["stable"], color="k", lw=1.0, label="step 2 (dashed: unstable)")
-    fig.colorbar(sc, ax=ax, label=r"$\phi$ on the schedule")
-    ax.set_xlabel(r"$\delta_e$ [deg]")
-    ax.set_ylabel("Mach number [-]")
-    ax.set_title(r"(b) Mach number as $\delta_e$ and $\phi$ vary along the schedule")
-    ax.legend(loc="upper right")
-    ax.grid(True, alpha=0.3)
-    fig.suptitle(f"EBA: {gtxt}")
-    fig.tight_layout()
-    made.append(outdir / f"{pre}_gamma_mach.png")
-    fig.savefig(made[-1])
-    plt.close(fig)
-
-    # 3. loci of the trims with stability (step 2)
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8))
-    panels = [("phi", r"$\phi = p_1(\delta_e)$ [-]", phi1), ("alpha", r"$\alpha$ [deg]",
-                                                               s1.values("alpha")),
-              ("Ma", "Mach number [-]", ma1), ("theta", r"$\theta$ [deg]", s1.values("theta"))]
-    node_idx = [int(np.argmin(np.abs(de1 - x))) for x in nde]
-    for ax, (key, lab, step1_vals) in zip(axes.ravel(), panels):
-        _styled(ax, de2, v2[key], v2["stable"], color="C0", label="step 2 trims")
-        ax.plot(de1[node_idx], step1_vals[node_idx], "o", ms=2.6, mfc="none", mew=0.7,
-                color="C1", label="step 1 at the nodes")
-        _special(ax, pts, de2, v2[key])
-        ax.set_xlabel(r"$\delta_e$ [deg]")
-        ax.set_ylabel(lab)
-        ax.grid(True, alpha=0.3)
-    from matplotlib.lines import Line2D
-    handles = [Line2D([], [], color="C0", ls="-", label="stable"),
-               Line2D([], [], color="C0", ls="--", label="unstable"),
-               Line2D([], [], color="C1", marker="o", ls="", mfc="none", label="step 1 (nodes)")]
-    fig.legend(handles=handles, loc="lower center", ncol=3, frameon=False)
-    for ax, tag in zip(axes.ravel(), "abcd"):
-        ax.set_title(f"({tag})", loc="left")
-    fig.suptitle(f"EBA step 2: the trims on the schedule ({gtxt}), with their stability")
-    fig.tight_layout(rect=(0, 0.04, 1, 0.97))
-    made.append(outdir / f"{pre}_loci.png")
-    fig.savefig(made[-1])
-    plt.close(fig)
-
-    # 4. 3-D locus, with its shadows on the floor (delta_e-phi) and the back wall (delta_e-Ma)
-    fig = plt.figure(figsize=(7.4, 6.2))
-    ax = fig.add_subplot(projection="3d")
-    _styled(ax, de2, v2["phi"], v2["stable"], color="C0", lw=2, zs=v2["Ma"])
-    phi_top = max(1.2, float(v2["phi"].max())) * 1.05
-    ax.plot(de2, v2["phi"], np.zeros_like(de2), color="0.55", lw=0.9)
-    ax.plot(de2, np.full_like(de2, phi_top), v2["Ma"], color="0.7", lw=0.9)
-    ax.plot([o.de_deg], [o.phi], [o.Ma], "*", color="tab:red", ms=11, label="optimal combination")
-    ax.plot([de0], [phi0], [p0.u[0, 0]], "o", color="k", mfc="white", ms=6,
-            label="nominal trim o" if res.gamma_c == 0 else "start o")
-    _special(ax, pts, de2, v2["phi"], v2["Ma"])
-    ax.set_xlabel(r"$\delta_e$ [deg]")
-    ax.set_ylabel(r"$\phi$ [-]")
-    ax.set_zlabel("Mach number [-]")
-    ax.set_ylim(0, phi_top)
-    ax.set_zlim(0, None)
-    ax.view_init(elev=24, azim=-125)
-    ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(f"Locus of the trims for {gtxt} (step 2; dashed: unstable)\n"
-                 r"grey: its shadows on the $\delta_e$-$\phi$ and $\delta_e$-Ma planes")
-    fig.tight_layout()
-    made.append(outdir / f"{pre}_locus3d.png")
-    fig.savefig(made[-1])
-    plt.close(fig)
-    return made
+    """The four Case 4 figures for one EBA result (drawn in eba_figures.py, in the current
+    figure format); returns their paths."""
+    from .eba_figures import make_figures as draw
+    return draw(res, outdir)
 
 
 # ---------------------------------------------------------------------------
@@ -894,9 +707,11 @@ def run_case4(outdir, results: dict) -> list:
 def eba_cli(args) -> int:
     """`abhv-auto eba --gamma G --out DIR`: steps 1 and 2 for gamma_c = G, figures and
     files in DIR, a summary on stdout."""
+    from .figures import output_format
     outdir = Path(args.out)
     res = level_flight(float(args.gamma), outdir=outdir)
-    res.figures = make_figures(res, outdir)
+    with output_format(getattr(args, "format", None)):
+        res.figures = make_figures(res, outdir)
     report = _write_report(res, outdir)
     sys.stdout.write(res.summary())
     sys.stdout.write(f"  files: b./s./d. of {', '.join(res.results())} and {report.name} in "

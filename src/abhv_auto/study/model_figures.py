@@ -22,6 +22,9 @@ from ..vehicle.model import VALIDITY, Parameters, aero_coefficients, pitching_mo
 from ..vehicle.model import thrust as thrust_fn  # noqa: E402
 from ..vehicle.simulate import Simulation, simulate  # noqa: E402
 from ..vehicle.trim import Trim, trim  # noqa: E402
+from ..vehicle.envelope import ENVELOPE_NOTE, envelope  # noqa: E402
+from .figures import figure_legend, mark, new_figure, place_inset, save_figure  # noqa: E402
+from .figures.style import break_jumps, wrap_deg  # noqa: E402
 
 __all__ = ["make_model_figures", "fig_aero_data", "fig_cm_total_vs_aero", "fig_pole_zero",
            "fig_open_loop", "fig_settling", "fig_hopf_response", "case1_stable_equilibrium",
@@ -36,12 +39,8 @@ CASE1_STABLE_GUESS = (3.1, math.radians(-17.0), math.radians(174.0), 0.0)
 
 
 def _save(fig, outdir: PathLike, name: str) -> Path:
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / name
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    """Save in the current figure format (figures/style.py) under `name` (suffix replaced)."""
+    return save_figure(fig, Path(outdir) / name)
 
 
 def case1_stable_equilibrium(params: Optional[Parameters] = None) -> Trim:
@@ -68,8 +67,9 @@ def fig_aero_data(outdir: PathLike, params: Optional[Parameters] = None,
     a_rng = VALIDITY["alpha_deg"]
     alpha_deg = np.linspace(a_rng.lo, a_rng.hi, 201)
     alpha = alpha_deg * _DEG
-    fig, axes = plt.subplots(2, 2, figsize=(10, 8))
-    titles = [r"(a) lift coefficient $C_L$", r"(b) drag coefficient $C_D$",
+    fig, axes = new_figure(2, 2, figsize=(10, 8.6), flat=False)
+    titles = [r"(a) lift coefficient $C_L$", r"(b) drag coefficient $C_D$" "\n"
+              r"(almost even in $\delta_e$: the $\pm\delta_e$ curves coincide)",
               r"(c) pitching-moment coefficient $C_M = C_{M,\alpha} + c_e\,\delta_e$"]
     ylabels = [r"$C_L$ [-]", r"$C_D$ [-]", r"$C_M$ [-]"]
     styles = ("-", "--", "-.", ":")
@@ -84,11 +84,6 @@ def fig_aero_data(outdir: PathLike, params: Optional[Parameters] = None,
         ax.set_xlabel(r"angle of attack $\alpha$ [deg]")
         ax.set_ylabel(yl)
         ax.set_title(title, fontsize=10)
-        ax.grid(True, alpha=0.4)
-        ax.legend(fontsize=8)
-    axes[0, 1].text(0.5, 0.97, r"$C_D$ is almost even in $\delta_e$: the $\pm\delta_e$ curves "
-                    "coincide", transform=axes[0, 1].transAxes, ha="center", va="top",
-                    fontsize=8, color="0.3")
     ax = axes[1, 1]
     ph = VALIDITY["phi"]
     phi = np.linspace(ph.lo, ph.hi, 201)
@@ -97,10 +92,9 @@ def fig_aero_data(outdir: PathLike, params: Optional[Parameters] = None,
     ax.set_xlabel(r"fuel-equivalence ratio $\phi$ [-]")
     ax.set_ylabel("thrust T [lbf/ft]")
     ax.set_title(r"(d) scramjet thrust (per unit width)", fontsize=10)
-    ax.grid(True, alpha=0.4)
-    ax.legend(fontsize=8)
-    fig.suptitle("ABHV aerodynamic and propulsive data (Parker et al. 2007 curve fits)")
-    fig.tight_layout()
+    fig.suptitle("ABHV aerodynamic and propulsive data (Parker et al. 2007 curve fits), over "
+                 "the ranges of the " + ENVELOPE_NOTE)
+    figure_legend(fig)
     return _save(fig, outdir, "aero_data.png")
 
 
@@ -113,7 +107,7 @@ def fig_cm_total_vs_aero(outdir: PathLike, params: Optional[Parameters] = None,
     a_rng = VALIDITY["alpha_deg"]
     alpha_deg = np.linspace(a_rng.lo, a_rng.hi, 201)
     alpha = alpha_deg * _DEG
-    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    fig, (ax,) = new_figure(figsize=(7.5, 6.2))
     cm_aero = None
     cmap = plt.get_cmap("viridis")
     for i, phi in enumerate(phis):
@@ -122,14 +116,12 @@ def fig_cm_total_vs_aero(outdir: PathLike, params: Optional[Parameters] = None,
                 label=rf"$C_{{M,total}}$, $\phi$ = {phi:g}")
     ax.plot(alpha_deg, cm_aero, "k--", lw=2.0, label=r"$C_{M,aero}$ (no thrust moment)")
     ax.axhline(0.0, color="0.3", lw=0.8)
-    ax.plot([tr.alpha_deg], [0.0], "ro", ms=6, label=rf"level trim ($\phi$ = {tr.phi:g}): $C_{{M,total}}$ = 0")
+    ax.plot([tr.alpha_deg], [0.0], "ro", ms=6, zorder=5, label=rf"level trim ($\phi$ = {tr.phi:g}): $C_{{M,total}}$ = 0")
     ax.set_xlabel(r"angle of attack $\alpha$ [deg]")
     ax.set_ylabel(r"pitching-moment coefficient [-]")
     ax.set_title(rf"Total vs aerodynamic pitching moment ($\delta_e$ = {tr.de_deg:.3f} deg, "
                  rf"$\bar q$ = {tr.qbar:.0f} lbf/ft$^2$ at Ma {tr.Ma:.2f})", fontsize=10)
-    ax.grid(True, alpha=0.4)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    figure_legend(fig)
     return _save(fig, outdir, "cm_total_vs_aero.png")
 
 
@@ -142,26 +134,24 @@ def fig_pole_zero(outdir: PathLike, m: Optional[Modal] = None,
     m = modal(trim(phi=0.268, gamma=0.0, params=params)) if m is None else m
     poles = m.eigenvalues
     zeros = np.asarray(m.zeros, dtype=complex)
-    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    fig, (ax,) = new_figure(figsize=(7.8, 6.4))
 
-    def draw(a, annotate: bool) -> None:
-        a.plot(poles.real, poles.imag, "x", color="tab:red", ms=10, mew=2, label="poles")
-        a.plot(zeros.real, zeros.imag, "o", mfc="none", color="tab:blue", ms=10, mew=2,
-               label="transmission zeros")
+    def draw(a, legend: bool) -> None:
+        a.plot(poles.real, poles.imag, "x", color="tab:red", ms=10, mew=2, ls="",
+               label="poles" if legend else "_nolegend_")
+        a.plot(zeros.real, zeros.imag, "o", mfc="none", color="tab:blue", ms=10, mew=2, ls="",
+               label="transmission zeros" if legend else "_nolegend_")
         a.axhline(0, color="0.3", lw=0.8)
         a.axvline(0, color="0.3", lw=0.8)
-        a.grid(True, alpha=0.4)
-        if annotate:
-            for md in m.modes:
-                if md.eigenvalue.imag >= 0 and abs(md.eigenvalue) > 0.05:
-                    a.annotate(f"{md.eigenvalue.real:+.4f}\n({md.name})",
-                               (md.eigenvalue.real, md.eigenvalue.imag), xytext=(0, 14),
-                               textcoords="offset points", ha="center", fontsize=8)
-            for z in zeros:
-                a.annotate(f"zero {z.real:+.3f}", (z.real, z.imag), xytext=(0, 14),
-                           textcoords="offset points", ha="center", fontsize=8)
 
     draw(ax, True)
+    for md in m.modes:
+        lam = md.eigenvalue
+        if lam.imag >= 0 and abs(lam) > 0.05:
+            mark(ax, lam.real, lam.imag, f"{lam.real:+.4f} 1/s\n({md.name})", color="k",
+                 marker="", ms=0)
+    for z in zeros:
+        mark(ax, z.real, z.imag, f"zero {z.real:+.3f} 1/s", color="tab:blue", marker="", ms=0)
     span = max(np.max(np.abs(poles.real)), np.max(np.abs(zeros.real)) if zeros.size else 0)
     ax.set_xlim(-1.25 * span, 1.25 * span)
     ax.set_ylim(-0.6, 0.6)
@@ -170,142 +160,158 @@ def fig_pole_zero(outdir: PathLike, m: Optional[Modal] = None,
     ax.set_title(f"Pole / transmission-zero map at the level trim (Ma {m.trim.Ma:.2f}, "
                  f"$\\phi$ = {m.trim.phi:g})\ninputs ($\\phi$, $\\delta_e$), outputs (V, $\\gamma$)",
                  fontsize=10)
-    ax.legend(loc="upper left", fontsize=8)
     phugoid = [md for md in m.modes if md.name == "phugoid"]
     if phugoid:  # the phugoid pair sits at |lambda| ~ 0.006: zoom on it
-        ins = ax.inset_axes([0.60, 0.06, 0.36, 0.30])
+        ins = place_inset(ax, 0.34, 0.30)
         draw(ins, False)
         r = 1.6 * max(abs(md.eigenvalue) for md in phugoid)
         ins.set_xlim(-r, r)
         ins.set_ylim(-r, r)
-        ins.tick_params(labelsize=7)
-        ins.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
-        ins.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
-        ins.set_title("phugoid pair (zoom)", fontsize=8)
+        ins.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(3))
+        ins.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(3))
         lam = phugoid[0].eigenvalue
-        ins.annotate(f"{lam.real:.4f} ± {abs(lam.imag):.5f}i", (lam.real, abs(lam.imag)),
-                     xytext=(-8, 4), textcoords="offset points", ha="right", fontsize=7)
-    fig.tight_layout()
+        mark(ins, lam.real, abs(lam.imag), f"phugoid {lam.real:.4f} $\\pm$ {abs(lam.imag):.5f}i",
+             color="k", marker="", ms=0, fontsize=7)
+    figure_legend(fig)
     return _save(fig, outdir, "pole_zero_map.png")
 
 
 # ---------------------------------------------------------------------------
 # time simulations
 
+def _exit_text(sim: Simulation) -> str:
+    """Where the run left the validity envelope, in words (for titles)."""
+    ex = sim.envelope_exit
+    if ex is None:
+        return "stays inside the " + ENVELOPE_NOTE
+    what = ", ".join({"alpha": "alpha", "qbar": "qbar (Mach)", "de": "delta_e",
+                      "phi": "phi"}.get(v, v) for v in ex["violations"])
+    if ex["at_start"]:
+        return f"starts outside the {ENVELOPE_NOTE} ({what})"
+    return f"leaves the {ENVELOPE_NOTE} at t = {ex['t']:.3g} s ({what})"
+
+
 def _time_histories(sim: Simulation, title: str, reference: Optional[Trim] = None,
-                    alpha_limits: Optional[Tuple[float, float]] = None, axes=None):
-    """Ma, alpha, theta, Q against time on a 2 x 2 grid; returns (fig, axes)."""
+                    axes=None, fig=None):
+    """Ma, alpha, theta, Q against time on a 2 x 2 grid, with the envelope bounds of Ma and
+    alpha, and the moment the state leaves the envelope; returns (fig, axes)."""
     if axes is None:
-        fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
-        axes = axes.ravel()
-    else:
-        fig = axes[0].figure
+        fig, axes = new_figure(2, 2, figsize=(10, 7.6), sharex=True)
+    env = envelope(sim.params)
     series = [(sim.Ma, "Mach number Ma [-]", None if reference is None else reference.Ma),
               (sim.alpha_deg, r"angle of attack $\alpha$ [deg]",
                None if reference is None else reference.alpha_deg),
-              (sim.theta_deg, r"pitch angle $\theta$ [deg]",
-               None if reference is None else reference.theta_deg),
+              (wrap_deg(sim.theta_deg), r"pitch angle $\theta$ [deg]",
+               None if reference is None else float(wrap_deg(reference.theta_deg))),
               (sim.Q_deg, r"pitch rate $Q$ [deg/s]", None if reference is None else 0.0)]
-    for ax, (y, lab, ref) in zip(axes, series):
-        ax.plot(sim.t, y, lw=1.3, color="tab:blue", label="simulation")
+    for k, (ax, (y, lab, ref)) in enumerate(zip(axes, series)):
+        t, yy = break_jumps(sim.t, y) if k == 2 else (sim.t, y)
+        ax.plot(t, yy, lw=1.3, color="tab:blue", label="simulation")
         if ref is not None:
             ax.axhline(ref, color="tab:green", ls="--", lw=1.2, label="equilibrium")
         ax.set_ylabel(lab)
-        ax.grid(True, alpha=0.4)
+    a = env.ranges["alpha_deg"]
+    for ax, (lo, hi) in ((axes[0], env.mach), (axes[1], (a.lo, a.hi))):
+        y0, y1 = ax.get_ylim()
+        for b in (lo, hi):
+            if y0 - 0.05 * (y1 - y0) <= b <= y1 + 0.05 * (y1 - y0):
+                ax.axhline(b, color="tab:red", ls=":", lw=1.2,
+                           label="bound of the " + ENVELOPE_NOTE)
+    ex = sim.envelope_exit
+    if ex is not None and not ex["at_start"]:
+        for ax in axes:
+            ax.axvline(ex["t"], color="tab:red", lw=1.0, ls="--",
+                       label="the state leaves the envelope")
     for ax in axes[-2:]:
         ax.set_xlabel("time t [s]")
-    if alpha_limits is not None:
-        for b in alpha_limits:
-            axes[1].axhline(b, color="tab:red", ls=":", lw=1.2)
-        axes[1].text(0.02, 0.10, rf"validity: {alpha_limits[0]:g} $\leq \alpha \leq$ "
-                     rf"{alpha_limits[1]:g} deg", transform=axes[1].transAxes, fontsize=8,
-                     color="tab:red")
-    axes[0].legend(fontsize=8)
-    fig.suptitle(title, fontsize=11)
+    if title:
+        fig.suptitle(title, fontsize=11)
     return fig, axes
 
 
 def fig_open_loop(outdir: PathLike, params: Optional[Parameters] = None,
                   dalpha_deg: float = 0.1, t_end: float = 15.0) -> Path:
-    """Open loop from the nominal level trim with alpha nudged: divergent, stops at a bound."""
+    """Open loop from the nominal level trim with alpha nudged: divergent, it stops where it
+    leaves the validity envelope."""
     tr = trim(phi=0.268, gamma=0.0, params=params)
     x0 = tr.state + np.array([0.0, dalpha_deg * _DEG, 0.0, 0.0])
     sim = simulate(x0, tr.de_deg, tr.phi, t_end, t_eval=np.linspace(0.0, t_end, 1501),
                    equations=tr.equations)
-    a = VALIDITY["alpha_deg"]
+    stop = (f"stopped at t = {sim.t[-1]:.3g} s: {sim.event['limit'].replace('_deg', '')} reached "
+            f"{sim.event['bound']:g}, the edge of the {ENVELOPE_NOTE}"
+            if sim.status == "limit" else sim.message)
     fig, axes = _time_histories(
         sim, f"Open-loop response from the nominal level trim (Ma {tr.Ma:.2f}, "
              f"$\\delta_e$ = {tr.de_deg:.3f} deg, $\\phi$ = {tr.phi:g}), "
-             f"$\\Delta\\alpha_0$ = {dalpha_deg:g} deg", tr, (a.lo, a.hi))
-    for ax in axes:
-        ax.axvline(sim.t[-1], color="tab:red", lw=1.0)
-    note = sim.message if sim.status != "completed" else "reached t_end without leaving the range"
-    fig.text(0.5, -0.01, "stop: " + note, ha="center", fontsize=8, color="tab:red", wrap=True)
-    fig.tight_layout()
+             f"$\\Delta\\alpha_0$ = {dalpha_deg:g} deg\n{stop}", tr)
+    figure_legend(fig)
     return _save(fig, outdir, "open_loop_nominal.png")
 
 
 def fig_settling(outdir: PathLike, params: Optional[Parameters] = None,
                  perturbation: float = 0.01, t_end: float = 1000.0) -> Path:
-    """From a 1 % perturbation the state settles onto the stable Case 1 equilibrium."""
+    """From a 1 % perturbation the state settles onto the stable Case 1 equilibrium (which
+    lies outside the validity envelope: simulated without limits, and the title says so)."""
     eq = case1_stable_equilibrium(params)
     m = modal(eq)
     sim = simulate(eq.state * (1.0 + perturbation), eq.de_deg, eq.phi, t_end,
                    t_eval=np.linspace(0.0, t_end, 4001), limits=None, equations=eq.equations)
-    lam = ", ".join(f"{e.real:.4f}{e.imag:+.4f}i" for e in m.eigenvalues)
+    lam = ", ".join(f"{e.real:.4f}{e.imag:+.4f}i" for e in m.eigenvalues if e.imag >= 0)
     fig, axes = _time_histories(
         sim, f"Settling onto the stable Case 1 equilibrium (Ma {eq.Ma:.3f}, "
-             f"$\\alpha$ = {eq.alpha_deg:.2f} deg, $\\theta$ = {eq.theta_deg:.2f} deg; "
-             f"$\\delta_e$ = {eq.de_deg:.3f} deg, $\\phi$ = {eq.phi:g})\n"
-             f"from a {100 * perturbation:g} % perturbation; eigenvalues {lam}", eq)
-    fig.text(0.5, -0.01, "this equilibrium lies outside the model's validity ranges ("
-             + "; ".join(eq.outside_validity) + "): simulated without limits",
-             ha="center", fontsize=8, color="0.3")
-    fig.tight_layout()
+             f"$\\alpha$ = {eq.alpha_deg:.2f} deg, $\\theta$ = {float(wrap_deg(eq.theta_deg)):.2f} deg;"
+             f" $\\delta_e$ = {eq.de_deg:.3f} deg, $\\phi$ = {eq.phi:g})\n"
+             f"from a {100 * perturbation:g} % perturbation; eigenvalues {lam} (and conjugates)\n"
+             f"the run {_exit_text(sim)}:\nthis equilibrium is not a valid flight condition "
+             "of the model, simulated without limits", eq)
+    figure_legend(fig)
     return _save(fig, outdir, "settling_case1_stable.png")
 
 
 def fig_hopf_response(outdir: PathLike, params: Optional[Parameters] = None,
                       perturbation: float = 1e-3, t_end: float = 500.0) -> Path:
-    """Near the Case 2 Hopf point (phi ~ 0.8, delta_e = 12.5 deg): aperiodic, theta drifting."""
+    """Near the Case 2 Hopf point (phi ~ 0.8, delta_e = 12.5 deg).  The equilibrium itself
+    lies above the Mach range of the envelope (qbar > 2000 psf); the run stops when alpha
+    leaves the envelope too (t ~ 4.9 s): beyond it the curve fits are extrapolated."""
     eq = case2_hopf_equilibrium(params)
     m = modal(eq)
     x0 = eq.state * (1.0 + perturbation)
-    sim = simulate(x0, eq.de_deg, eq.phi, t_end, t_eval=np.linspace(0.0, t_end, 10001),
-                   limits=None, equations=eq.equations)
-    a = VALIDITY["alpha_deg"]
-    exit_run = simulate(x0, eq.de_deg, eq.phi, t_end, limits={"alpha_deg": (a.lo, a.hi)},
-                        equations=eq.equations)
-    fig = plt.figure(figsize=(13, 7))
+    a = envelope(eq.params).ranges["alpha_deg"]
+    sim = simulate(x0, eq.de_deg, eq.phi, t_end, t_eval=np.linspace(0.0, t_end, 50001),
+                   limits={"alpha_deg": (a.lo, a.hi)}, equations=eq.equations)
+    fig = matplotlib.pyplot.figure(figsize=(13, 7.4), layout="constrained")
     grid = fig.add_gridspec(2, 3)
     axes = [fig.add_subplot(grid[i, j]) for i in range(2) for j in range(2)]
-    _time_histories(sim, "", eq, (a.lo, a.hi), axes=axes)
+    for ax in axes[:2]:
+        ax.sharex(axes[2])
+        ax.tick_params(labelbottom=False)
+    _time_histories(sim, "", eq, axes=axes, fig=fig)
     ph = fig.add_subplot(grid[:, 2])
-    ph.plot(sim.alpha_deg, sim.Q_deg, lw=0.4, color="tab:purple")
-    ph.plot([eq.alpha_deg], [0.0], "go", ms=6, label="equilibrium")
+    ph.plot(sim.alpha_deg, sim.Q_deg, lw=0.8, color="tab:purple", label="trajectory")
+    ph.plot([eq.alpha_deg], [0.0], "go", ms=6, ls="", label="equilibrium (start)", zorder=5)
+    ph.plot([sim.alpha_deg[-1]], [sim.Q_deg[-1]], "x", color="tab:red", ms=8, mew=2, ls="",
+            label="end of the run (envelope left)", zorder=5)
     ph.set_xlabel(r"angle of attack $\alpha$ [deg]")
     ph.set_ylabel(r"pitch rate $Q$ [deg/s]")
     ph.set_title(r"phase portrait ($\alpha$, Q)", fontsize=10)
-    ph.grid(True, alpha=0.4)
-    ph.legend(fontsize=8)
     phug = [md for md in m.modes if md.name == "phugoid"]
     lam = f"{phug[0].eigenvalue.real:+.2e}{phug[0].eigenvalue.imag:+.5f}i" if phug else ""
+    ex = sim.envelope_exit or {}
+    stop = (f"stopped at t = {sim.t[-1]:.3g} s, where alpha reaches {sim.event['bound']:g} deg"
+            if sim.status == "limit" else sim.message)
     fig.suptitle(f"Response near the Case 2 Hopf point: $\\delta_e$ = {eq.de_deg:g} deg, "
                  f"$\\phi$ = {eq.phi:g} (Ma {eq.Ma:.3f}, $\\alpha$ = {eq.alpha_deg:.3f} deg, "
-                 f"$\\theta$ = {eq.theta_deg:.2f} deg), {perturbation:g} relative perturbation; "
-                 f"phugoid {lam}", fontsize=10)
-    if exit_run.status == "limit":
-        for ax in axes:
-            ax.axvline(exit_run.event["t"], color="tab:red", lw=0.8, ls="--")
-        fig.text(0.5, -0.01, f"aperiodic response; {exit_run.message.split(':')[0]} "
-                 f"(alpha reached {exit_run.event['bound']:g} deg, red dashed line): beyond it "
-                 "the curve fits are extrapolated", ha="center", fontsize=8, color="tab:red")
-    fig.tight_layout()
+                 f"$\\theta$ = {eq.theta_deg:.2f} deg),\n{perturbation:g} relative perturbation; "
+                 f"phugoid {lam}\nthe equilibrium lies outside the {ENVELOPE_NOTE} "
+                 f"(Ma > {envelope(eq.params).mach[1]:.2f}: qbar > 2000 psf);\nthe run is "
+                 f"{stop}: beyond it the curve fits would be extrapolated", fontsize=10)
+    figure_legend(fig)
     return _save(fig, outdir, "hopf_case2_response.png")
 
 
 def make_model_figures(outdir: PathLike, params: Optional[Parameters] = None) -> List[Path]:
-    """Write every model figure of issue 3 (PNG) into ``outdir``; return their paths."""
+    """Write every model figure (current format, figures/style.py) into ``outdir``; return
+    their paths."""
     tr = trim(phi=0.268, gamma=0.0, params=params)
     return [
         fig_aero_data(outdir, tr.params),
