@@ -50,7 +50,7 @@ def case_figures(case: str, results: dict, outdir: Path) -> List[Path]:
                                    start=start, zoom=zoom,
                                    title=r"Case 1: equilibria in $\delta_e$ at $\phi$ = 0.268"))
         made.append(diagram_figure(secs, "de", ["gamma"], outdir / "case1_gamma.png",
-                                   start=start,
+                                   start=start, zoom={"gamma": zoom["alpha"]} if zoom else None,
                                    title=r"Case 1: flight-path angle, $\phi$ = 0.268"))
     elif case == "3":
         secs = _sections(results, ["case3a", "case3b"])

@@ -18,11 +18,11 @@ PAPER_FIGURES: List[Tuple[str, str, Sequence[str], str]] = [
     ("4", "total vs aerodynamic pitching-moment coefficient", ("cm_total_vs_aero",),
      "C_M,total for five phi against C_M,aero, qbar of the nominal trim; the level trim marked."),
     ("5 (a)", "pole / transmission-zero map of the Jacobian linearisation", ("pole_zero_map",),
-     "an inset magnifies the lightly damped phugoid pair (|lambda| ~ 0.006), which sits on "
+     "an inset magnifies the lightly damped phugoid pair (modulus ~ 0.006 1/s), which sits on "
      "the origin at the scale of the short-period poles."),
     ("5 (b)", "open-loop time simulation around the nominal condition", ("open_loop_nominal",),
      "the run stops where alpha reaches 10 deg, the edge of the validity envelope (about "
-     "3 s); the paper's run continues beyond it."),
+     "3 s): beyond it the curve fits would be extrapolated; the title says so."),
     ("6 (a-d)", "Case 1: bifurcation diagram in delta_e (alpha, Ma, theta, Q)", ("case1_states",),
      "Q = 0 at every equilibrium: no panel (the title says so); theta wrapped to (-180, 180] "
      "(the stable branch near +175 deg, not -185); insets magnify the fold with the two Hopf "
@@ -42,8 +42,9 @@ PAPER_FIGURES: List[Tuple[str, str, Sequence[str], str]] = [
      "of different size."),
     ("9 (a, b)", "time simulation near the Hopf point at phi = 0.8", ("hopf_case2_response",),
      "the Hopf equilibrium itself lies outside the envelope (Ma 7.68 > 6.84); the run stops at "
-     "t = 4.9 s where alpha leaves -10..10 deg. The paper integrates 500 s on, into alpha of "
-     "+-120 deg and Mach 1, where the curve fits are extrapolated; we do not draw that part."),
+     "t = 4.9 s where alpha leaves -10..10 deg. The paper shows the long-time aperiodic "
+     "response (erratic oscillations, theta diverging); integrated on, it reaches alpha of "
+     "+-120 deg and Mach 1, far outside the curve fits' range, so we do not draw that part."),
     ("10", "flight-path angle in the phi continuation", ("case2_gamma",),
      "grey outside the envelope."),
     ("11 (a-d)", "Case 3: phi continuation around alpha = 0", ("case3_states", "case3_gamma"),
@@ -84,7 +85,8 @@ def write_figure_list(outdir, figures: Iterable) -> Path:
         cell = ", ".join(f"`{f}`" for f in files) if files else "-"
         if missing:
             cell += " (not made in this run: " + ", ".join(missing) + ")"
-        lines.append(f"| {num} | {subject} | {cell} | {note} |")
+        row = [num, subject, cell, note]
+        lines.append("| " + " | ".join(c.replace("|", "/") for c in row) + " |")
     extra = [n for s, n in made.items() if s not in used]
     if extra:
         lines += ["", "Figures without a paper counterpart: " + ", ".join(f"`{n}`" for n in extra)]

@@ -87,12 +87,13 @@ def fig_aero_data(outdir: PathLike, params: Optional[Parameters] = None,
     ax = axes[1, 1]
     ph = VALIDITY["phi"]
     phi = np.linspace(ph.lo, ph.hi, 201)
-    for a_deg in thrust_alphas_deg:
-        ax.plot(phi, thrust_fn(a_deg * _DEG, phi, p), lw=1.8, label=rf"$\alpha$ = {a_deg:g} deg")
+    for k, a_deg in enumerate(thrust_alphas_deg):   # colours of their own: not delta_e's
+        ax.plot(phi, thrust_fn(a_deg * _DEG, phi, p), lw=1.8, color=f"C{3 + k}",
+                label=rf"$\alpha$ = {a_deg:g} deg")
     ax.set_xlabel(r"fuel-equivalence ratio $\phi$ [-]")
     ax.set_ylabel("thrust T [lbf/ft]")
     ax.set_title(r"(d) scramjet thrust (per unit width)", fontsize=10)
-    fig.suptitle("ABHV aerodynamic and propulsive data (Parker et al. 2007 curve fits), over "
+    fig.suptitle("ABHV aerodynamic and propulsive data (Parker et al. 2007 curve fits)\nover "
                  "the ranges of the " + ENVELOPE_NOTE)
     figure_legend(fig)
     return _save(fig, outdir, "aero_data.png")
@@ -238,7 +239,8 @@ def fig_open_loop(outdir: PathLike, params: Optional[Parameters] = None,
     sim = simulate(x0, tr.de_deg, tr.phi, t_end, t_eval=np.linspace(0.0, t_end, 1501),
                    equations=tr.equations)
     stop = (f"stopped at t = {sim.t[-1]:.3g} s: {sim.event['limit'].replace('_deg', '')} reached "
-            f"{sim.event['bound']:g}, the edge of the {ENVELOPE_NOTE}"
+            f"{sim.event['bound']:g}{' deg' if 'deg' in sim.event['limit'] else ''}, the edge of "
+            f"the {ENVELOPE_NOTE}"
             if sim.status == "limit" else sim.message)
     fig, axes = _time_histories(
         sim, f"Open-loop response from the nominal level trim (Ma {tr.Ma:.2f}, "
