@@ -62,6 +62,8 @@ def test_summary_flags_points_outside_the_envelope(all_figures):
     out, results, _ = all_figures
     rows = {}
     for line in (out / "summary.txt").read_text().splitlines()[3:]:
+        if not line.strip():
+            break          # the table ends; the Case 5 findings follow
         f = line.split()
         rows[(f[0], int(f[4]))] = f[-1]
     assert rows[("case1a", 1)] == "yes"                     # nominal trim, qbar = 1998 psf
