@@ -107,6 +107,11 @@ int abk_uz_stops(const abk_work *w, int i)
 
 int abk_emit(abk_work *w, abk_point *p)
 {
+    /* b. rows give LAB an I5 field after TY's I4: a label past 9999 merges the two */
+    if (p->lab > ABK_MAXLAB)
+        return abk_fail(w, ABK_ERR_SETTINGS,
+                        "label %d is beyond %d, the widest label AUTO's b. files hold (raise NPR "
+                        "or lower NMX)", p->lab, ABK_MAXLAB);
     p->ibr = w->ibr;
     p->ntot = ++w->ntot;
     w->npoints_total++;

@@ -16,6 +16,13 @@
 
 static __thread const abk_getp_ctx *tls_getp_ctx;
 
+/* Mark which user routine runs (abk_callbacks.user_routine) for a caller that
+ * must name it after a crash; two stores per call. */
+static inline void enter_user(const abk_work *w, int routine)
+{
+    if (w->cb.user_routine) *w->cb.user_routine = routine;
+}
+
 void abk_set_getp_ctx(const abk_getp_ctx *ctx) { tls_getp_ctx = ctx; }
 
 /* The principal parameter's value, for messages. */
@@ -56,7 +63,9 @@ static inline int raw_func(abk_work *w, const double *u, const double *par, int 
      * for ijac = 0 must not crash */
     if (!dfdu) dfdu = w->fd_dummy;
     if (!dfdp) dfdp = w->fd_dummy;
+    enter_user(w, ABK_ROUTINE_FUNC);
     const int rc = w->prob.user->func(n, u, w->s.icp, par, ijac, f, dfdu, dfdp);
+    enter_user(w, ABK_ROUTINE_NONE);
     if (rc != 0) return func_failed(w, rc, 0, u, par, f, what);
     for (int i = 0; i < n; i++)
         if (!isfinite(f[i])) return func_failed(w, 0, i, u, par, f, what);
@@ -102,7 +111,9 @@ int abk_call_func_cols(abk_work *w, const double *u, const double *par, int ijac
         if (uij == 2) memset(dfdp, 0, sizeof(double) * (size_t)n * np);
         /* AUTO's interface passes a dfdp array even for ijac = 1 */
         double *dp = dfdp ? dfdp : w->fd_dummy;
+        enter_user(w, ABK_ROUTINE_FUNC);
         rc = w->prob.user->func(n, u, w->s.icp, par, uij, f, dfdu, dp);
+        enter_user(w, ABK_ROUTINE_NONE);
         if (rc != 0) {
             param_note(w, par, pn, sizeof pn);
             return abk_fail(w, ABK_ERR_USER, "func returned %d at %s", rc, pn);
@@ -178,7 +189,9 @@ int abk_call_stpnt(abk_work *w, double t, double *u, double *par)
 {
     if (!w->prob.user->stpnt)
         return abk_fail(w, ABK_ERR_SETTINGS, "IRS = 0 needs stpnt, but the equations have none");
+    enter_user(w, ABK_ROUTINE_STPNT);
     int rc = w->prob.user->stpnt(w->s.ndim, t, u, par);
+    enter_user(w, ABK_ROUTINE_NONE);
     if (rc != 0) return abk_fail(w, ABK_ERR_USER, "stpnt returned %d at t = %g", rc, t);
     int k = first_nonfinite(u, w->s.ndim);
     if (k >= 0)
@@ -194,7 +207,9 @@ int abk_call_stpnt(abk_work *w, double t, double *u, double *par)
 int abk_call_pvls(abk_work *w, const double *u, double *par)
 {
     if (!w->prob.user->pvls) return ABK_OK;
+    enter_user(w, ABK_ROUTINE_PVLS);
     int rc = w->prob.user->pvls(w->s.ndim, u, par);
+    enter_user(w, ABK_ROUTINE_NONE);
     if (rc != 0) return abk_fail(w, ABK_ERR_USER, "pvls returned %d", rc);
     int k = first_nonfinite(par, w->npar_alloc);
     if (k >= 0)

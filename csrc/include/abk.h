@@ -52,6 +52,7 @@ enum abk_type {
     ABK_TY_EP = 9, ABK_TY_MX = -9
 };
 
+#define ABK_MAXLAB 9999 /* the widest label of AUTO's b./s. files */
 #define ABK_MAXLIST 64 /* entries in ICP/THL/THU/UZR/UZSTOP/SP/STOP lists */
 
 typedef struct { int index; double value; } abk_indexed; /* {i: v} dict entry */
@@ -171,12 +172,23 @@ typedef struct {
     char ty_names[199][4];  /* d. row TY letters of ITP -99..99 (index itp + 99), "" = blank */
 } abk_output;
 
+/* Which user routine is running (abk_callbacks.user_routine): a caller that
+ * runs the kernel in a child process reads it from shared memory after a
+ * crash, to name the routine that crashed. */
+enum abk_routine {
+    ABK_ROUTINE_NONE = 0,    /* the kernel itself (or no run) */
+    ABK_ROUTINE_FUNC = 1,
+    ABK_ROUTINE_STPNT = 2,
+    ABK_ROUTINE_PVLS = 3
+};
+
 typedef struct {
     void *ctx;
     abk_point_cb point;
     abk_msg_cb message;
     const abk_output *output;   /* NULL: the kernel writes no files */
     int point_cb_labelled_only; /* 1: call `point` only for labelled points (lab > 0) */
+    volatile int *user_routine; /* NULL, or set to the abk_routine being called (0 after it) */
 } abk_callbacks;
 
 typedef struct {

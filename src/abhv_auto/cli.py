@@ -23,7 +23,8 @@ from pathlib import Path
 
 def _cmd_run(a) -> int:
     from .engine.runner import run
-    res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True)
+    res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True,
+              isolate=not a.in_process, timeout=a.timeout)
     print(res.summary(), end="")
     k = res.kernel
     print(f" Total Time    {k.solve_seconds:.3E}")
@@ -122,6 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-e", "--equations", help="AUTO-style C user file (default: the generated ABHV model)")
     r.add_argument("-s", "--restart", help="restart solution file (s.NAME) for IRS != 0")
     r.add_argument("-o", "--outdir", default=".", help="where b.NAME, s.NAME, d.NAME go (default .)")
+    r.add_argument("--in-process", action="store_true",
+                   help="run the kernel in this process (faster start; a crash in user code "
+                        "then ends abhv-auto without a report)")
+    r.add_argument("--timeout", type=float, help="stop a run that takes longer (seconds)")
     r.set_defaults(fn=_cmd_run)
 
     sc = sub.add_parser("script", help="run an AUTO-07p-style Python script (run, load, save, "
@@ -173,17 +178,80 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _interrupted(exc) -> int:
+    res = getattr(exc, "result", None)
+    where = ""
+    if res is not None and res.files:
+        where = (f"; {len(res.points)} accepted points are in "
+                 f"{', '.join(str(p) for p in res.files.values())}")
+    sig = getattr(exc, "signal_name", "SIGINT")
+    print(f"abhv-auto: interrupted ({sig}){where}", file=sys.stderr)
+    return 130
+
+
+def _sigterm_as_interrupt():
+    """SIGTERM ends a CLI run as Ctrl-C does: files complete, exit 130."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+    handler.as_interrupt = True   # engine.isolation.StopSignals may take it over during a run
+    try:
+        signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        pass
+
+
+def _close_stdout_quietly():
+    """stdout gone (a closed pipe, /dev/full): nothing more to say there, and
+    nothing for the interpreter to fail on when it flushes at exit."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if os.environ.get("ABHV_AUTO_DEBUG"):
         return args.fn(args)
     from .engine.errors import AbhvAutoError
+    _sigterm_as_interrupt()
     try:
-        return args.fn(args)
+        rc = args.fn(args)
+        sys.stdout.flush()
+        return rc
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
+    except BrokenPipeError:
+        _close_stdout_quietly()
+        return 1
     except (AbhvAutoError, FileNotFoundError, ValueError, KeyError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"abhv-auto: error: {msg}", file=sys.stderr)
         return 1
+    except OSError as exc:
+        if exc.errno is not None and getattr(exc, "filename", None) is None and \
+                exc.errno in (28, 5):   # ENOSPC / EIO on stdout (e.g. > /dev/full)
+            _close_stdout_quietly()
+        print(f"abhv-auto: error: {_os_error_text(exc)}", file=sys.stderr)
+        return 1
+    except (MemoryError, RecursionError) as exc:
+        print(f"abhv-auto: error: {type(exc).__name__}: the input is too large or too deeply "
+              f"nested ({exc})", file=sys.stderr)
+        return 1
+    except Exception as exc:  # noqa: BLE001 - a bug of ours: still one line for the user
+        print(f"abhv-auto: internal error: {type(exc).__name__}: {exc} (rerun with "
+              f"ABHV_AUTO_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
+        return 1
+
+
+def _os_error_text(exc: OSError) -> str:
+    what = exc.strerror or str(exc)
+    if exc.filename is not None:
+        return f"{exc.filename}: {what}"
+    return str(exc) if str(exc) else what
 
 
 if __name__ == "__main__":

@@ -45,6 +45,16 @@ BUILTIN_PAR_NAMES: Dict[str, int] = {"PERIOD": 11}
 #: AUTO's maximum number of parameters (NPARX): the length of PAR and of dfdp's columns.
 NPARX = 36
 
+#: The kernel's integers are C ints: every integer constant stays below 2**31.
+INT_MAX = 2**31 - 1
+#: The widest parameter index AUTO's files hold: ICP entries are I5 fields in
+#: s. records (and labels I5 after the I4 TY in b. rows), so 9999.
+MAX_INDEX = 9999
+#: Deepest bracket nesting a constants value may have (AUTO's are 2 deep).
+MAX_NESTING = 8
+#: Largest repeat count r in an old-style list-directed 'r*c'.
+MAX_REPEAT = 10000
+
 
 def fortran_mod(a: int, b: int) -> int:
     """Fortran MOD: the result has the sign of ``a`` (mod(-24, 10) = -4)."""
@@ -215,6 +225,8 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
         v = _as_int(value)
         if v is None:
             raise bad("expected an integer")
+        if abs(v) > INT_MAX:
+            raise bad(f"must be below 2**31 = {INT_MAX + 1}")
         lo, hi = _RANGES.get(key, (None, None))
         if (lo is not None and v < lo) or (hi is not None and v > hi):
             raise bad("must be " + (f"{lo}..{hi}" if hi is not None else f">= {lo}"))
@@ -226,9 +238,12 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
     if kind == "float":
         if not _is_real(value) or isinstance(value, str):
             raise bad("expected a number")
-        v = float(value)
-        if math.isnan(v):
-            raise bad("expected a number")
+        try:
+            v = float(value)
+        except OverflowError:
+            raise bad("expected a finite number") from None
+        if not math.isfinite(v):
+            raise bad("expected a finite number")
         if key in ("EPSL", "EPSU", "EPSS") and not v > 0:
             raise bad("must be > 0")
         if key in ("DSMIN", "DSMAX") and v < 0:
@@ -246,14 +261,20 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
         raise bad("expected a string")
     if kind == "irs":
         v = _as_int(value)
+        if v is None and isinstance(value, str) and _INT_RE.match(value.strip()):
+            v = int(value.strip())
         if v is not None:
+            if abs(v) > INT_MAX:
+                raise bad(f"must be below 2**31 = {INT_MAX + 1}")
             return v
         if isinstance(value, str):
             s = value.strip()
-            if _INT_RE.match(s):
-                return int(s)
             m = _SPEC_RE.match(s)
             if m and m.group(1).upper() in _NAME_CODES:
+                if m.group(2) and int(m.group(2)) == 0:
+                    raise bad("a type's count starts at 1: 'HB1' is the first HB")
+                if m.group(2) and int(m.group(2)) > INT_MAX:
+                    raise bad(f"the count must be below 2**31 = {INT_MAX + 1}")
                 return s
         raise bad("expected a label, -n or a type such as 'HB2'")
     if kind == "icp":
@@ -263,6 +284,9 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
             v = _index_item(item)
             if v is None or (isinstance(v, int) and v < 1):
                 raise bad("expected parameter indices >= 1 or names")
+            if isinstance(v, int) and v > MAX_INDEX:
+                raise bad(f"parameter indices go up to {MAX_INDEX} (the width of AUTO's "
+                          f"ICP fields in s. files)")
             out.append(v)
         if not out:
             raise bad("at least one continuation parameter is needed")
@@ -284,11 +308,18 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
             # UZR/UZSTOP allow a negative index (stop there); nothing allows 0
             if isinstance(kk, int) and (kk == 0 or (kk < 0 and kind != "uzdict")):
                 raise bad(f"bad index {k!r}")
+            limit = INT_MAX if kind == "udict" else MAX_INDEX
+            if isinstance(kk, int) and abs(kk) > limit:
+                raise bad(f"index {k!r} is beyond {limit}"
+                          + (" (the width of AUTO's parameter fields)" if limit == MAX_INDEX
+                             else ""))
             if kind == "uzdict" and isinstance(v, (list, tuple)):
-                if not v or not all(_is_real(x) for x in v):
-                    raise bad(f"expected numbers for index {k!r}")
+                if not v or not all(_is_real(x) and math.isfinite(float(x)) for x in v):
+                    raise bad(f"expected finite numbers for index {k!r}")
                 out[kk] = [float(x) for x in v]
             elif _is_real(v):
+                if not math.isfinite(float(v)):
+                    raise bad(f"expected a finite number for index {k!r}")
                 out[kk] = float(v)
             else:
                 raise bad(f"expected a number for index {k!r}")
@@ -299,7 +330,7 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
         out = {}
         for k, v in value.items():
             kk = _as_int(k)
-            if kk is None or kk < 1 or not isinstance(v, str) or not v.strip():
+            if kk is None or kk < 1 or kk > INT_MAX or not isinstance(v, str) or not v.strip():
                 raise bad(f"bad entry {k!r}: {v!r}")
             out[kk] = v.strip()
         return out
@@ -311,9 +342,11 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
             if not isinstance(item, str):
                 raise bad("expected strings such as 'HB3'")
             try:
-                parse_spec(item)
+                _, count = parse_spec(item)
             except ConstantsError:
                 raise bad(f"bad entry {item!r}") from None
+            if count > INT_MAX:
+                raise bad(f"the count in {item!r} must be below 2**31 = {INT_MAX + 1}")
         return [s.strip() for s in items]
     # ints
     items = value if isinstance(value, (list, tuple)) else [value]
@@ -322,6 +355,8 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
         v = _as_int(item)
         if v is None:
             raise bad("expected integers")
+        if abs(v) > INT_MAX:
+            raise bad(f"integers must be below 2**31 = {INT_MAX + 1}")
         out.append(v)
     return out
 
@@ -610,6 +645,18 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
     e["ITPST"] = itpst
     e.update(overrides)
     return e
+
+
+def decode_text(data: bytes, name: Optional[str], error=ConstantsError) -> str:
+    """UTF-8 text of a file (a leading BOM dropped); bytes that are not UTF-8
+    raise `error` naming the file and the line."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - data.rfind(b"\n", 0, exc.start)
+        raise error(f"not UTF-8 text (byte 0x{data[exc.start]:02x} at column {col})",
+                    line=line, path=name) from None
 
 
 # the file reader lives in constfile.py; these names stay importable from here

@@ -13,7 +13,8 @@ import os
 import re
 from typing import Any, Dict, Iterator, List, Optional, Tuple
 
-from .constants import _INT_RE, _KINDS, Constants, coerce, parse_number
+from .constants import (_INT_RE, _KINDS, MAX_NESTING, MAX_REPEAT, Constants, coerce,
+                        decode_text, parse_number)
 from .errors import ConstantsError
 
 # --------------------------------------------------------------------------
@@ -64,7 +65,10 @@ def _scalar(tok: _Tok) -> Any:
     if tok.quoted:
         return tok.text
     if _INT_RE.match(tok.text):
-        return int(tok.text)
+        try:
+            return int(tok.text)
+        except ValueError:   # more digits than Python converts: as a float (inf: rejected)
+            return parse_number(tok.text)
     try:
         return parse_number(tok.text)
     except ValueError:
@@ -109,8 +113,10 @@ class _PairParser:
                 raise self.error("missing value", tok)
             yield self.key, self.value(), tok.line
 
-    def value(self) -> Any:
+    def value(self, depth: int = 0) -> Any:
         tok = self.next()
+        if depth >= MAX_NESTING and tok.punct and tok.text in "[{":
+            raise self.error(f"brackets nested more than {MAX_NESTING} deep", tok)
         if tok.punct and tok.text == "[":
             items = []
             while True:
@@ -123,7 +129,7 @@ class _PairParser:
                 if t.punct and t.text == ",":
                     self.pos += 1
                     continue
-                items.append(self.value())
+                items.append(self.value(depth + 1))
         if tok.punct and tok.text == "{":
             out: Dict[Any, Any] = {}
             while True:
@@ -142,7 +148,7 @@ class _PairParser:
                 colon = self.next()
                 if not (colon.punct and colon.text == ":"):
                     raise self.error("expected ':' in dict", colon)
-                out[_scalar(k)] = self.value()
+                out[_scalar(k)] = self.value(depth + 1)
         if tok.punct:
             raise self.error(f"unexpected {tok.text!r}", tok)
         return _scalar(tok)
@@ -180,7 +186,12 @@ class _ListDirected:
                 for t in toks:
                     m = re.match(r"^(\d+)\*(.+)$", t)
                     if m:
-                        self.buf.extend([(m.group(2), lineno)] * int(m.group(1)))
+                        r = int(m.group(1))
+                        if r > MAX_REPEAT:
+                            raise ConstantsError(f"repeat count {r} in {t!r} (at most "
+                                                 f"{MAX_REPEAT}) while reading {what}",
+                                                 key=what, line=lineno, path=self.path)
+                        self.buf.extend([(m.group(2), lineno)] * r)
                     else:
                         self.buf.append((t, lineno))
                 continue
@@ -192,7 +203,7 @@ def _old_value(tok: Tuple[str, int], key: str, kind: str, path: Optional[str]) -
     text, line = tok
     try:
         if kind == "int":
-            if not _INT_RE.match(text):
+            if not _INT_RE.match(text) or len(text) > 20:
                 raise ValueError
             return int(text)
         return parse_number(text)
@@ -263,8 +274,16 @@ def _read_text(text_or_path: Any, path: Optional[str]) -> Tuple[str, Optional[st
     if isinstance(text_or_path, os.PathLike) or (
             isinstance(text_or_path, str) and text_or_path.strip()
             and "\n" not in text_or_path and "=" not in text_or_path):
-        with open(text_or_path) as f:
-            return f.read(), path or str(text_or_path)
+        name = path or str(text_or_path)
+        try:
+            with open(text_or_path, "rb") as f:
+                data = f.read()
+        except FileNotFoundError:
+            raise
+        except OSError as exc:
+            raise ConstantsError(f"cannot read the constants file: {exc.strerror or exc}",
+                                 path=name) from None
+        return decode_text(data, name, ConstantsError), name
     if hasattr(text_or_path, "read"):
         return text_or_path.read(), path or getattr(text_or_path, "name", None)
     return str(text_or_path), path

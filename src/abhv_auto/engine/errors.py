@@ -78,3 +78,47 @@ class FormatError(AbhvAutoError):
         elif line is not None:
             loc = f"line {line}: "
         super().__init__(loc + reason)
+
+
+class UserCodeCrash(AbhvAutoError):
+    """The isolated child running the kernel and the user's routines died.
+
+    Attributes: ``signal`` (the signal number, or None), ``signal_name``
+    ('SIGSEGV', ...), ``exitcode`` (the exit status when the child called
+    exit(), else None), ``routine`` ('func', 'stpnt', 'pvls', 'the kernel' or
+    None when unknown), ``last_point`` (the last accepted Point, or None),
+    ``files`` (b./s./d. paths holding every point computed before the crash)
+    and ``result`` (the partial Result).
+    """
+
+    def __init__(self, message: str, *, signal=None, signal_name=None, exitcode=None,
+                 routine=None, last_point=None, files=None, result=None):
+        self.signal, self.signal_name, self.exitcode = signal, signal_name, exitcode
+        self.routine, self.last_point = routine, last_point
+        self.files = dict(files or {})
+        self.result = result
+        super().__init__(message)
+
+
+class RunTimeout(AbhvAutoError):
+    """An isolated run did not finish within its `timeout`; the child was killed.
+    ``result`` holds the points received before, ``files`` where they are."""
+
+    def __init__(self, message: str, *, files=None, result=None, routine=None):
+        self.files, self.result, self.routine = dict(files or {}), result, routine
+        super().__init__(message)
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) or SIGTERM stopped a run.  A KeyboardInterrupt, so code
+    that does not expect it stops as on any Ctrl-C; ``result`` is the partial
+    Result (its files complete up to the last accepted point), ``signal_name``
+    the signal that stopped it."""
+
+    def __init__(self, message: str, *, result=None, signal_name: str = "SIGINT"):
+        self.result, self.signal_name = result, signal_name
+        super().__init__(message)
+
+
+class OutputBusy(AbhvAutoError):
+    """Another live run is writing the same b./s./d. files (an output-directory lock)."""

@@ -213,12 +213,14 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
           start_type: int = 0, start_labelled: bool = True,
           on_point: Optional[Callable[[Point], None]] = None,
           on_message: Optional[Callable[[int, int, int, str], None]] = None,
-          output=None, labelled_only: bool = False) -> KernelRun:
+          output=None, labelled_only: bool = False, user_routine=None) -> KernelRun:
     """Run the kernel once.  `on_point` gets every accepted point as a Point
     (only the labelled ones with `labelled_only`); an exception raised there
     aborts the run (status ABK_ERR_USER) and is re-raised here after the
     kernel has cleaned up.  `output`: a cwriter.COutput (or abk_output cdata)
-    for the kernel's own b./s./d. writer; None writes no files."""
+    for the kernel's own b./s./d. writer; None writes no files.  `user_routine`:
+    an ``int *`` cdata the kernel sets to the abk_routine running (isolation.py
+    reads it after a crash)."""
     lib = equations.lib
     settings = settings_struct(eff, ibr=ibr, ibr_next=ibr_next, lab0=lab0,
                                start_type=start_type, start_labelled=start_labelled)
@@ -257,6 +259,7 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
     cb.message = msg_cb
     cb.output = ffi.NULL if output is None else getattr(output, "c", output)
     cb.point_cb_labelled_only = 1 if labelled_only else 0
+    cb.user_routine = ffi.NULL if user_routine is None else user_routine
 
     work = ffi.new("abk_work **")
     t0 = time.perf_counter()

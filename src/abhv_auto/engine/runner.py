@@ -11,6 +11,7 @@ the partial Result as `.result`).
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from dataclasses import dataclass, field
@@ -22,7 +23,9 @@ import numpy as np
 from . import io as aio
 from .constants import Constants, effective, parse_constants
 from .errors import KernelError, RestartError
+from . import isolation
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
+from .outlock import OutputLock
 from .results import Point, Solution, ty_code
 
 PathLike = Union[str, os.PathLike]
@@ -108,8 +111,9 @@ class Result:
 
 # ---------------------------------------------------------------- file streaming
 class _Files:
-    def __init__(self, outdir: Path, name: str, constants: Constants, eff: dict):
-        self.paths = {k: outdir / f"{k}.{name}" for k in ("b", "s", "d")}
+    def __init__(self, outdir: Optional[Path], name: str, constants: Constants, eff: dict,
+                 paths: Optional[dict] = None):
+        self.paths = paths or {k: outdir / f"{k}.{name}" for k in ("b", "s", "d")}
         self.constants, self.eff = constants, eff
         self.b = aio.BWriter(self.paths["b"], constants, eff, active_icp(eff))
         self.s = aio.SWriter(self.paths["s"], constants, eff)
@@ -298,10 +302,18 @@ def _periodic_start(eq, c: Constants, constants, outdir, ndim: int) -> _Start:
     return _Start(t=t, u=u, par=par, ntst=ntst, ncol=ncol)
 
 
+def _check_periodic_start(start: _Start, ips: int) -> None:
+    if ips == 2 and start.itp == 0 and len(start.t) > 1 \
+            and not (len(start.par) > 10 and start.par[10] > 0):
+        raise RestartError("the periodic start needs the period PAR(11) > 0: set it in "
+                           "stpnt, in PAR={11: ...} or give dat='NAME' (a table of t, U)")
+
+
 # ---------------------------------------------------------------- run
 def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] = None,
         name: Optional[str] = None, params=None, quiet: bool = True, progress=None,
-        writer: Optional[str] = None, **overrides) -> Result:
+        writer: Optional[str] = None, isolate: bool = True, timeout: Optional[float] = None,
+        **overrides) -> Result:
     """Run one AUTO constants file (path, text, Constants or dict) with the
     bundled kernel.  `equations`: None (the generated ABHV model, NDIM from
     the constants), a path to an AUTO-style C file, or a loaded Equations.
@@ -309,8 +321,24 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     picks the record).  `writer`: who writes the b./s./d. files with `outdir`:
     "c" (the kernel's writer, csrc/output.c; the default when the library has
     it) or "python" (io.py's writers); the files are byte-identical.
-    Keyword overrides set constants (e.g. DS=-0.01)."""
+    Keyword overrides set constants (e.g. DS=-0.01).
+
+    `isolate` (default True): the kernel and the user's routines run in a
+    forked child process (engine/isolation.py), so a segfault, abort() or
+    exit() in a user file raises `UserCodeCrash` here instead of killing the
+    interpreter, and Ctrl-C stops even a run stuck in user code.  The cost is
+    one fork per run (see `make bench`); `isolate=False` runs in-process for
+    speed-critical callers that trust their user code (Ctrl-C is then honoured
+    at the next accepted point).  `timeout` (seconds, isolated runs only):
+    kill a run that takes longer and raise `RunTimeout`.
+
+    Ctrl-C (or SIGTERM, when the caller has no handler of its own) stops the
+    run within a second and raises `RunInterrupted` (a KeyboardInterrupt)
+    whose `.result` holds every accepted point; the files are complete up to
+    the last of them.  Another live run writing the same files raises
+    `OutputBusy`."""
     from .build import load_equations
+    from . import limits
 
     c = _load_constants(constants, overrides)
     run_name = _run_name(constants, name)
@@ -328,6 +356,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     ips = int(c.get("IPS"))
     isw = int(c.get("ISW"))
     records, where = _restart_records(restart)
+    fresh_start = False
     if irs not in (0, "0", None):
         rec = _select(records, irs, where or "the restart file")
         start = _Start(t=np.asarray(rec.t, float).copy(),
@@ -352,76 +381,188 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             ibr = start.ibr
         start_labelled = False
         restart_npar = len(start.par)
+        _apply_overrides(start, c)
     else:
-        if ips == 2:
-            start = _periodic_start(eq, c, constants, outdir, ndim)
-        elif c.get("dat"):
+        if ips != 2 and c.get("dat"):
             raise RestartError(f"dat='{c.get('dat')}' (starting data) applies to periodic "
                                f"orbits (IPS = 2); IPS = {ips} "
                                + ("boundary-value problems are not supported by the bundled "
                                   "kernel" if ips == 4 else "starts from stpnt"))
-        else:
-            u0, par0 = eq.stpnt(0.0, ndim=ndim)
-            start = _Start(t=np.zeros(1), u=np.asarray(u0[:ndim], float).reshape(1, ndim),
-                           par=np.asarray(par0, float))
+        start = None   # from stpnt (or dat=, through it): user code, so built in compute()
+        fresh_start = True
         max_br, max_lab, ibr = 0, 0, 1
         start_labelled = True
         restart_npar = None
     if start is not None:
-        _apply_overrides(start, c)
-    if start is not None and ips == 2 and start.itp == 0 and len(start.t) > 1 \
-            and not (len(start.par) > 10 and start.par[10] > 0):
-        raise RestartError("the periodic start needs the period PAR(11) > 0: set it in "
-                           "stpnt, in PAR={11: ...} or give dat='NAME' (a table of t, U)")
+        _check_periodic_start(start, ips)
     if int(c.get("IBR") or 0) > 0:
         ibr = int(c.get("IBR"))
     lab0 = max_lab
     if int(c.get("LAB") or 0) > 0:
         lab0 = int(c.get("LAB")) - 1
     eff = _effective_for(c, restart_npar)
+    limits.check_run(c, eff, lab0=lab0, start=start)
 
     result = Result(name=run_name, constants=c, equations=eq)
-    files = None
     # Who writes the files: the kernel itself (csrc/output.c) or io.py; byte-identical either way.
     from . import cwriter
     if writer is None:
         writer = "c" if cwriter.available(eq.lib) else "python"
     if writer not in ("c", "python"):
         raise ValueError(f"writer={writer!r}: use 'c' or 'python'")
+    out = None
     c_output = None
     if outdir is not None:
-        out = Path(outdir)
-        out.mkdir(parents=True, exist_ok=True)
+        out = _output_dir(outdir)
+        result.files = {k: out / f"{k}.{run_name}" for k in ("b", "s", "d")}
+        for p in result.files.values():
+            if p.is_dir():
+                raise IsADirectoryError(f"cannot write {p}: it is a directory")
         if writer == "c":
-            paths = {k: out / f"{k}.{run_name}" for k in ("b", "s", "d")}
-            c_output = cwriter.COutput(paths, c, eff, active_icp(eff))
-            result.files = dict(paths)
+            c_output = cwriter.COutput(result.files, c, eff, active_icp(eff))
+
+    def compute(link):
+        """Everything that runs user code; in the child when isolated."""
+        start_ = start
+        if fresh_start:
+            with link.marking(isolation.ROUTINE_STPNT):
+                if ips == 2:
+                    start_ = _periodic_start(eq, c, constants, outdir, ndim)
+                else:
+                    u0, par0 = eq.stpnt(0.0, ndim=ndim)
+                    start_ = _Start(t=np.zeros(1), par=np.asarray(par0, float),
+                                    u=np.asarray(u0[:ndim], float).reshape(1, ndim))
+            _apply_overrides(start_, c)
+            _check_periodic_start(start_, ips)
+        files = _Files(out, run_name, c, eff) if (out is not None and writer == "python") else None
+
+        def on_point(p: Point):
+            if files is not None:
+                files.point(p)
+            link.point(p)
+
+        def on_message(level, ibr_, ntot, text):
+            if files is not None:
+                files.note(ibr_, ntot, text)
+            link.message(level, ibr_, ntot, text)
+
+        try:
+            return solve(eq, eff, start=start_, ibr=ibr, ibr_next=max(max_br, ibr) + 1,
+                         lab0=lab0, start_type=start_.itp if start_ is not None else 0,
+                         start_labelled=start_labelled, on_point=on_point,
+                         on_message=on_message, output=c_output,
+                         user_routine=link.routine_ptr)
+        finally:
+            if files is not None:
+                files.__exit__(None, None, None)
+
+    events: list = []   # points and notes in order, to rebuild the files after a crash
+
+    def on_event(ev):
+        events.append(ev)
+        if ev[0] == "P":
+            result.points.append(ev[1])
+            if progress is not None:
+                progress(ev[1])
         else:
-            files = _Files(out, run_name, c, eff)
-            result.files = dict(files.paths)
+            level, ibr_, ntot, text = ev[1]
+            result.notes.append(ev[1])
+            if not quiet and level >= 1:
+                print(f"{ibr_:4d}{ntot:6d} NOTE:{text}", file=sys.stderr)
 
-    def on_point(p: Point):
-        result.points.append(p)
-        if files is not None:
-            files.point(p)
-        if progress is not None:
-            progress(p)
+    what = f"{c.path}, " if getattr(c, "path", None) else ""
+    lock = OutputLock(out, run_name, what) if out is not None else contextlib.nullcontext()
+    with lock, isolation.StopSignals() as stop:
+        if isolate:
+            outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop)
+        else:
+            outcome = isolation.InProcess(on_event, stop).run(compute)
+        if outcome.kind in ("crash", "timeout", "interrupted") and not outcome.files_closed \
+                and out is not None:
+            _rewrite_files(result.files, c, eff, events)
+    return _finish(result, outcome, run_name, quiet, stop)
 
-    def on_message(level, ibr_, ntot, text):
-        result.notes.append((level, ibr_, ntot, text))
-        if files is not None:
-            files.note(ibr_, ntot, text)
-        if not quiet and level >= 1:
-            print(f"{ibr_:4d}{ntot:6d} NOTE:{text}", file=sys.stderr)
 
+def _output_dir(outdir) -> Path:
+    out = Path(outdir)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"output directory {str(out)!r} is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _rewrite_files(paths: dict, constants: Constants, eff: dict, events: list) -> None:
+    """After the child died mid-write: the files again, from the points the
+    parent received, each written beside its target and renamed into place."""
+    tmp = {k: p.with_name(f".{p.name}.{os.getpid()}.tmp") for k, p in paths.items()}
     try:
-        kr = solve(eq, eff, start=start, ibr=ibr, ibr_next=max(max_br, ibr) + 1, lab0=lab0,
-                   start_type=start.itp if start is not None else 0,
-                   start_labelled=start_labelled, on_point=on_point, on_message=on_message,
-                   output=c_output)
+        with _Files(None, "", constants, eff, paths=tmp) as files:
+            for tag, item in events:
+                if tag == "P":
+                    files.point(item)
+                else:
+                    files.note(*item[1:])
+        for k, p in paths.items():
+            os.replace(tmp[k], p)
     finally:
-        if files is not None:
-            files.__exit__(None, None, None)
+        for t in tmp.values():
+            if t.exists():
+                t.unlink()
+
+
+def _last_point_text(p) -> str:
+    if p is None:
+        return "no point was accepted before"
+    pars = ", ".join(f"PAR({i}) = {p.par[i - 1]:.10g}" for i in sorted(set(int(i) for i in p.icp))
+                     if 0 < i <= len(p.par)) if p.icp is not None and len(p.icp) else \
+        f"PAR(1) = {p.par[0]:.10g}"
+    return f"the last good point is BR {p.ibr} PT {p.ntot}: {pars}"
+
+
+def _files_text(result) -> str:
+    if not result.files:
+        return f"{len(result.points)} points are in the partial result"
+    return (f"{len(result.points)} points are in {', '.join(str(p) for p in result.files.values())}")
+
+
+def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result:
+    from .errors import RunInterrupted, RunTimeout, UserCodeCrash
+    last = result.points[-1] if result.points else None
+    if outcome.kind == "error":
+        err = outcome.error
+        if isinstance(err, BaseException):
+            try:
+                err.result = result
+            except AttributeError:
+                pass
+        raise err
+    if outcome.kind == "crash":
+        src = getattr(result.equations, "source_path", None)
+        where = f" of {src.name}" if src is not None else ""
+        routine = outcome.routine
+        in_what = (f" in {routine}{where}" if routine and routine != "the kernel"
+                   else " in the kernel or a library it calls" if routine else "")
+        if outcome.signal is not None:
+            how = f"was killed by {outcome.signal_name}"
+        else:
+            how = f"called exit({outcome.exitcode})"
+        raise UserCodeCrash(
+            f"run {run_name!r}: the user code {how}{in_what}; {_last_point_text(last)}; "
+            f"{_files_text(result)}",
+            signal=outcome.signal, signal_name=outcome.signal_name, exitcode=outcome.exitcode,
+            routine=routine, last_point=last, files=result.files, result=result)
+    if outcome.kind == "timeout":
+        raise RunTimeout(f"run {run_name!r} did not finish in the time allowed (stopped"
+                         f"{' in ' + outcome.routine if outcome.routine else ''}); "
+                         f"{_last_point_text(last)}; {_files_text(result)}",
+                         files=result.files, result=result, routine=outcome.routine)
+    if outcome.kind == "interrupted":
+        if isinstance(outcome.value, KernelRun):
+            result.kernel = outcome.value
+        sig = stop.signal_name or "SIGINT"
+        raise RunInterrupted(f"run {run_name!r} stopped by {sig}; {_files_text(result)}",
+                             result=result, signal_name=sig)
+    kr = outcome.value
     result.kernel = kr
     if not quiet:
         print(result.summary())

@@ -1,0 +1,431 @@
+"""Crash isolation: the kernel and the user's routines run in a forked child.
+
+A segfault, abort(), SIGFPE or exit() in a user's C file then ends the child
+only; the parent (the user's interpreter) keeps every point already accepted
+and turns the death into a `UserCodeCrash`.  The child streams each accepted
+point back over a pipe as it is accepted (length-prefixed pickles), so the
+parent's Result is never behind by more than the point being computed.
+
+One anonymous shared page links the two processes without signals:
+int 0 is the stop request (the parent sets it on Ctrl-C/SIGTERM; the child's
+point callback sees it and stops the kernel cleanly, files closed), int 1 is
+the user routine running (the kernel sets it around each call, see
+abk_callbacks.user_routine), read by the parent after a crash.
+
+fork() after the library is loaded keeps the cost to the fork itself (a few
+ms for a big interpreter; `make bench` measures it): nothing is rebuilt,
+reloaded or pickled on the way in.  Linux/POSIX only; `isolate=False` in
+`run()` runs in-process (no fork, but a crash in user code kills the caller).
+"""
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import gc
+import math
+import mmap
+import os
+import pickle
+import select
+import signal
+import struct
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Callable, List, Optional
+
+import numpy as np
+
+from .build import ffi
+
+#: abk_routine values (abk.h), as the messages name them
+ROUTINES = {0: "the kernel", 1: "func", 2: "stpnt", 3: "pvls"}
+ROUTINE_STPNT = 2
+
+#: How long a stop request waits for the child to finish its files before SIGKILL.
+STOP_GRACE = 0.4
+
+_HDR = struct.Struct("<I")
+_PR_SET_PDEATHSIG = 1
+
+
+class Cancelled(Exception):
+    """Raised inside a point callback to stop the kernel on a stop request."""
+
+
+# ---------------------------------------------------------------- before the fork
+#: C types the kernel call parses; parsed once here, in the parent, so that
+#: every child inherits cffi's cache instead of re-running pycparser (~50 ms).
+_C_TYPES = ("abk_settings *", "abk_problem *", "abk_solution *", "abk_callbacks *",
+            "abk_work **", "abk_point_cb", "abk_msg_cb", "abk_output *", "double *", "int *",
+            "int[]", "char[]", "abk_point *")
+
+
+def _warm_cffi() -> None:
+    for t in _C_TYPES:
+        ffi.typeof(t)
+
+
+# ---------------------------------------------------------------- point records
+def _point_fields():
+    from .results import Point
+    return [f.name for f in dataclasses.fields(Point)]
+
+
+_FIELDS: Optional[List[str]] = None
+
+
+def pack_point(p) -> tuple:
+    """A Point as (scalars, array layout, one bytes block): pickles ~10x faster
+    than the dataclass with its numpy arrays."""
+    global _FIELDS
+    if _FIELDS is None:
+        _FIELDS = _point_fields()
+    scalars, layout, chunks = [], [], []
+    for name in _FIELDS:
+        v = getattr(p, name)
+        if isinstance(v, np.ndarray):
+            a = np.ascontiguousarray(v)
+            layout.append((name, a.dtype.str, a.shape))
+            chunks.append(a.tobytes())
+        else:
+            scalars.append((name, v))
+    return tuple(scalars), tuple(layout), b"".join(chunks)
+
+
+def unpack_point(rec):
+    from .results import Point
+    scalars, layout, block = rec
+    kw = dict(scalars)
+    buf = bytearray(block)   # one writable copy; the arrays are disjoint views of it
+    off = 0
+    for name, dt, shape in layout:
+        dtype = np.dtype(dt)
+        n = math.prod(shape)
+        kw[name] = np.frombuffer(buf, dtype=dtype, count=n, offset=off).reshape(shape)
+        off += n * dtype.itemsize
+    return Point(**kw)
+
+
+# ---------------------------------------------------------------- signals
+class StopSignals:
+    """While active (main thread only): SIGINT, and SIGTERM when nobody else
+    handles it, set `signal_name` instead of raising inside C callbacks
+    (cffi would print "Exception ignored" and the run would go on).  A second
+    signal sets `urgent` (no grace period).  Restores the old handlers."""
+
+    def __init__(self, on_signal: Optional[Callable[[], None]] = None):
+        self.signal_name: Optional[str] = None
+        self.urgent = False
+        self._on_signal = on_signal
+        self._old = {}
+
+    def _handler(self, signum, frame):
+        if self.signal_name is not None:
+            self.urgent = True
+        self.signal_name = signal.Signals(signum).name
+        if self._on_signal is not None:
+            self._on_signal()
+
+    def __enter__(self):
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old = signal.getsignal(sig)
+            if sig == signal.SIGTERM and old not in (signal.SIG_DFL, None) \
+                    and not getattr(old, "as_interrupt", False):
+                continue   # the caller handles SIGTERM itself
+            if sig == signal.SIGINT and old not in (signal.default_int_handler, signal.SIG_DFL):
+                continue
+            self._old[sig] = old
+            signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+        return False
+
+
+# ---------------------------------------------------------------- shared page
+class _Shared:
+    def __init__(self):
+        self.mm = mmap.mmap(-1, mmap.PAGESIZE)   # MAP_SHARED | MAP_ANONYMOUS: survives fork
+        self._view = ffi.from_buffer(self.mm)
+        self.routine_ptr = ffi.cast("int *", self._view) + 1
+
+    def release(self):
+        self.routine_ptr = None
+        ffi.release(self._view)
+
+    @property
+    def stop(self) -> bool:
+        return struct.unpack_from("<i", self.mm, 0)[0] != 0
+
+    def request_stop(self):
+        struct.pack_into("<i", self.mm, 0, 1)
+
+    @property
+    def routine(self) -> int:
+        return struct.unpack_from("<i", self.mm, 4)[0]
+
+    def set_routine(self, code: int):
+        struct.pack_into("<i", self.mm, 4, int(code))
+
+
+class Link:
+    """What the computation sees: `point(p)` / `message(...)` after its own
+    file writes, `routine_ptr` for kernel.solve, `marking(code)` around user
+    routines called from Python (stpnt).  In-process, a Link forwards to the
+    parent's callbacks directly."""
+
+    def __init__(self, shared: Optional[_Shared], send: Callable, stop: Callable[[], bool]):
+        self._shared, self._send, self._stop = shared, send, stop
+        self.routine_ptr = shared.routine_ptr if shared is not None else None
+        self.cancelled = False
+
+    def point(self, p) -> None:
+        self._send(("P", p) if self._shared is None else ("p", pack_point(p)))
+        if self._stop():
+            self.cancelled = True
+            raise Cancelled()
+
+    def message(self, level, ibr, ntot, text) -> None:
+        self._send(("M", (level, ibr, ntot, text)))
+
+    def marking(self, code: int):
+        link = self
+
+        class _Mark:
+            def __enter__(self):
+                if link._shared is not None:
+                    link._shared.set_routine(code)
+
+            def __exit__(self, *exc):
+                if link._shared is not None:
+                    link._shared.set_routine(0)
+                return False
+        return _Mark()
+
+
+# ---------------------------------------------------------------- outcome
+@dataclass
+class Outcome:
+    """How an isolated computation ended.  kind: 'done' (value set), 'error'
+    (a Python exception in the child, re-created in `error`), 'crash' (signal
+    or exit status), 'interrupted' (a stop request), 'timeout'."""
+    kind: str
+    value: object = None
+    error: Optional[BaseException] = None
+    signal: Optional[int] = None
+    exitcode: Optional[int] = None
+    routine: Optional[str] = None
+    files_closed: bool = False
+    fork_seconds: float = 0.0
+    child_traceback: str = ""
+
+    @property
+    def signal_name(self) -> Optional[str]:
+        if self.signal is None:
+            return None
+        try:
+            return signal.Signals(self.signal).name
+        except ValueError:
+            return f"signal {self.signal}"
+
+
+def _exc_record(exc: BaseException):
+    state = {}
+    for k, v in vars(exc).items():
+        try:
+            pickle.dumps(v)
+            state[k] = v
+        except Exception:  # noqa: BLE001 - an attribute that cannot travel stays behind
+            pass
+    return (type(exc).__module__, type(exc).__qualname__, exc.args, state, str(exc),
+            "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+
+
+def _exc_from_record(rec) -> BaseException:
+    module, qualname, args, state, text, _tb = rec
+    from .errors import AbhvAutoError
+    try:
+        import importlib
+        cls = importlib.import_module(module)
+        for part in qualname.split("."):
+            cls = getattr(cls, part)
+        exc = cls.__new__(cls)
+        exc.args = args
+        exc.__dict__.update(state)
+        return exc
+    except Exception:  # noqa: BLE001
+        return AbhvAutoError(f"{qualname}: {text}")
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        n = os.write(fd, view)
+        view = view[n:]
+
+
+def _child_main(compute, shared: _Shared, wfd: int) -> None:
+    """In the child: run compute(link), report, never return."""
+    code = 0
+    try:
+        gc.disable()   # a collection would touch (copy) every page of the parent's heap
+        signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what Ctrl-C does
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        try:
+            import faulthandler
+            faulthandler.disable()   # a crash is reported by the parent, not dumped here
+        except Exception:  # noqa: BLE001
+            pass
+        try:   # die with the parent, even when stuck in user code
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+        except Exception:  # noqa: BLE001
+            pass
+
+        def send(msg):
+            data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+            _write_all(wfd, _HDR.pack(len(data)) + data)
+
+        link = Link(shared, send, lambda: shared.stop)
+        try:
+            value = compute(link)
+            send(("I" if link.cancelled else "R", value))
+        except Cancelled:
+            send(("I", None))
+        except BaseException as exc:  # noqa: BLE001 - everything goes to the parent
+            if link.cancelled:
+                send(("I", None))
+            else:
+                send(("E", _exc_record(exc)))
+    except BaseException:  # noqa: BLE001 - the pipe is gone: the parent is gone
+        code = 1
+    finally:
+        os._exit(code)
+
+
+def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], None], *,
+                 timeout: Optional[float] = None, stop: Optional[StopSignals] = None,
+                 grace: float = STOP_GRACE) -> Outcome:
+    """Run `compute(link)` in a forked child; `on_event(("P", point))` and
+    `on_event(("M", note))` run here, in the parent, as the child streams them.
+    An exception from on_event stops the child and is re-raised."""
+    _warm_cffi()
+    shared = _Shared()
+    rfd, wfd = os.pipe()
+    t0 = time.perf_counter()
+    pid = os.fork()
+    if pid == 0:
+        os.close(rfd)
+        _child_main(compute, shared, wfd)
+    fork_seconds = time.perf_counter() - t0
+    os.close(wfd)
+    buf = bytearray()
+    final: Optional[tuple] = None
+    stop_deadline: Optional[float] = None
+    deadline = None if timeout is None else time.monotonic() + float(timeout)
+    kind_forced: Optional[str] = None
+    reaped = False
+    status = 0
+    try:
+        eof = False
+        while not eof:
+            now = time.monotonic()
+            if stop is not None and stop.signal_name is not None and stop_deadline is None:
+                shared.request_stop()
+                stop_deadline = now + (0.0 if stop.urgent else grace)
+            if stop is not None and stop.urgent and stop_deadline is not None:
+                stop_deadline = min(stop_deadline, now)
+            if stop_deadline is not None and now >= stop_deadline:
+                kind_forced = "interrupted"
+                break
+            if deadline is not None and now >= deadline:
+                kind_forced = "timeout"
+                break
+            wait = 0.05
+            r, _, _ = select.select([rfd], [], [], wait)
+            if not r:
+                continue
+            try:
+                data = os.read(rfd, 1 << 20)
+            except InterruptedError:
+                continue
+            if not data:
+                eof = True
+            buf += data
+            while len(buf) >= _HDR.size:
+                (n,) = _HDR.unpack_from(buf, 0)
+                if len(buf) < _HDR.size + n:
+                    break
+                msg = pickle.loads(bytes(buf[_HDR.size:_HDR.size + n]))
+                del buf[:_HDR.size + n]
+                if msg[0] == "p":
+                    msg = ("P", unpack_point(msg[1]))
+                if msg[0] in ("P", "M"):
+                    try:
+                        on_event(msg)
+                    except BaseException:
+                        shared.request_stop()
+                        raise
+                else:
+                    final = msg
+        if kind_forced is not None:
+            os.kill(pid, signal.SIGKILL)
+        _, status = os.waitpid(pid, 0)
+        reaped = True
+    finally:
+        os.close(rfd)
+        if not reaped:
+            try:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass
+        shared.release()
+    routine = ROUTINES.get(shared.routine)
+    out = Outcome(kind="done", fork_seconds=fork_seconds, routine=routine)
+    if kind_forced is not None and final is None:
+        out.kind = kind_forced
+        return out
+    if final is not None:
+        tag, payload = final
+        out.files_closed = True
+        if tag == "R":
+            out.value = payload
+        elif tag == "I":
+            out.kind, out.value = "interrupted", payload
+        else:
+            out.kind, out.error = "error", _exc_from_record(payload)
+            out.child_traceback = payload[5]
+        return out
+    out.kind = "crash"
+    if os.WIFSIGNALED(status):
+        out.signal = os.WTERMSIG(status)
+    elif os.WIFEXITED(status):
+        out.exitcode = os.WEXITSTATUS(status)
+    return out
+
+
+@dataclass
+class InProcess:
+    """The same Link protocol without a child (isolate=False): events go to
+    `on_event` directly; a stop request is honoured at the next point."""
+    on_event: Callable[[tuple], None]
+    stop: Optional[StopSignals] = None
+    events: List[tuple] = field(default_factory=list)
+
+    def run(self, compute: Callable[[Link], object]) -> Outcome:
+        link = Link(None, self.on_event,
+                    lambda: self.stop is not None and self.stop.signal_name is not None)
+        try:
+            value = compute(link)
+        except Cancelled:
+            return Outcome(kind="interrupted", files_closed=True)
+        if link.cancelled:
+            return Outcome(kind="interrupted", value=value, files_closed=True)
+        return Outcome(kind="done", value=value, files_closed=True)
