@@ -209,11 +209,15 @@ def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
     h.update(b"user\0" + source.read_bytes())
     tag = ("-asan" if asan else "") + ("" if kernel else "-nokernel")
     so = cache_dir() / "lib" / f"{source.stem}{tag}-{h.hexdigest()[:24]}.so"
-    if so.is_file():
+    if so.is_file() and _verified(so):
         BUILD_STATS["cache_hits"] += 1
         return so
-    so.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=so.parent, prefix="." + so.stem, suffix=".so.tmp")
+    try:
+        so.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=so.parent, prefix="." + so.stem, suffix=".so.tmp")
+    except OSError as exc:
+        raise BuildError(f"cannot write the build cache {so.parent}: {exc.strerror or exc} "
+                         f"(set ABHV_AUTO_CACHE to a writable directory)") from None
     os.close(fd)
     cmd = ([_CC] + flags + [f"-I{root / 'include'}", f"-I{root}"]
            + [str(s) for s in sources] + [str(source), "-o", tmp] + libs)
@@ -225,11 +229,56 @@ def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
                              f"{r.stderr.strip()}\ncommand: {' '.join(cmd)}")
         if r.stderr.strip():  # keep warnings next to the library for later inspection
             atomic_write(so.with_suffix(".log"), r.stderr)
+        # the digest first: a library is never in place without the means to check it
+        atomic_write(so.with_suffix(".sha256"), sha(Path(tmp).read_bytes()) + "\n")
         os.replace(tmp, so)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return so
+
+
+def _elf_complete(data: bytes) -> bool:
+    """A 64-bit ELF whose section header table (at the end of the file) is all there."""
+    if len(data) < 64 or data[:4] != b"\x7fELF" or data[4] != 2:
+        return False
+    e_shoff = int.from_bytes(data[40:48], "little")
+    e_shentsize = int.from_bytes(data[58:60], "little")
+    e_shnum = int.from_bytes(data[60:62], "little")
+    return 0 < e_shoff and e_shoff + e_shentsize * e_shnum <= len(data)
+
+
+def _verified(so: Path) -> bool:
+    """Is the cached library the one that was built (its SHA-256 as recorded)?
+    A truncated or damaged entry (a full disk, a crash, a stray write) would
+    crash dlopen or the first call (SIGBUS); it is removed and rebuilt.  An
+    entry from before digests were recorded is checked for a complete ELF
+    image and gets its digest now."""
+    digest = so.with_suffix(".sha256")
+    try:
+        data = so.read_bytes()
+    except OSError:
+        return False
+    try:
+        want = digest.read_text().strip()
+    except FileNotFoundError:
+        want = None
+    except OSError:
+        want = ""
+    if want is None and _elf_complete(data):
+        try:
+            atomic_write(digest, sha(data) + "\n")
+        except OSError:
+            pass   # a read-only cache: still usable
+        return True
+    if want == sha(data):
+        return True
+    for f in (so, digest):
+        try:
+            f.unlink()
+        except OSError:
+            pass
+    return False
 
 
 def build_library(equations_c: Union[str, os.PathLike], *, asan: Optional[bool] = None,
@@ -311,7 +360,12 @@ class Equations:
     def __init__(self, lib, so_path: Path, source_path: Path, ndim: Optional[int] = None,
                  params=None, schedule=None):
         self.lib = lib
-        self.user = ffi.addressof(lib, "user")
+        try:
+            self.user = ffi.addressof(lib, "user")
+        except (AttributeError, KeyError) as exc:
+            raise BuildError(f"{source_path}: no user routine table ('user'): an equations file "
+                             f"must #include \"auto_f2c.h\" and define func, stpnt, bcnd, icnd, "
+                             f"fopt and pvls ({exc})") from None
         self.so_path = Path(so_path)
         self.source_path = Path(source_path)
         self.ndim = ndim

@@ -57,6 +57,11 @@ class KernelError(AbhvAutoError):
         super().__init__(f"kernel error {self.status}: {message}")
 
 
+class FormatWarning(UserWarning):
+    """A b./s. file whose last row or record was cut (an interrupted write) was read
+    without it."""
+
+
 class BuildError(AbhvAutoError):
     """Compiling or loading a model library failed."""
 

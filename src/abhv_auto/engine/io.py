@@ -14,13 +14,15 @@ from __future__ import annotations
 import math
 import os
 import re
+import warnings
 from typing import Any, Dict, Iterable, List, Optional, Sequence, TextIO, Tuple, Union
 
 import numpy as np
 
+from .constants import decode_text
 from .constants import (AE_IPS, PERIODIC_IPS, Constants, effective as _effective,
                         fortran_mod, parse_constants, parse_number, ty_name)
-from .errors import FormatError
+from .errors import FormatError, FormatWarning
 from .results import (Bifurcation, Branch, Point, Solution, SolutionFile, point_number,
                       record_rows)
 
@@ -85,8 +87,33 @@ def _real_lines(values: Sequence[float]) -> List[str]:
 def _read_text(path_or_file: PathOrFile) -> Tuple[str, Optional[str]]:
     if hasattr(path_or_file, "read"):
         return path_or_file.read(), getattr(path_or_file, "name", None)
-    with open(path_or_file) as f:
-        return f.read(), str(path_or_file)
+    try:
+        with open(path_or_file, "rb") as f:
+            data = f.read()
+    except FileNotFoundError:
+        raise
+    except OSError as exc:
+        raise FormatError(f"cannot read: {exc.strerror or exc}", path=str(path_or_file)) from None
+    return decode_text(data, str(path_or_file), _format_error), str(path_or_file)
+
+
+def _format_error(reason, *, line=None, path=None):
+    return FormatError(reason, path=path, line=line)
+
+
+def _cut_last_line(text: str, path: Optional[str]) -> str:
+    """A file that does not end in a newline was cut while being written
+    (a killed run, a full disk): its last line is dropped with a warning
+    when it is shorter than the line before, as AUTO's parser reads on."""
+    if not text or text.endswith("\n"):
+        return text
+    head, _, last = text.rpartition("\n")
+    prev = head.rpartition("\n")[2]
+    if head and len(last) == len(prev):
+        return text + "\n"   # complete, only the final newline is missing
+    warnings.warn(f"{path or 'file'}: the last line is cut (an interrupted write); "
+                  f"ignored: {last[:40]!r}", FormatWarning, stacklevel=3)
+    return head + "\n" if head else ""
 
 
 def _lines_of(text: str) -> List[str]:
@@ -189,6 +216,7 @@ def read_b(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -
     ``constants`` supplies parnames/unames when the header has none.
     """
     text, path = _read_text(path_or_file)
+    text = _cut_last_line(text, path)
     branches: List[Branch] = []
     header: List[str] = []
     rows: List[_Row] = []
@@ -289,6 +317,9 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -
     record or a non-numeric field.
     """
     text, path = _read_text(path_or_file)
+    cut = bool(text) and not text.endswith("\n")
+    if cut:   # the last line is incomplete: so is the record holding it
+        text = text.rpartition("\n")[0] + "\n" if "\n" in text else ""
     lines = _lines_of(text)
     unames = constants.get("unames") if constants is not None else {}
     parnames = constants.get("parnames") if constants is not None else {}
@@ -318,6 +349,10 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -
             raise FormatError(f"NROWPR={nrowpr} does not match the record layout "
                               f"({expected} lines for NTPL={ntpl}, NAR={nar}, NPAR={npar}, "
                               f"NFPR={nfpr})", path=path, line=hline)
+        if i + 1 + nrowpr > len(lines) and cut:
+            warnings.warn(f"{path or 's. file'}: the last record (label {lab}) is cut (an "
+                          f"interrupted write); ignored", FormatWarning, stacklevel=2)
+            break
         if i + 1 + nrowpr > len(lines):
             raise FormatError(f"truncated record: NROWPR={nrowpr} but only "
                               f"{len(lines) - i - 1} lines follow", path=path, line=hline)

@@ -74,9 +74,9 @@ def check_run(c: Constants, eff: dict, *, lab0: int = 0, start=None) -> None:
                                  "run would end only when the disk is full; set NMX")
     need, budget = kernel_bytes(eff), memory_budget()
     if need > budget:
-        keys = "NDIM" if int(eff["IPS"]) not in (2, 4, 7, 9, 12, 14, 15, 16, 17) else \
-            "NDIM/NTST/NCOL"
-        key = "NDIM" if "NDIM" in c or keys == "NDIM" else "NTST"
+        bvp = int(eff["IPS"]) in (2, 4, 7, 9, 12, 14, 15, 16, 17)
+        keys = "NDIM/NTST/NCOL" if bvp else "NDIM"
+        key = "NTST" if bvp and "NTST" in c else "NDIM"
         raise _err(c, key, f"NDIM = {eff['NDIM']}, NTST = {eff['NTST']}, NCOL = {eff['NCOL']} "
                            f"need about {need / 2**30:.1f} GiB for the kernel's arrays, more "
                            f"than the {budget / 2**30:.1f} GiB this machine allows a run; "
