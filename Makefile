@@ -5,7 +5,7 @@ export MPLBACKEND = Agg
 # Always this checkout's package, whatever else is installed.
 export PYTHONPATH := $(CURDIR)/src$(if $(PYTHONPATH),:$(PYTHONPATH))
 
-.PHONY: setup run-cases test asan compare bench clean
+.PHONY: setup run-cases test asan compare bench fuzz clean
 
 setup:
 	@bash tools/setup.sh
@@ -16,6 +16,10 @@ run-cases: setup
 
 test: setup
 	$(PY) -m pytest -q
+
+# The fuzz suite of `make test` at 12x its budget (> 2000 generated inputs), tally printed.
+fuzz: setup
+	ABHV_FUZZ_SCALE=12 $(PY) -m pytest -q -s -p no:cacheprovider tests/test_fuzz.py
 
 # The kernel under AddressSanitizer/UBSan: C harnesses, then the kernel-facing
 # Python tests with the sanitised library preloaded into the interpreter.
