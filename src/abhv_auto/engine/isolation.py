@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import fcntl
 import gc
 import math
 import mmap
@@ -47,6 +48,10 @@ ROUTINE_STPNT = 2
 STOP_GRACE = 0.4
 
 _HDR = struct.Struct("<I")
+_F_SETPIPE_SZ = 1031
+#: pipe capacity asked for, and how long the parent lets points accumulate per read
+PIPE_BYTES = 1 << 20
+BATCH_SECONDS = 0.005
 _PR_SET_PDEATHSIG = 1
 
 
@@ -318,6 +323,10 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     _warm_cffi()
     shared = _Shared()
     rfd, wfd = os.pipe()
+    try:   # room for many points: the child never waits for a busy parent
+        fcntl.fcntl(wfd, _F_SETPIPE_SZ, PIPE_BYTES)
+    except OSError:
+        pass
     t0 = time.perf_counter()
     pid = os.fork()
     if pid == 0:
@@ -347,10 +356,11 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
             if deadline is not None and now >= deadline:
                 kind_forced = "timeout"
                 break
-            wait = 0.05
-            r, _, _ = select.select([rfd], [], [], wait)
+            r, _, _ = select.select([rfd], [], [], 0.05)
             if not r:
                 continue
+            # let points pile up: one wake-up and one read for many of them
+            time.sleep(BATCH_SECONDS)
             try:
                 data = os.read(rfd, 1 << 20)
             except InterruptedError:

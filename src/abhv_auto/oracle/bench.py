@@ -184,6 +184,9 @@ def format_table(report: dict) -> str:
         lines.append(f"cost({hi})/cost({lo}): ours {_fmt(rat.get('ours'), '.2f')}, AUTO "
                      f"{_fmt(rat.get('auto'), '.2f')} (target for ours <= {sc['limit_400_over_25']:g}; "
                      f"linear = 16)")
+    if report.get("isolation"):
+        from .bench_isolation import format_rows
+        lines += format_rows(report["isolation"])
     return "\n".join(lines)
 
 
@@ -239,6 +242,9 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
             scratch = tmp / "scaling"
             scratch.mkdir(parents=True, exist_ok=True)
             report["ntst_scaling"] = ntst_scaling(session, repeat, scratch, ours_ok)
+        if ours_ok:
+            from .bench_isolation import isolation_overhead
+            report["isolation"] = isolation_overhead(repeat, log=log)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     out_json = Path(out_json)
