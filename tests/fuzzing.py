@@ -120,6 +120,14 @@ def unreadable_files(outdir: Path) -> List[str]:
     return bad
 
 
+def record(kind: str, bug: str = "", tally: Tally = TALLY) -> None:
+    """Count an outcome classified by the caller."""
+    tally.counts[kind] += 1
+    tally.inputs += 1
+    if bug:
+        tally.bugs.append(bug)
+
+
 def outcome(call: Callable[[Path], object], *, timeout: float, what: str,
             tally: Tally = TALLY) -> str:
     """Run call(outdir) in a fresh output directory and classify the result."""

@@ -18,9 +18,10 @@ from hypothesis import strategies as st
 
 from abhv_auto.engine.build import load_equations
 from abhv_auto.engine.constants import KEYS, parse_constants
+from abhv_auto.engine.errors import AbhvAutoError
 from abhv_auto.engine.runner import run
 
-from fuzzing import TALLY, mutate, mutations, outcome
+from fuzzing import TALLY, mutate, mutations, outcome, record
 
 REPO = Path(__file__).resolve().parents[1]
 AB = REPO / "examples" / "ab.c"
@@ -29,13 +30,15 @@ SHIPPED = sorted((REPO / "constants").glob("c.*"))
 AB_TEXT = ("NDIM=2, IPS=1, IRS=0, ILP=1, ICP=[1], NMX=60, NPR=20, RL0=0.0, RL1=0.15\n"
            "DS=0.01, DSMIN=0.005, DSMAX=0.05, UZR={1: 0.1}, ISP=2, ISW=1\n"
            "EPSL=1e-7, EPSU=1e-7, EPSS=1e-5, ITMX=9, ITNW=5, NWTN=3, JAC=0, MXBF=10\n")
+# cut records in mutated restart files are expected; their warning is no news
+pytestmark = pytest.mark.filterwarnings("ignore::abhv_auto.engine.errors.FormatWarning")
 SCALE = float(os.environ.get("ABHV_FUZZ_SCALE", "1"))
 TIMEOUT = 20.0   # per run, seconds: a mutated run that long is stopped (counted "slow")
 NMX_CAP = 40     # mutated shipped cases run at most this many steps per branch
 
 
-def budget(n: int) -> settings:
-    return settings(max_examples=max(1, int(n * SCALE)), derandomize=True, deadline=None,
+def budget(n: int, cap: int = 10**9) -> settings:
+    return settings(max_examples=max(1, min(cap, int(n * SCALE))), derandomize=True, deadline=None,
                     database=None, print_blob=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.filter_too_much,
@@ -111,17 +114,25 @@ def test_fuzz_restart_file(ab, ab_restart, tmp_path_factory, ops, pick, isw):
 
 
 # ------------------------------------------------------------ equations files
-@budget(2)
+@budget(2, cap=6)   # each mutant that compiles costs a kernel build
 @given(ops=mutations(max_ops=2))
 def test_fuzz_equations_file(tmp_path_factory, ops):
-    """Mutated ab.c: a compile error (BuildError), a run, or a crash in the child."""
+    """Mutated ab.c: a compile error (BuildError), a run, or a crash in the child.
+    The build is not timed (a kernel compile on a loaded machine takes minutes)."""
     e = tmp_path_factory.mktemp("e") / "abfz.c"
     e.write_bytes(mutate(AB.read_bytes(), ops))
-
-    def call(out):
+    what = f"equations {ops}"
+    try:
         load_equations(e, kernel=False)   # cheap: the user file alone must compile first
-        run(AB_TEXT, e, outdir=out, name="fz", timeout=TIMEOUT)
-    _check(outcome(call, timeout=TIMEOUT, what=f"equations {ops}"))
+        eq = load_equations(e)
+    except AbhvAutoError:
+        record("error")
+        return
+    except Exception as exc:  # noqa: BLE001
+        record("traceback", f"{what}: build: {exc!r}")
+        _check("traceback")
+    _check(outcome(lambda out: run(AB_TEXT, eq, outdir=out, name="fz", timeout=TIMEOUT),
+                   timeout=TIMEOUT, what=what))
 
 
 # ------------------------------------------------------------ broken user code

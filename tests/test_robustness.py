@@ -26,7 +26,7 @@ from abhv_auto import cli
 from abhv_auto.engine import io as aio
 from abhv_auto.engine.build import load_equations
 from abhv_auto.engine.errors import (AbhvAutoError, BuildError, ConstantsError, FormatError,
-                                     FormatWarning, KernelError, OutputBusy, RunInterrupted,
+                                     FormatWarning, KernelError, OutputBusy, OutputError, RunInterrupted,
                                      RunTimeout, UserCodeCrash)
 from abhv_auto.engine.outlock import OutputLock
 from abhv_auto.engine.runner import run
@@ -427,7 +427,9 @@ def test_bad_output_directory_is_one_line(tmp_path, capsys, make_out):
     c = tmp_path / "c.ab"
     c.write_text(AB_C + "\n")
     line = main_error(capsys, "run", c, "-e", AB, "-o", make_out(tmp_path))
-    assert line.startswith("abhv-auto: error:")
+    assert line.startswith("abhv-auto: error:") and "output directory" in line
+    with pytest.raises(OutputError):
+        run(c, AB, outdir=make_out(tmp_path))
 
 
 def test_constants_path_a_directory(tmp_path, capsys):

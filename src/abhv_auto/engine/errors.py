@@ -125,5 +125,10 @@ class RunInterrupted(KeyboardInterrupt):
         super().__init__(message)
 
 
+class OutputError(AbhvAutoError):
+    """The output directory cannot be used (not a directory, cannot be created or
+    written, a name too long)."""
+
+
 class OutputBusy(AbhvAutoError):
     """Another live run is writing the same b./s./d. files (an output-directory lock)."""

@@ -417,7 +417,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         result.files = {k: out / f"{k}.{run_name}" for k in ("b", "s", "d")}
         for p in result.files.values():
             if p.is_dir():
-                raise IsADirectoryError(f"cannot write {p}: it is a directory")
+                from .errors import OutputError
+                raise OutputError(f"cannot write {p}: it is a directory")
         if writer == "c":
             c_output = cwriter.COutput(result.files, c, eff, active_icp(eff))
 
@@ -484,10 +485,18 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
 
 
 def _output_dir(outdir) -> Path:
+    from .errors import OutputError
     out = Path(outdir)
-    if out.exists() and not out.is_dir():
-        raise NotADirectoryError(f"output directory {str(out)!r} is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"output directory {str(out)!r} is not a directory")
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".abhv-write-test-{os.getpid()}"
+        probe.touch()
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(f"cannot write in the output directory {str(out)!r}: "
+                          f"{exc.strerror or exc}") from None
     return out
 
 
