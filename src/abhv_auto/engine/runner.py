@@ -415,10 +415,6 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     if outdir is not None:
         out = _output_dir(outdir)
         result.files = {k: out / f"{k}.{run_name}" for k in ("b", "s", "d")}
-        for p in result.files.values():
-            if p.is_dir():
-                from .errors import OutputError
-                raise OutputError(f"cannot write {p}: it is a directory")
         if writer == "c":
             c_output = cwriter.COutput(result.files, c, eff, active_icp(eff))
 
@@ -435,7 +431,13 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                                     u=np.asarray(u0[:ndim], float).reshape(1, ndim))
             _apply_overrides(start_, c)
             _check_periodic_start(start_, ips)
-        files = _Files(out, run_name, c, eff) if (out is not None and writer == "python") else None
+        files = None
+        if out is not None and writer == "python":
+            try:
+                files = _Files(out, run_name, c, eff)
+            except OSError as exc:   # as the kernel's writer reports it (ABK_ERR_IO)
+                raise KernelError(-8, f"cannot open {exc.filename or out} for writing: "
+                                      f"{exc.strerror or exc}") from None
 
         def on_point(p: Point):
             if files is not None:
