@@ -504,3 +504,18 @@ def test_stdout_closed_pipe_and_full_device(tmp_path):
     sh = subprocess.run(f"{sys.executable} -m abhv_auto run {c} -e {AB} -o {tmp_path} | true",
                         shell=True, capture_output=True, text=True, env=e, timeout=120)
     assert "Traceback" not in sh.stderr and "Exception ignored" not in sh.stderr
+
+
+@pytest.mark.parametrize("isolate", [True, False])
+def test_failing_progress_callback_stops_the_run_with_readable_files(ab, tmp_path, isolate):
+    class Enough(Exception):
+        pass
+
+    def progress(p):
+        if p.ntot == 20:
+            raise Enough("stop here")
+    with pytest.raises(Enough) as info:
+        run(AB_C, ab, outdir=tmp_path, name="ab", progress=progress, isolate=isolate)
+    res = info.value.result
+    assert res.points[19].ntot == 20
+    assert readable(res.files) >= 20

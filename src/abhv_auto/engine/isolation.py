@@ -319,7 +319,7 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                  grace: float = STOP_GRACE) -> Outcome:
     """Run `compute(link)` in a forked child; `on_event(("P", point))` and
     `on_event(("M", note))` run here, in the parent, as the child streams them.
-    An exception from on_event stops the child and is re-raised."""
+    An exception from on_event stops the child (outcome 'callback_error')."""
     _warm_cffi()
     shared = _Shared()
     rfd, wfd = os.pipe()
@@ -339,6 +339,7 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     stop_deadline: Optional[float] = None
     deadline = None if timeout is None else time.monotonic() + float(timeout)
     kind_forced: Optional[str] = None
+    callback_error: Optional[BaseException] = None
     reaped = False
     status = 0
     try:
@@ -351,7 +352,7 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
             if stop is not None and stop.urgent and stop_deadline is not None:
                 stop_deadline = min(stop_deadline, now)
             if stop_deadline is not None and now >= stop_deadline:
-                kind_forced = "interrupted"
+                kind_forced = "interrupted" if callback_error is None else "callback_error"
                 break
             if deadline is not None and now >= deadline:
                 kind_forced = "timeout"
@@ -377,11 +378,15 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                 if msg[0] == "p":
                     msg = ("P", unpack_point(msg[1]))
                 if msg[0] in ("P", "M"):
+                    if callback_error is not None:
+                        continue
                     try:
                         on_event(msg)
-                    except BaseException:
+                    except BaseException as exc:  # noqa: BLE001 - re-raised by the caller
+                        # stop the child as the kernel stops on a failing callback
+                        callback_error = exc
                         shared.request_stop()
-                        raise
+                        stop_deadline = time.monotonic() + grace
                 else:
                     final = msg
         if kind_forced is not None:
@@ -399,6 +404,9 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
         shared.release()
     routine = ROUTINES.get(shared.routine)
     out = Outcome(kind="done", fork_seconds=fork_seconds, routine=routine)
+    if callback_error is not None:   # the caller's own callback failed: its error wins
+        out.kind, out.error, out.files_closed = "callback_error", callback_error, final is not None
+        return out
     if kind_forced is not None and final is None:
         out.kind = kind_forced
         return out
@@ -436,6 +444,8 @@ class InProcess:
             value = compute(link)
         except Cancelled:
             return Outcome(kind="interrupted", files_closed=True)
+        except Exception as exc:  # noqa: BLE001 - raised again with the partial result
+            return Outcome(kind="error", error=exc, files_closed=True)
         if link.cancelled:
             return Outcome(kind="interrupted", value=value, files_closed=True)
         return Outcome(kind="done", value=value, files_closed=True)

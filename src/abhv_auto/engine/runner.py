@@ -480,8 +480,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop)
         else:
             outcome = isolation.InProcess(on_event, stop).run(compute)
-        if outcome.kind in ("crash", "timeout", "interrupted") and not outcome.files_closed \
-                and out is not None:
+        if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
+                and not outcome.files_closed and out is not None:
             _rewrite_files(result.files, c, eff, events)
     return _finish(result, outcome, run_name, quiet, stop)
 
@@ -539,7 +539,7 @@ def _files_text(result) -> str:
 def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result:
     from .errors import RunInterrupted, RunTimeout, UserCodeCrash
     last = result.points[-1] if result.points else None
-    if outcome.kind == "error":
+    if outcome.kind in ("error", "callback_error"):
         err = outcome.error
         if isinstance(err, BaseException):
             try:
