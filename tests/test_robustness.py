@@ -25,8 +25,8 @@ import pytest
 from abhv_auto import cli
 from abhv_auto.engine import io as aio
 from abhv_auto.engine.build import load_equations
-from abhv_auto.engine.errors import (AbhvAutoError, BuildError, ConstantsError, FormatError,
-                                     FormatWarning, KernelError, OutputBusy, OutputError, RunInterrupted,
+from abhv_auto.engine.errors import (AbhvAutoError, BuildError, ConstantsError, FormatWarning,
+                                     KernelError, OutputBusy, OutputError, RunInterrupted,
                                      RunTimeout, UserCodeCrash)
 from abhv_auto.engine.outlock import OutputLock
 from abhv_auto.engine.runner import run
