@@ -226,9 +226,7 @@ def test_broken_source_raises_build_error_with_compiler_message():
         build.build_library("/nonexistent/abhv.c", kernel=False)
 
 
-def test_user_file_path_and_text(tmp_path):
-    src = tmp_path / "pf.c"
-    src.write_text("""#include "auto_f2c.h"
+PF_SOURCE = """#include "auto_f2c.h"
 int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
          integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
 { (void)ndim; (void)icp; (void)dfdp; f[0] = par[0]*u[0] - u[0]*u[0]*u[0];
@@ -239,7 +237,12 @@ int bcnd() { return 0; }
 int icnd() { return 0; }
 int fopt() { return 0; }
 int pvls() { return 0; }
-""")
+"""
+
+
+def test_user_file_path_and_text(tmp_path):
+    src = tmp_path / "pf.c"
+    src.write_text(PF_SOURCE)
     pf = load_equations(src, ndim=1, kernel=False)
     assert pf.source_path == src.resolve() and pf.ndim == 1
     f, J, _ = pf.func([2.0], [3.0], ijac=1)
@@ -306,3 +309,62 @@ def test_func_call_is_fast(eq):
         eq.func(u, par)
     per_call = (time.perf_counter() - t0) / n
     assert per_call < 50e-6  # typically 2-3 microseconds
+
+
+def test_user_files_link_against_one_kernel_library(tmp_path, monkeypatch):
+    """The kernel is compiled once into libabk-<hash>.so; each user file is compiled alone
+    and linked against it (a dependency found beside the user library)."""
+    import shutil
+    fake = tmp_path / "csrc"
+    shutil.copytree(build.csrc_dir() / "include", fake / "include")
+    (fake / "version.c").write_text('#include "abk.h"\nconst char *abk_version(void) '
+                                    '{ return "shared-kernel"; }\n')
+    monkeypatch.setenv("ABHV_AUTO_CSRC", str(fake))
+    one = tmp_path / "one.c"
+    one.write_text(PF_SOURCE)
+    two = tmp_path / "two.c"
+    two.write_text(PF_SOURCE.replace("par[0] = -1", "par[0] = -2"))
+    before = dict(BUILD_STATS)
+    a = load_equations(one, ndim=1)
+    b = load_equations(two, ndim=1)
+    assert BUILD_STATS["kernel_builds"] == before["kernel_builds"] + 1
+    assert BUILD_STATS["compiles"] == before["compiles"] + 2
+    assert BUILD_STATS["links"] == before["links"] + 2
+    assert ffi.string(a.lib.abk_version()) == ffi.string(b.lib.abk_version()) == b"shared-kernel"
+    assert a.stpnt()[1][0] == -1 and b.stpnt()[1][0] == -2
+    kernel = build.kernel_library(False)
+    assert kernel.parent == a.so_path.parent and kernel.name.startswith("libabk-")
+    for lib in (a, b):
+        needed = subprocess.run(["readelf", "-d", str(lib.so_path)], capture_output=True,
+                                text=True).stdout
+        assert f"[{kernel.name}]" in needed and "$ORIGIN" in needed
+    # the user library alone holds the user table, not the kernel's code
+    syms = subprocess.run(["nm", "-D", "--defined-only", str(a.so_path)], capture_output=True,
+                          text=True).stdout
+    assert " user" in syms and "abk_version" not in syms
+    # an edited user file is one compile and one link, the kernel library is reused
+    one.write_text(PF_SOURCE.replace("par[0] = -1", "par[0] = -3"))
+    c = load_equations(one, ndim=1)
+    assert c.stpnt()[1][0] == -3 and c.so_path != a.so_path
+    assert BUILD_STATS["kernel_builds"] == before["kernel_builds"] + 1
+    assert BUILD_STATS["compiles"] == before["compiles"] + 3
+
+
+def test_unchanged_kernel_is_not_rehashed(tmp_path, monkeypatch):
+    """The kernel's content hash is remembered by (path, size, mtime) of its files; a
+    changed file (even of the same size) is hashed again."""
+    import shutil
+    fake = tmp_path / "csrc"
+    shutil.copytree(build.csrc_dir() / "include", fake / "include")
+    src = fake / "k.c"
+    src.write_text("int abk_k(void) { return 1; }\n")
+    monkeypatch.setenv("ABHV_AUTO_CSRC", str(fake))
+    calls = []
+    real = build._content_hash
+    monkeypatch.setattr(build, "_content_hash", lambda files: calls.append(1) or real(files))
+    k1 = build._kernel_key(False)
+    build._STAMPS.clear()  # a new process: only the stamps file remains
+    assert build._kernel_key(False) == k1 and len(calls) == 1
+    src.write_text("int abk_k(void) { return 2; }\n")
+    k2 = build._kernel_key(False)
+    assert k2 != k1 and len(calls) == 2

@@ -1,11 +1,12 @@
-"""Compile and load model libraries: the bundled kernel plus one AUTO-style user file.
+"""Compile and load model libraries: one AUTO-style user file against the bundled kernel.
 
-A model library is one shared object built from every csrc/*.c and one user
-equations file, loaded with cffi in ABI mode.  Libraries are cached on disk under a
-content hash (kernel sources and headers, user source, flags, compiler version), so
-an unchanged model is never recompiled and a changed parameter always is; files
-enter the cache by temp-file + rename, so concurrent processes never load a
-half-written object.
+The kernel (csrc/*.c) is built once per content into its own shared library; a user
+equations file is compiled alone and linked against it into a small shared object,
+loaded with cffi in ABI mode.  Everything is cached on disk under content hashes
+(kernel sources and headers, user source, flags, compiler version), so an unchanged
+model is never recompiled, a changed parameter always is, and a new model costs one
+small compile and one link; files enter the cache by temp-file + rename, so
+concurrent processes never load a half-written object.
 
 `ffi` is the one cffi.FFI of the package; its declarations are read from
 csrc/include/abk.h (which includes auto_f2c.h) by a small preprocessor pass, so the
@@ -17,6 +18,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import subprocess
 import tempfile
 import threading
@@ -30,20 +32,15 @@ import numpy as np
 from .errors import AbhvAutoError, BuildError
 from .constants import NPARX
 
-__all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "load_equations", "load_source",
+__all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "kernel_library",
+           "compile_user_object", "link_user_library", "load_equations", "load_source",
            "Equations", "UserRoutineError", "BUILD_STATS", "NPARX", "atomic_write", "sha"]
 
-#: Counters of this process: 'compiles' (gcc runs), 'cache_hits' (library found in the
-#: cache), 'generated' (model C files printed from sympy).
-BUILD_STATS: Dict[str, int] = {"compiles": 0, "cache_hits": 0, "generated": 0}
-
-_CC = "gcc"
-# -z defs: an unresolved symbol is a link error naming its user, not a dlopen failure later
-_BASE_FLAGS = ("-g", "-fPIC", "-shared", "-std=gnu17", "-Wall", "-Wl,-z,defs")
-_OPT_FLAGS = ("-O2",)
-_ASAN_FLAGS = ("-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer")
-_KERNEL_LIBS = ("-llapack", "-lblas", "-lm")
-_USER_LIBS = ("-lm",)
+#: Counters of this process: 'compiles' (user files compiled), 'links' (user libraries
+#: linked), 'kernel_builds' (kernel libraries compiled), 'cache_hits' (user library found
+#: in the cache), 'generated' (model C files printed from sympy).
+BUILD_STATS: Dict[str, int] = {"compiles": 0, "links": 0, "kernel_builds": 0, "cache_hits": 0,
+                               "generated": 0}
 
 
 class UserRoutineError(AbhvAutoError):
@@ -129,20 +126,83 @@ ffi = _make_ffi()
 
 # ---------------------------------------------------------------------------
 # compilation
+#
+# The kernel (csrc/*.c) is compiled once per content into its own library,
+# lib/libabk-<hash>.so.  A user file is compiled alone into an object
+# (obj/<stem>-<hash>.o) and linked into a small library lib/<stem>-<hash>.so that
+# names libabk as a dependency, found beside it (rpath $ORIGIN); cffi's dlopen of
+# the user library brings libabk in, and the handle sees both the `user` table and
+# the abk_* functions.  A new equations file therefore costs one small compile and
+# one link, not a kernel build.
 
-_GCC_VERSION: Optional[str] = None
+_CC = "gcc"
+_CFLAGS = ("-g", "-fPIC", "-std=gnu17", "-Wall")
+# -z defs: an unresolved symbol is a link error naming its user, not a dlopen failure later
+_SHARED = ("-shared", "-Wl,-z,defs")
+_OPT_FLAGS = ("-O2",)
+_ASAN_FLAGS = ("-O1", "-fsanitize=address,undefined", "-fno-omit-frame-pointer")
+_KERNEL_LIBS = ("-llapack", "-lblas", "-lm")
+_USER_LIBS = ("-lm",)
+# the flags of a one-step build (compile + link in one gcc run), as fortran.py uses them
+_BASE_FLAGS = _CFLAGS + _SHARED
+
+
+def _stat_signature(files: Sequence[Path]) -> list:
+    sig = []
+    for f in files:
+        st = f.stat()
+        sig.append([str(f), st.st_size, st.st_mtime_ns])
+    return sig
+
+
+_STAMPS: Dict[str, Tuple[list, str]] = {}
+
+
+def _stamped(key: str, files: Sequence[Path], compute) -> str:
+    """compute() (a content hash, a compiler version), remembered on disk while the
+    (path, size, mtime) of `files` stay the same: an unchanged kernel is not re-read and
+    gcc is not asked its version on every run.  The signature is taken before compute(),
+    so a file edited meanwhile is seen as changed next time."""
+    sig = _stat_signature(files)
+    mem = _STAMPS.get(key)
+    if mem is not None and mem[0] == sig:
+        return mem[1]
+    path = cache_dir() / "lib" / "stamps.json"
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict):
+            data = {}
+    except (OSError, ValueError):
+        data = {}
+    entry = data.get(key)
+    if isinstance(entry, dict) and entry.get("sig") == sig and isinstance(entry.get("value"), str):
+        value = entry["value"]
+    else:
+        value = compute()
+        data[key] = {"sig": sig, "value": value}
+        try:  # concurrent writers: the last one wins; every entry is recomputable
+            atomic_write(path, json.dumps(data, indent=0))
+        except OSError:
+            pass
+    _STAMPS[key] = (sig, value)
+    return value
 
 
 def _gcc_version() -> str:
-    global _GCC_VERSION
-    if _GCC_VERSION is None:
+    exe = shutil.which(_CC)
+    if exe is None:
+        raise BuildError(f"cannot run the C compiler {_CC!r}: not found on PATH")
+    exe_path = Path(os.path.realpath(exe))
+
+    def ask() -> str:
         try:
             r = subprocess.run([_CC, "--version"], capture_output=True, text=True, check=True)
             m = subprocess.run([_CC, "-dumpmachine"], capture_output=True, text=True, check=True)
         except (OSError, subprocess.CalledProcessError) as exc:
             raise BuildError(f"cannot run the C compiler {_CC!r}: {exc}") from exc
-        _GCC_VERSION = r.stdout.splitlines()[0] + " " + m.stdout.strip()
-    return _GCC_VERSION
+        return r.stdout.splitlines()[0] + " " + m.stdout.strip()
+
+    return _stamped(f"cc:{exe}", [exe_path], ask)
 
 
 def _kernel_files(kernel: bool) -> Tuple[List[Path], List[Path]]:
@@ -154,6 +214,18 @@ def _kernel_files(kernel: bool) -> Tuple[List[Path], List[Path]]:
         raise BuildError(f"no kernel sources (*.c) in {root}; set ABHV_AUTO_CSRC or build "
                          "with kernel=False")
     return sources, headers
+
+
+def _content_hash(files: Sequence[Path]) -> str:
+    root = csrc_dir()
+    h = hashlib.sha256()
+    for f in files:
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _files_hash(what: str, files: Sequence[Path]) -> str:
+    return _stamped(f"{what}:{csrc_dir()}", files, lambda: _content_hash(files))
 
 
 def sha(data: Union[bytes, str]) -> str:
@@ -192,56 +264,130 @@ def _env_asan() -> bool:
     return os.environ.get("ABHV_AUTO_ASAN", "") == "1"
 
 
+def _mode_flags(asan: bool) -> List[str]:
+    return list(_ASAN_FLAGS if asan else _OPT_FLAGS)
+
+
+def _run_compiler(cmd: List[str], target: Path, what: str) -> None:
+    """Run `cmd`, whose output argument is the placeholder "TMP" (a temp file beside
+    `target`), then move the result to `target` atomically; BuildError with the
+    compiler's messages on failure."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix="." + target.stem,
+                               suffix=target.suffix + ".tmp")
+    os.close(fd)
+    cmd = [tmp if a == "TMP" else a for a in cmd]
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise BuildError(f"{what} failed (gcc exit status {r.returncode}):\n"
+                             f"{r.stderr.strip()}\ncommand: {' '.join(cmd)}")
+        if r.stderr.strip():  # keep warnings next to the file for later inspection
+            atomic_write(target.with_suffix(".log"), r.stderr)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _kernel_key(asan: bool) -> str:
+    sources, headers = _kernel_files(True)
+    return sha(json.dumps([_gcc_version(), _CFLAGS, _SHARED, _mode_flags(asan), _KERNEL_LIBS,
+                           _files_hash("kernel", sources + headers)]))
+
+
+def kernel_library(asan: Optional[bool] = None, key: Optional[str] = None) -> Path:
+    """The kernel alone as a shared library, lib/libabk[-asan]-<hash>.so in the cache,
+    compiled when its sources, headers, flags or compiler change (minutes of gcc once per
+    checkout, not per model).  Its soname is its file name, so user libraries that link
+    it find it beside them."""
+    asan = _env_asan() if asan is None else bool(asan)
+    key = key or _kernel_key(asan)
+    sources, _ = _kernel_files(True)
+    root = csrc_dir()
+    lib = cache_dir() / "lib" / f"libabk{'-asan' if asan else ''}-{key[:24]}.so"
+    if lib.is_file():
+        return lib
+    cmd = ([_CC] + list(_CFLAGS) + list(_SHARED) + _mode_flags(asan)
+           + [f"-Wl,-soname,{lib.name}", f"-I{root / 'include'}", f"-I{root}"]
+           + [str(s) for s in sources] + ["-o", "TMP"] + list(_KERNEL_LIBS))
+    _run_compiler(cmd, lib, f"compiling the kernel library from {root}")
+    BUILD_STATS["kernel_builds"] += 1
+    return lib
+
+
+def _user_object_key(source: Path, asan: bool, extra_cflags: Sequence[str]) -> str:
+    """What the user object depends on: the compiler, flags, the kernel's headers (the user
+    file includes auto_f2c.h) and the user source (not headers it includes itself)."""
+    _, headers = _kernel_files(False)
+    return sha(json.dumps([_gcc_version(), _CFLAGS, _mode_flags(asan), list(extra_cflags),
+                           _files_hash("headers", headers), sha(source.read_bytes())]))
+
+
+def compile_user_object(source: Path, *, asan: bool, extra_cflags: Sequence[str] = (),
+                        key: Optional[str] = None) -> Path:
+    """One user equations file compiled alone into obj/<stem>[-asan]-<hash>.o (cached)."""
+    key = key or _user_object_key(source, asan, extra_cflags)
+    obj = cache_dir() / "obj" / f"{source.stem}{'-asan' if asan else ''}-{key[:24]}.o"
+    if obj.is_file():
+        return obj
+    root = csrc_dir()
+    cmd = ([_CC] + list(_CFLAGS) + _mode_flags(asan) + list(extra_cflags)
+           + [f"-I{root / 'include'}", f"-I{root}", "-c", str(source), "-o", "TMP"])
+    _run_compiler(cmd, obj, f"compiling {source}")
+    BUILD_STATS["compiles"] += 1
+    return obj
+
+
+def link_user_library(objects: Sequence[Path], target: Path, *, asan: bool,
+                      kernel_lib: Optional[Path] = None, libs: Sequence[str] = ()) -> Path:
+    """User objects into the shared library `target`, against `kernel_lib` (found at run
+    time beside `target`: both live in the cache's lib/) or, without it, the user routines
+    alone.  `libs`: further link libraries (e.g. a Fortran runtime)."""
+    if kernel_lib is not None and kernel_lib.parent != target.parent:
+        raise BuildError(f"the kernel library {kernel_lib} must sit beside {target}")
+    cmd = ([_CC] + list(_SHARED) + (list(_ASAN_FLAGS) if asan else [])
+           + [str(o) for o in objects] + ["-o", "TMP"]
+           # --no-as-needed: the user file rarely calls the kernel, but the handle cffi
+           # opens must carry the abk_* functions, so libabk is always a dependency
+           + (["-Wl,--no-as-needed", str(kernel_lib), "-Wl,--as-needed", "-Wl,-rpath,$ORIGIN"]
+              if kernel_lib is not None else [])
+           + list(libs) + list(_USER_LIBS))
+    _run_compiler(cmd, target, f"linking {', '.join(str(o) for o in objects)}")
+    BUILD_STATS["links"] += 1
+    return target
+
+
 def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
            kernel: bool) -> Path:
     asan = _env_asan() if asan is None else bool(asan)
     from . import fortran   # Fortran user files: their own recipe (fortran.py)
     if fortran.is_fortran(source):
         return fortran.build_fortran(source, asan, extra_cflags, kernel)
-    sources, headers = _kernel_files(kernel)
-    root = csrc_dir()
-    flags = list(_BASE_FLAGS) + list(_ASAN_FLAGS if asan else _OPT_FLAGS) + list(extra_cflags)
-    libs = list(_KERNEL_LIBS if kernel else _USER_LIBS)
-    h = hashlib.sha256()
-    h.update(json.dumps([_gcc_version(), flags, libs, kernel]).encode())
-    for f in sources + headers:
-        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
-    h.update(b"user\0" + source.read_bytes())
+    obj_key = _user_object_key(source, asan, extra_cflags)
+    kernel_key = _kernel_key(asan) if kernel else "no kernel"
     tag = ("-asan" if asan else "") + ("" if kernel else "-nokernel")
-    so = cache_dir() / "lib" / f"{source.stem}{tag}-{h.hexdigest()[:24]}.so"
+    so = cache_dir() / "lib" / f"{source.stem}{tag}-{sha(obj_key + kernel_key)[:24]}.so"
     if so.is_file():
         BUILD_STATS["cache_hits"] += 1
         return so
-    so.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=so.parent, prefix="." + so.stem, suffix=".so.tmp")
-    os.close(fd)
-    cmd = ([_CC] + flags + [f"-I{root / 'include'}", f"-I{root}"]
-           + [str(s) for s in sources] + [str(source), "-o", tmp] + libs)
-    try:
-        r = subprocess.run(cmd, capture_output=True, text=True)
-        BUILD_STATS["compiles"] += 1
-        if r.returncode != 0:
-            raise BuildError(f"compiling {source} failed (gcc exit status {r.returncode}):\n"
-                             f"{r.stderr.strip()}\ncommand: {' '.join(cmd)}")
-        if r.stderr.strip():  # keep warnings next to the library for later inspection
-            atomic_write(so.with_suffix(".log"), r.stderr)
-        os.replace(tmp, so)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return so
+    obj = compile_user_object(source, asan=asan, extra_cflags=extra_cflags, key=obj_key)
+    klib = kernel_library(asan, kernel_key) if kernel else None
+    return link_user_library([obj], so, asan=asan, kernel_lib=klib)
 
 
 def build_library(equations_c: Union[str, os.PathLike], *, asan: Optional[bool] = None,
                   extra_cflags: Sequence[str] = (), kernel: bool = True) -> Path:
-    """Compile the kernel (csrc/*.c) and one user file into a cached shared object.
+    """One user file compiled alone and linked against the kernel library into a cached
+    shared object (the kernel library is built first if it is not in the cache yet).
 
     equations_c: a path to an AUTO-style C file, or its source text.
-    asan: AddressSanitizer + UBSan build (-O1); None reads $ABHV_AUTO_ASAN == "1".
-    Loading an ASan library into python needs LD_PRELOAD of libasan
-    (`gcc -print-file-name=libasan.so`).
-    kernel: False compiles the user file alone (enough for func/stpnt/pvls).
-    The cache key covers the kernel sources and headers, the user source (not
+    asan: AddressSanitizer + UBSan build (-O1, kernel library too); None reads
+    $ABHV_AUTO_ASAN == "1".  Loading an ASan library into python needs LD_PRELOAD of
+    libasan (`gcc -print-file-name=libasan.so`).
+    kernel: False links the user routines alone (enough for func/stpnt/pvls).
+    extra_cflags apply to the user file only.
+    The cache keys cover the kernel sources and headers, the user source (not
     headers it includes from its own folder), flags and compiler version.
     Raises BuildError with the compiler's messages on failure.
     """
