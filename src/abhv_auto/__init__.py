@@ -17,14 +17,34 @@ Layers (imports point down only): `engine` (the generic AUTO-style driver),
 """
 __version__ = "0.1.0"
 
-from .engine.constants import Constants, parse_constants  # noqa: E402
-from .engine.io import read_b, read_d, read_s  # noqa: E402
-from . import vehicle  # noqa: E402,F401 (registers the generated model)
-from .vehicle.model import Parameters  # noqa: E402
-from .engine.runner import Result, run  # noqa: E402
-from .vehicle.modal import modal  # noqa: E402,F811
-from .vehicle.simulate import simulate  # noqa: E402,F811
-from .vehicle.trim import trim  # noqa: E402,F811
+# The names are resolved on first use (PEP 562): `abhv-auto run` with a user file never
+# pays for the vehicle model, scipy or sympy.  Importing the package registers the
+# generated model with the engine (abhv_auto.vehicle does that without loading it).
+from . import vehicle  # noqa: E402,F401
 
-__all__ = ["run", "Result", "trim", "modal", "simulate", "Parameters", "Constants",
-           "parse_constants", "read_b", "read_s", "read_d", "__version__"]
+_EXPORTS = {
+    "run": ("engine.runner", "run"), "Result": ("engine.runner", "Result"),
+    "trim": ("vehicle.trim", "trim"), "modal": ("vehicle.modal", "modal"),
+    "simulate": ("vehicle.simulate", "simulate"), "Parameters": ("vehicle.model", "Parameters"),
+    "Constants": ("engine.constants", "Constants"),
+    "parse_constants": ("engine.constants", "parse_constants"),
+    "read_b": ("engine.io", "read_b"), "read_s": ("engine.io", "read_s"),
+    "read_d": ("engine.io", "read_d"),
+}
+
+__all__ = list(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name):
+    try:
+        module, attr = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'abhv_auto' has no attribute {name!r}") from None
+    from importlib import import_module
+    value = getattr(import_module(f".{module}", __name__), attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -19,6 +19,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Optional
 
 
 def _cmd_run(a) -> int:
@@ -113,9 +114,32 @@ def _cmd_bench(a) -> int:
     return bench_main(a)
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _Unused:
+    """Stands in for a subparser that is not needed: takes its definitions, keeps nothing."""
+
+    def add_argument(self, *args, **kwargs):
+        return None
+
+    def set_defaults(self, **kwargs):
+        return None
+
+
+_COMMANDS = ("run", "cases", "trim", "modal", "simulate", "eba", "compare", "bench")
+
+
+def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
+    """The command-line parser; `only`: just that subcommand's options (every
+    subparser costs start-up time, a short `run` should not pay for the others)."""
     p = argparse.ArgumentParser(prog="abhv-auto", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
+    real_add = sub.add_parser
+
+    def add_parser(name, **kw):
+        if only is not None and name != only:
+            return _Unused()
+        return real_add(name, **kw)
+
+    sub.add_parser = add_parser
 
     r = sub.add_parser("run", help="run one AUTO constants file with the bundled kernel")
     r.add_argument("constants", help="AUTO constants file (c.NAME)")
@@ -178,7 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    only = argv[0] if argv and argv[0] in _COMMANDS else None
+    args = build_parser(only).parse_args(argv)
     if os.environ.get("ABHV_AUTO_DEBUG"):
         return args.fn(args)
     from .engine.errors import AbhvAutoError

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Dict, Optional, Sequence
 
-import numpy as np
 
 __all__ = ["Quantity", "register_quantity", "quantity", "values", "label", "split_branches",
            "QUANTITIES"]
@@ -70,8 +69,9 @@ def quantity(name: str, constants=None) -> Quantity:
     raise KeyError(f"unknown quantity {name!r}; known: {', '.join(known)}")
 
 
-def values(points: Sequence, name: str, which: str = "max", *, constants=None) -> np.ndarray:
+def values(points: Sequence, name: str, which: str = "max", *, constants=None) -> "np.ndarray":
     """One quantity along a list of Points (see the module docstring)."""
+    import numpy as np  # here: `import abhv_auto` stays free of numpy
     q = quantity(name, constants)
     out = np.empty(len(points))
     for k, p in enumerate(points):

@@ -26,10 +26,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-import cffi
 import numpy as np
 
 from .errors import AbhvAutoError, BuildError
+from .ffidecl import _cdef_source, atomic_write, cache_dir, csrc_dir, ffi, sha  # noqa: F401
 from .constants import NPARX
 
 __all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "kernel_library",
@@ -45,83 +45,6 @@ BUILD_STATS: Dict[str, int] = {"compiles": 0, "links": 0, "kernel_builds": 0, "c
 
 class UserRoutineError(AbhvAutoError):
     """A user routine (func, stpnt, pvls) returned a non-zero status."""
-
-
-def csrc_dir() -> Path:
-    """The kernel sources: $ABHV_AUTO_CSRC, else <repo>/csrc."""
-    env = os.environ.get("ABHV_AUTO_CSRC")
-    return Path(env) if env else Path(__file__).resolve().parents[3] / "csrc"
-
-
-def cache_dir() -> Path:
-    """The build cache: $ABHV_AUTO_CACHE, else ~/.cache/abhv_auto."""
-    env = os.environ.get("ABHV_AUTO_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "abhv_auto"
-
-
-# ---------------------------------------------------------------------------
-# cdef from the headers
-
-_DEFINE = re.compile(r"#\s*define\s+(\w+)(\(.*?\))?\s*(.*)")
-
-
-def _header_declarations(path: Path, defined: Dict[str, str], out: List[str]) -> None:
-    """Append the C declarations of `path` that a compiler would see, preprocessor gone.
-
-    Handles what our headers use: #ifdef/#ifndef/#else/#endif, object-like #define
-    (kept for substitution), quoted #include (followed), system #include (skipped).
-    """
-    text = re.sub(r"/\*.*?\*/", " ", path.read_text(), flags=re.S)
-    text = re.sub(r"//[^\n]*", "", text)
-    text = re.sub(r"\\\n", " ", text)
-    active: List[bool] = []
-    for line in text.splitlines():
-        stripped = line.strip()
-        on = all(active)
-        if stripped.startswith("#"):
-            directive = stripped[1:].strip()
-            word = directive.split()[0] if directive else ""
-            arg = directive[len(word):].strip()
-            if word in ("ifdef", "ifndef"):
-                active.append((arg in defined) == (word == "ifdef"))
-            elif word == "else":
-                active[-1] = not active[-1]
-            elif word == "endif":
-                active.pop()
-            elif word in ("if", "elif"):
-                raise BuildError(f"{path}: '#{word}' is not supported by the cdef extraction")
-            elif on and word == "define":
-                m = _DEFINE.match(stripped)
-                if m:
-                    defined[m.group(1)] = "" if m.group(2) else m.group(3).strip()
-            elif on and word == "include" and arg.startswith('"'):
-                _header_declarations(path.parent / arg.strip('"'), defined, out)
-            continue
-        if on and stripped:
-            out.append(line)
-
-
-def _cdef_source(include_dir: Path) -> str:
-    defined: Dict[str, str] = {}
-    lines: List[str] = []
-    _header_declarations(include_dir / "abk.h", defined, lines)
-    text = "\n".join(lines)
-    for name, value in defined.items():  # numeric macros used in array sizes (ABK_MAXLIST)
-        if re.fullmatch(r"\(?-?\d+\)?", value):
-            text = re.sub(rf"\b{name}\b", value.strip("()"), text)
-    # declared without const: cffi's ABI mode reads const globals as constants and
-    # refuses non-integer ones; the table is only read through its address
-    return text + "\nextern user_function_list user;\n"
-
-
-def _make_ffi() -> cffi.FFI:
-    ffi_ = cffi.FFI()
-    ffi_.cdef(_cdef_source(csrc_dir() / "include"))
-    return ffi_
-
-
-#: The package's cffi.FFI: abk.h + auto_f2c.h types + `extern user_function_list user`.
-ffi = _make_ffi()
 
 
 # ---------------------------------------------------------------------------
@@ -226,23 +149,6 @@ def _content_hash(files: Sequence[Path]) -> str:
 
 def _files_hash(what: str, files: Sequence[Path]) -> str:
     return _stamped(f"{what}:{csrc_dir()}", files, lambda: _content_hash(files))
-
-
-def sha(data: Union[bytes, str]) -> str:
-    return hashlib.sha256(data.encode() if isinstance(data, str) else data).hexdigest()
-
-
-def atomic_write(path: Path, data: Union[str, bytes]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _user_source(equations_c: Union[str, os.PathLike]) -> Path:
