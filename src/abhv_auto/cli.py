@@ -197,6 +197,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="time ours against the stock AUTO-07p")
     b.add_argument("--out", default="out/bench.json")
     b.add_argument("--repeat", type=int, default=5)
+    b.add_argument("--only", help="comma-separated job names for the per-job table (e.g. ab.2,lor.2)")
+    b.add_argument("--parts", help="comma-separated subset of scaling,e2e,family (default: all)")
     b.set_defaults(fn=_cmd_bench)
     return p
 

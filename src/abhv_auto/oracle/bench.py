@@ -2,12 +2,15 @@
 
     abhv-auto bench --out out/bench.json --repeat 5
 
+Per-job table (ratio_solver), NTST scaling, and (oracle/bench_e2e.py) the whole-process
+comparisons with AUTO's Python driver, the new-model time and the Brusselator NDIM family.
+
 For every job of abhv_auto.compare (the shipped constants files and the examples), both
 engines run the same constants file with the same C equations file:
 
 * solver alone: ours = the kernel's own solve time (KernelRun.solve_seconds, printed as
   'Total Time' by `abhv-auto run`), AUTO = its 'Total Time';
-* end to end: ours = the wall time of a fresh `python -m abhv_auto run CONSTANTS -e EQ
+* process vs bare executable (information only, 'e2e_over_bare_exe'): ours = the wall time of a fresh `python -m abhv_auto run CONSTANTS -e EQ
   [-s RESTART] -o DIR` process (interpreter start, imports, cached-build lookup, run,
   files); AUTO = the wall time of its executable (process start, run, files).
 
@@ -38,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
-from . import auto07p
+from . import auto07p, bench_e2e
 from ..engine.errors import AbhvAutoError
 from .compare import (AUTO_THREADS, CompareError, Job, Session, SkipJob, jobs, ours_process,
                       ours_unavailable_reason, run_auto)
@@ -149,12 +152,13 @@ def ntst_scaling(session: Session, repeat: int, scratch: Path, ours_ok: bool) ->
 
 
 def _fmt(x: Optional[float], spec: str = "9.4f") -> str:
-    return f"{x:{spec}}" if x is not None else " " * (int(spec.split(".")[0]) - 1) + "-"
+    width = spec.split(".")[0]
+    return f"{x:{spec}}" if x is not None else "-".rjust(int(width) if width else 1)
 
 
 def format_table(report: dict) -> str:
     head = (f"{'job':<10}{'ours solver':>12}{'AUTO solver':>12}{'ratio':>8}   "
-            f"{'ours e2e':>10}{'AUTO e2e':>10}{'ratio':>8}   {'AUTO omp':>9}{'ratio':>7}")
+            f"{'ours proc':>10}{'AUTO exe':>10}{'over':>8}   {'AUTO omp':>9}{'ratio':>7}")
     lines = [head, "-" * len(head)]
     for r in report["runs"]:
         if r.get("skipped") or r.get("error"):
@@ -164,11 +168,13 @@ def format_table(report: dict) -> str:
         lines.append(f"{r['job']:<10}{_fmt(r['ours']['solver_median'], '12.4f')}"
                      f"{_fmt(r['auto']['solver_median'], '12.4f')}{_fmt(r['ratio_solver'], '8.2f')}   "
                      f"{_fmt(r['ours']['e2e_median'], '10.4f')}{_fmt(r['auto']['e2e_median'], '10.4f')}"
-                     f"{_fmt(r['ratio_e2e'], '8.2f')}   {_fmt(r['auto_omp']['solver_median'], '9.4f')}"
+                     f"{_fmt(r['e2e_over_bare_exe'], '8.2f')}   {_fmt(r['auto_omp']['solver_median'], '9.4f')}"
                      f"{_fmt(r['ratio_solver_omp'], '7.2f')}")
     lines.append(f"(seconds, medians of {report['repeat']} alternating runs; ratio = ours / AUTO; AUTO "
                  f"single-threaded (OMP_NUM_THREADS={AUTO_THREADS}), 'AUTO omp' = its solver time "
-                 f"with OpenMP on all {report['machine']['cpus']} cores, for reference)")
+                 f"with OpenMP on all {report['machine']['cpus']} cores, for reference; 'ours proc' "
+                 f"/ 'AUTO exe' = our whole Python process over AUTO's bare executable, information "
+                 f"only: the user's choice is measured against AUTO's Python driver below)")
     sc = report.get("ntst_scaling")
     if sc:
         lines += ["", f"{sc['job']} cost per continuation step (NMX = {sc['nmx']}, solver time / steps):",
@@ -184,11 +190,42 @@ def format_table(report: dict) -> str:
         lines.append(f"cost({hi})/cost({lo}): ours {_fmt(rat.get('ours'), '.2f')}, AUTO "
                      f"{_fmt(rat.get('auto'), '.2f')} (target for ours <= {sc['limit_400_over_25']:g}; "
                      f"linear = 16)")
+    lines.append(bench_e2e.format_tables(report))
+    lines.append(summary_line(report))
     return "\n".join(lines)
 
 
+def summary(report: dict) -> dict:
+    """The headline ratios (ours / AUTO; <= 1 means ours is faster)."""
+    solver = {r["job"]: r["ratio_solver"] for r in report["runs"] if r.get("ratio_solver")}
+    cl = report.get("e2e_clui") or {}
+    fam = report.get("ndim_family") or {}
+    fam_ratios = {}
+    for row in fam.get("rows", []):
+        for stage in ("equilibria", "periodic"):
+            r = row.get(stage)
+            if r and r.get("ratio_solver") is not None:
+                fam_ratios[f"{stage}_ndim{row['ndim']}"] = r["ratio_solver"]
+    return {"ratio_solver": solver,
+            "ratio_solver_max": max(solver.values(), default=None),
+            "ratio_e2e_clui": {"cli_max": cl.get("max_ratio_cli"), "api_max": cl.get("max_ratio_api")},
+            "ratio_new_model": (report.get("new_model") or {}).get("ratio_new_model"),
+            "ratio_ndim_family": fam_ratios,
+            "ratio_ndim_family_max": max(fam_ratios.values(), default=None)}
+
+
+def summary_line(report: dict) -> str:
+    s = report.get("summary") or summary(report)
+    over = [k for k, v in s["ratio_solver"].items() if v > 1.0]
+    return ("\nheadline (ours / AUTO): solver max " + _fmt(s["ratio_solver_max"], ".2f")
+            + (f" (over 1: {', '.join(over)})" if over else "")
+            + f"; whole process vs AUTO's Python driver: CLI max {_fmt(s['ratio_e2e_clui']['cli_max'], '.2f')}"
+            f", API max {_fmt(s['ratio_e2e_clui']['api_max'], '.2f')}; new model "
+            f"{_fmt(s['ratio_new_model'], '.2f')}; NDIM family max {_fmt(s['ratio_ndim_family_max'], '.2f')}")
+
+
 def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
-              scaling: bool = True, log=print) -> dict:
+              scaling: bool = True, e2e: bool = True, family: bool = True, log=print) -> dict:
     """Benchmark every job (or ``only`` these), write ``out_json``, return the report."""
     if repeat < 1:
         raise CompareError(f"--repeat must be >= 1, got {repeat}")
@@ -229,20 +266,27 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
                                  "solver_median": t[engine].median("solver"),
                                  "e2e_median": t[engine].median("e2e")}
             entry["ratio_solver"] = _ratio(entry["ours"]["solver_median"], entry["auto"]["solver_median"])
-            entry["ratio_e2e"] = _ratio(entry["ours"]["e2e_median"], entry["auto"]["e2e_median"])
+            entry["e2e_over_bare_exe"] = _ratio(entry["ours"]["e2e_median"], entry["auto"]["e2e_median"])
             entry["ratio_solver_omp"] = _ratio(entry["ours"]["solver_median"],
                                                entry["auto_omp"]["solver_median"])
             report["runs"].append(entry)
             log(f"bench: {job.name}: solver ours/AUTO {_fmt(entry['ratio_solver'], '.2f')}, "
-                f"end to end {_fmt(entry['ratio_e2e'], '.2f')}")
+                f"process vs AUTO's bare executable {_fmt(entry['e2e_over_bare_exe'], '.2f')}")
         if scaling and SCALING_JOB in session.jobs and session.jobs[SCALING_JOB].constants.is_file():
             scratch = tmp / "scaling"
             scratch.mkdir(parents=True, exist_ok=True)
             report["ntst_scaling"] = ntst_scaling(session, repeat, scratch, ours_ok)
+        if ours_ok and e2e:
+            report["e2e_clui"] = bench_e2e.e2e_clui(session, tmp / "clui", repeat, log=log)
+            report["new_model"] = bench_e2e.new_model(session, tmp / "new", repeat, log=log)
+        if ours_ok and family:
+            report["ndim_family"] = bench_e2e.ndim_family(tmp / "family", repeat, log=log)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     out_json = Path(out_json)
     out_json.parent.mkdir(parents=True, exist_ok=True)
+    report["summary"] = summary(report)
+    report["load_average_end"] = list(os.getloadavg())
     report["table"] = format_table(report)
     out_json.write_text(json.dumps(report, indent=1))
     return report
@@ -254,7 +298,11 @@ def main(args) -> int:
     only = getattr(args, "only", None)
     if isinstance(only, str):
         only = [s for s in only.split(",") if s]
-    report = run_bench(Path(args.out), int(args.repeat), only=only)
+    parts = getattr(args, "parts", None)
+    parts = set(parts.split(",")) if isinstance(parts, str) and parts else None
+    want = (lambda p: parts is None or p in parts)
+    report = run_bench(Path(args.out), int(args.repeat), only=only, scaling=want("scaling"),
+                       e2e=want("e2e"), family=want("family"), log=print)
     print(report["table"])
     print(f"bench: wrote {args.out}")
     return 0
