@@ -10,8 +10,8 @@ engines run the same constants file with the same C equations file:
 
 * solver alone: ours = the kernel's own solve time (KernelRun.solve_seconds, printed as
   'Total Time' by `abhv-auto run`), AUTO = its 'Total Time';
-* process vs bare executable (information only, 'e2e_over_bare_exe'): ours = the wall time of a fresh `python -m abhv_auto run CONSTANTS -e EQ
-  [-s RESTART] -o DIR` process (interpreter start, imports, cached-build lookup, run,
+* process vs bare executable (information only, 'e2e_over_bare_exe'): ours = the wall
+  time of a fresh `python -m abhv_auto run CONSTANTS -e EQ [-s RESTART] -o DIR` process (interpreter start, imports, cached-build lookup, run,
   files); AUTO = the wall time of its executable (process start, run, files).
 
 No compilation is timed: every job runs once on each engine first, which fills both build
