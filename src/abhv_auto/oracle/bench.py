@@ -50,6 +50,9 @@ NTST_SERIES = (25, 50, 100, 200, 400)
 SCALING_JOB = "case2po"
 SCALING_NMX = 20
 SCALING_LIMIT = 20.0
+# per AUTO run: on a loaded shared machine the Case 2 periodic branch can exceed the
+# oracle's default 120 s
+RUN_TIMEOUT = 900.0
 
 
 @dataclass
@@ -82,12 +85,12 @@ def bench_job(session: Session, job: Job, repeat: int, scratch: Path,
             timings["ours"].solver.append(solver)
             timings["ours"].e2e.append(wall)
         r = run_auto(job.constants, equations, restart=restarts["auto"],
-                     workdir=scratch / "auto", name=job.name)
+                     workdir=scratch / "auto", name=job.name, timeout=RUN_TIMEOUT)
         if r.solver_seconds is not None:
             timings["auto"].solver.append(r.solver_seconds)
         timings["auto"].e2e.append(r.elapsed)
         r = run_auto(job.constants, equations, restart=restarts["auto"], threads=None,
-                     workdir=scratch / "auto_omp", name=job.name)
+                     workdir=scratch / "auto_omp", name=job.name, timeout=RUN_TIMEOUT)
         if r.solver_seconds is not None:
             timings["auto_omp"].solver.append(r.solver_seconds)
         timings["auto_omp"].e2e.append(r.elapsed)
@@ -128,7 +131,7 @@ def ntst_scaling(session: Session, repeat: int, scratch: Path, ours_ok: bool) ->
                         times[engine].append(solver)
                         steps[engine] = _count_steps(scratch / "ours" / f"b.{path.name[2:]}")
                     else:
-                        r = run_auto(path, equations, restart=restart,
+                        r = run_auto(path, equations, restart=restart, timeout=RUN_TIMEOUT,
                                      workdir=scratch / "auto", name=path.name[2:])
                         times[engine].append(r.solver_seconds)
                         steps[engine] = _count_steps(r.b)
@@ -243,7 +246,7 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
                           "cpus": os.cpu_count(), "processor": platform.processor()},
               "load_average": list(os.getloadavg()), "ours_unavailable": reason, "runs": []}
     try:
-        session = Session(tmp / "warm", jobs())
+        session = Session(tmp / "warm", jobs(), timeout=RUN_TIMEOUT)
         for job in job_list:
             entry = {"job": job.name, "constants": str(job.constants)}
             try:

@@ -225,7 +225,7 @@ def ndim_family(scratch: Path, repeat: int, log=print) -> dict:
                             solver, _, _ = ours_process(constants, equations, restart, out)
                         else:
                             r = run_auto(constants, equations, restart=restart, workdir=out,
-                                         name=name)
+                                         name=name, timeout=_TIMEOUT)
                             solver = r.solver_seconds
                         times[engine].append(solver)
                         if k == 0:
