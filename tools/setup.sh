@@ -38,3 +38,8 @@ if [ "$there" != "$here" ]; then
   "$PY" -m pip install -q --disable-pip-version-check --no-deps -e . 2>&1 | grep -v -i "warning" || true
 fi
 "$PY" -c "import numpy, scipy, matplotlib, cffi, sympy, pytest, abhv_auto" || { echo "setup: Python packages missing after install"; exit 1; }
+# The kernel library, built once per kernel content (a new equations file then costs
+# one small compile and one link); quiet and instant when it is already in the cache.
+PYTHONPATH="$(pwd)/src${PYTHONPATH:+:$PYTHONPATH}" "$PY" -c \
+  "from abhv_auto.engine.build import kernel_library; kernel_library()" \
+  || echo "setup: WARNING: the kernel library did not build (see the message above)"
