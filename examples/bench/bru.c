@@ -53,7 +53,7 @@ int func(integer ndim, const doublereal *u, const integer *icp, const doublereal
 int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)
 {
     (void)t;
-    par[0] = 4.5;     /* B */
+    par[0] = 5.0;     /* B, just below the first Hopf point (5.118 at N = 25) */
     par[1] = 2.0;     /* A */
     par[2] = 0.008;   /* Du */
     par[3] = 0.004;   /* Dv */
