@@ -124,7 +124,7 @@ class _Unused:
         return None
 
 
-_COMMANDS = ("run", "cases", "trim", "modal", "simulate", "eba", "compare", "bench")
+_COMMANDS = ("run", "script", "cases", "trim", "modal", "simulate", "eba", "compare", "bench")
 
 
 def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
