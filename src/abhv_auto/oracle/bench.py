@@ -2,13 +2,16 @@
 
     abhv-auto bench --out out/bench.json --repeat 5
 
+Per-job table (ratio_solver), NTST scaling, and (oracle/bench_e2e.py) the whole-process
+comparisons with AUTO's Python driver, the new-model time and the Brusselator NDIM family.
+
 For every job of abhv_auto.compare (the shipped constants files and the examples), both
 engines run the same constants file with the same C equations file:
 
 * solver alone: ours = the kernel's own solve time (KernelRun.solve_seconds, printed as
   'Total Time' by `abhv-auto run`), AUTO = its 'Total Time';
-* end to end: ours = the wall time of a fresh `python -m abhv_auto run CONSTANTS -e EQ
-  [-s RESTART] -o DIR` process (interpreter start, imports, cached-build lookup, run,
+* process vs bare executable (information only, 'e2e_over_bare_exe'): ours = the wall
+  time of a fresh `python -m abhv_auto run CONSTANTS -e EQ [-s RESTART] -o DIR` process (interpreter start, imports, cached-build lookup, run,
   files); AUTO = the wall time of its executable (process start, run, files).
 
 No compilation is timed: every job runs once on each engine first, which fills both build
@@ -38,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
-from . import auto07p
+from . import auto07p, bench_e2e
 from ..engine.errors import AbhvAutoError
 from .compare import (AUTO_THREADS, CompareError, Job, Session, SkipJob, jobs, ours_process,
                       ours_unavailable_reason, run_auto)
@@ -47,6 +50,9 @@ NTST_SERIES = (25, 50, 100, 200, 400)
 SCALING_JOB = "case2po"
 SCALING_NMX = 20
 SCALING_LIMIT = 20.0
+# per AUTO run: on a loaded shared machine the Case 2 periodic branch can exceed the
+# oracle's default 120 s
+RUN_TIMEOUT = 900.0
 
 
 @dataclass
@@ -79,12 +85,12 @@ def bench_job(session: Session, job: Job, repeat: int, scratch: Path,
             timings["ours"].solver.append(solver)
             timings["ours"].e2e.append(wall)
         r = run_auto(job.constants, equations, restart=restarts["auto"],
-                     workdir=scratch / "auto", name=job.name)
+                     workdir=scratch / "auto", name=job.name, timeout=RUN_TIMEOUT)
         if r.solver_seconds is not None:
             timings["auto"].solver.append(r.solver_seconds)
         timings["auto"].e2e.append(r.elapsed)
         r = run_auto(job.constants, equations, restart=restarts["auto"], threads=None,
-                     workdir=scratch / "auto_omp", name=job.name)
+                     workdir=scratch / "auto_omp", name=job.name, timeout=RUN_TIMEOUT)
         if r.solver_seconds is not None:
             timings["auto_omp"].solver.append(r.solver_seconds)
         timings["auto_omp"].e2e.append(r.elapsed)
@@ -125,7 +131,7 @@ def ntst_scaling(session: Session, repeat: int, scratch: Path, ours_ok: bool) ->
                         times[engine].append(solver)
                         steps[engine] = _count_steps(scratch / "ours" / f"b.{path.name[2:]}")
                     else:
-                        r = run_auto(path, equations, restart=restart,
+                        r = run_auto(path, equations, restart=restart, timeout=RUN_TIMEOUT,
                                      workdir=scratch / "auto", name=path.name[2:])
                         times[engine].append(r.solver_seconds)
                         steps[engine] = _count_steps(r.b)
@@ -149,12 +155,13 @@ def ntst_scaling(session: Session, repeat: int, scratch: Path, ours_ok: bool) ->
 
 
 def _fmt(x: Optional[float], spec: str = "9.4f") -> str:
-    return f"{x:{spec}}" if x is not None else " " * (int(spec.split(".")[0]) - 1) + "-"
+    width = spec.split(".")[0]
+    return f"{x:{spec}}" if x is not None else "-".rjust(int(width) if width else 1)
 
 
 def format_table(report: dict) -> str:
     head = (f"{'job':<10}{'ours solver':>12}{'AUTO solver':>12}{'ratio':>8}   "
-            f"{'ours e2e':>10}{'AUTO e2e':>10}{'ratio':>8}   {'AUTO omp':>9}{'ratio':>7}")
+            f"{'ours proc':>10}{'AUTO exe':>10}{'over':>8}   {'AUTO omp':>9}{'ratio':>7}")
     lines = [head, "-" * len(head)]
     for r in report["runs"]:
         if r.get("skipped") or r.get("error"):
@@ -164,11 +171,13 @@ def format_table(report: dict) -> str:
         lines.append(f"{r['job']:<10}{_fmt(r['ours']['solver_median'], '12.4f')}"
                      f"{_fmt(r['auto']['solver_median'], '12.4f')}{_fmt(r['ratio_solver'], '8.2f')}   "
                      f"{_fmt(r['ours']['e2e_median'], '10.4f')}{_fmt(r['auto']['e2e_median'], '10.4f')}"
-                     f"{_fmt(r['ratio_e2e'], '8.2f')}   {_fmt(r['auto_omp']['solver_median'], '9.4f')}"
+                     f"{_fmt(r['e2e_over_bare_exe'], '8.2f')}   {_fmt(r['auto_omp']['solver_median'], '9.4f')}"
                      f"{_fmt(r['ratio_solver_omp'], '7.2f')}")
     lines.append(f"(seconds, medians of {report['repeat']} alternating runs; ratio = ours / AUTO; AUTO "
                  f"single-threaded (OMP_NUM_THREADS={AUTO_THREADS}), 'AUTO omp' = its solver time "
-                 f"with OpenMP on all {report['machine']['cpus']} cores, for reference)")
+                 f"with OpenMP on all {report['machine']['cpus']} cores, for reference; 'ours proc' "
+                 f"/ 'AUTO exe' = our whole Python process over AUTO's bare executable, information "
+                 f"only: the user's choice is measured against AUTO's Python driver below)")
     sc = report.get("ntst_scaling")
     if sc:
         lines += ["", f"{sc['job']} cost per continuation step (NMX = {sc['nmx']}, solver time / steps):",
@@ -187,11 +196,42 @@ def format_table(report: dict) -> str:
     if report.get("isolation"):
         from .bench_isolation import format_rows
         lines += format_rows(report["isolation"])
+    lines.append(bench_e2e.format_tables(report))
+    lines.append(summary_line(report))
     return "\n".join(lines)
 
 
+def summary(report: dict) -> dict:
+    """The headline ratios (ours / AUTO; <= 1 means ours is faster)."""
+    solver = {r["job"]: r["ratio_solver"] for r in report["runs"] if r.get("ratio_solver")}
+    cl = report.get("e2e_clui") or {}
+    fam = report.get("ndim_family") or {}
+    fam_ratios = {}
+    for row in fam.get("rows", []):
+        for stage in ("equilibria", "periodic"):
+            r = row.get(stage)
+            if r and r.get("ratio_solver") is not None:
+                fam_ratios[f"{stage}_ndim{row['ndim']}"] = r["ratio_solver"]
+    return {"ratio_solver": solver,
+            "ratio_solver_max": max(solver.values(), default=None),
+            "ratio_e2e_clui": {"cli_max": cl.get("max_ratio_cli"), "api_max": cl.get("max_ratio_api")},
+            "ratio_new_model": (report.get("new_model") or {}).get("ratio_new_model"),
+            "ratio_ndim_family": fam_ratios,
+            "ratio_ndim_family_max": max(fam_ratios.values(), default=None)}
+
+
+def summary_line(report: dict) -> str:
+    s = report.get("summary") or summary(report)
+    over = [k for k, v in s["ratio_solver"].items() if v > 1.0]
+    return ("\nheadline (ours / AUTO): solver max " + _fmt(s["ratio_solver_max"], ".2f")
+            + (f" (over 1: {', '.join(over)})" if over else "")
+            + f"; whole process vs AUTO's Python driver: CLI max {_fmt(s['ratio_e2e_clui']['cli_max'], '.2f')}"
+            f", API max {_fmt(s['ratio_e2e_clui']['api_max'], '.2f')}; new model "
+            f"{_fmt(s['ratio_new_model'], '.2f')}; NDIM family max {_fmt(s['ratio_ndim_family_max'], '.2f')}")
+
+
 def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
-              scaling: bool = True, log=print) -> dict:
+              scaling: bool = True, e2e: bool = True, family: bool = True, log=print) -> dict:
     """Benchmark every job (or ``only`` these), write ``out_json``, return the report."""
     if repeat < 1:
         raise CompareError(f"--repeat must be >= 1, got {repeat}")
@@ -209,7 +249,7 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
                           "cpus": os.cpu_count(), "processor": platform.processor()},
               "load_average": list(os.getloadavg()), "ours_unavailable": reason, "runs": []}
     try:
-        session = Session(tmp / "warm", jobs())
+        session = Session(tmp / "warm", jobs(), timeout=RUN_TIMEOUT)
         for job in job_list:
             entry = {"job": job.name, "constants": str(job.constants)}
             try:
@@ -232,12 +272,12 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
                                  "solver_median": t[engine].median("solver"),
                                  "e2e_median": t[engine].median("e2e")}
             entry["ratio_solver"] = _ratio(entry["ours"]["solver_median"], entry["auto"]["solver_median"])
-            entry["ratio_e2e"] = _ratio(entry["ours"]["e2e_median"], entry["auto"]["e2e_median"])
+            entry["e2e_over_bare_exe"] = _ratio(entry["ours"]["e2e_median"], entry["auto"]["e2e_median"])
             entry["ratio_solver_omp"] = _ratio(entry["ours"]["solver_median"],
                                                entry["auto_omp"]["solver_median"])
             report["runs"].append(entry)
             log(f"bench: {job.name}: solver ours/AUTO {_fmt(entry['ratio_solver'], '.2f')}, "
-                f"end to end {_fmt(entry['ratio_e2e'], '.2f')}")
+                f"process vs AUTO's bare executable {_fmt(entry['e2e_over_bare_exe'], '.2f')}")
         if scaling and SCALING_JOB in session.jobs and session.jobs[SCALING_JOB].constants.is_file():
             scratch = tmp / "scaling"
             scratch.mkdir(parents=True, exist_ok=True)
@@ -245,10 +285,17 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
         if ours_ok:
             from .bench_isolation import isolation_overhead
             report["isolation"] = isolation_overhead(repeat, log=log)
+        if ours_ok and e2e:
+            report["e2e_clui"] = bench_e2e.e2e_clui(session, tmp / "clui", repeat, log=log)
+            report["new_model"] = bench_e2e.new_model(session, tmp / "new", repeat, log=log)
+        if ours_ok and family:
+            report["ndim_family"] = bench_e2e.ndim_family(tmp / "family", repeat, log=log)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     out_json = Path(out_json)
     out_json.parent.mkdir(parents=True, exist_ok=True)
+    report["summary"] = summary(report)
+    report["load_average_end"] = list(os.getloadavg())
     report["table"] = format_table(report)
     out_json.write_text(json.dumps(report, indent=1))
     return report
@@ -260,7 +307,11 @@ def main(args) -> int:
     only = getattr(args, "only", None)
     if isinstance(only, str):
         only = [s for s in only.split(",") if s]
-    report = run_bench(Path(args.out), int(args.repeat), only=only)
+    parts = getattr(args, "parts", None)
+    parts = set(parts.split(",")) if isinstance(parts, str) and parts else None
+    want = (lambda p: parts is None or p in parts)
+    report = run_bench(Path(args.out), int(args.repeat), only=only, scaling=want("scaling"),
+                       e2e=want("e2e"), family=want("family"), log=print)
     print(report["table"])
     print(f"bench: wrote {args.out}")
     return 0
