@@ -70,6 +70,8 @@ typedef struct {
     double trace_int;           /* int_0^1 trace(T f_u) dt of the last Jacobian (Liouville) */
     /* points */
     bvp_pt cur, nxt, trial, keep;
+    bvp_pt la, lb;      /* location: the iterates bracketing the zero */
+    double loc_s;       /* arclength of the located point from the step's start */
     /* mesh adaption */
     double *tm2, *mscr, *ubuf, *tbuf;
     /* emission */
@@ -133,6 +135,7 @@ static void bvp_free(bvp *B)
     free(B->pout); free(B->umax); free(B->umin);
     if (B->rbc != B->rbc_) free(B->rbc);
     pt_free(&B->cur); pt_free(&B->nxt); pt_free(&B->trial); pt_free(&B->keep);
+    pt_free(&B->la); pt_free(&B->lb);
 }
 
 static int bvp_alloc(bvp *B)
@@ -163,7 +166,7 @@ static int bvp_alloc(bvp *B)
               !B->dx || !B->cscr || !B->f || !B->dfdu || !B->dfdp || !B->tm2 || !B->mscr ||
               !B->ubuf || !B->tbuf || !B->pout || !B->umax || !B->umin || !B->rbc;
     bad |= pt_alloc(B, &B->cur) | pt_alloc(B, &B->nxt) | pt_alloc(B, &B->trial) |
-           pt_alloc(B, &B->keep);
+           pt_alloc(B, &B->keep) | pt_alloc(B, &B->la) | pt_alloc(B, &B->lb);
     return bad ? -1 : 0;
 }
 
@@ -624,8 +627,65 @@ static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X, int want_ev
     return rc;
 }
 
+/* The point at arclength st from A along A's tangent, the Newton start
+ * interpolated between the bracket ends la (at sa) and lb (at sb): both lie
+ * on the branch, so the predictor error shrinks with the bracket, and Newton
+ * converges even next to a branch point, where the system it solves is
+ * nearly singular and a tangent predictor from A is too far off.
+ * Returns 0 ok, 1 failed, < 0 fatal. */
+static int solve_at(bvp *B, const bvp_pt *A, double st, const bvp_pt *la, double sa,
+                    const bvp_pt *lb, double sb, bvp_pt *X, int want_ev)
+{
+    const size_t nu = (size_t)B->ntpl * B->n;
+    const double a = sb != sa ? (st - sa) / (sb - sa) : 0.0;
+    memcpy(X->par, A->par, sizeof(double) * B->npa);
+    for (size_t k = 0; k < nu; k++) X->u[k] = la->u[k] + a * (lb->u[k] - la->u[k]);
+    for (int l = 0; l < B->np; l++) {
+        const int f = B->ifree[l];
+        X->par[f] = la->par[f] + a * (lb->par[f] - la->par[f]);
+    }
+    arc_t arc = {A->u, A->par, A->tau, st, ARC_STEP};
+    int nit = 0;
+    int rc = newton(B, X, A, &arc, &nit);
+    if (rc != 0) return rc;
+    X->niter = nit;
+    arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
+    return analyse(B, X, &arc0, want_ev);
+}
+
+/* At a branch point every bordered system is singular, so the tangent that
+ * analyse() solves for there is dominated by the null direction of the
+ * crossing branch.  The tangent of the branch being followed is the chord
+ * between the two iterates that bracket the located point (both on it,
+ * both close): it orients the next step and is what an s. record stores
+ * for branch switching (ISW = -1). */
+static void chord_tangent(bvp *B, bvp_pt *X, const bvp_pt *la, const bvp_pt *lb, const double *ref)
+{
+    const size_t nu = (size_t)B->ntpl * B->n;
+    double *c = B->dx;   /* scratch of nx values, free outside Newton */
+    for (size_t k = 0; k < nu; k++) c[k] = lb->u[k] - la->u[k];
+    for (int l = 0; l < B->np; l++) c[nu + l] = lb->par[B->ifree[l]] - la->par[B->ifree[l]];
+    if (wnormalize(B, c) != 0) return;
+    const double sg = wdot(B, c, ref) < 0 ? -1.0 : 1.0;
+    for (int i = 0; i < B->nx; i++) X->tau[i] = sg * c[i];
+    X->fn[EV_LP] = X->tau[nu];
+}
+
+static const char *event_name(int ev)
+{
+    return ev == EV_LP ? "LP" : ev == EV_BP ? "BP" : ev == EV_PD ? "PD" : ev == EV_TR ? "TR" : "UZ";
+}
+
 /* Locate event ev between A (s = 0) and E (s = ds, the step's result).
- * On success (*found = 1) B->trial holds the located point. */
+ * On success (*found = 1) B->trial holds the located point.
+ *
+ * Bracketing (Anderson-Bjorck regula falsi) in the arclength s from A.
+ * The zero is known to EPSS relative to the step once two iterates
+ * straddle it that closely; one secant step between them then lands far
+ * inside that.  The test function itself must also have come down to
+ * an absolute floor (a 1e-11 fraction of its values at the ends): a
+ * relative criterion alone leaves a UZ at PAR = 0 at 1e-5 when the step is
+ * long. */
 static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int *found)
 {
     const abk_settings *s = B->s;
@@ -637,56 +697,140 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
      * the multipliers are computed at the located point alone (below), from
      * the factorisation its analysis left in B->S */
     const int ev_each = (ev == EV_PD || ev == EV_TR) && B->isp != 0;
+    const double scale = fmax(fabs(va), fabs(vb));
+    const double ffloor = 1e-11 * scale;
+    const double tol = s->epss * fabs(ds);
     abk_bracket br;
     abk_bracket_init(&br, 0.0, va, ds, vb);
-    double sprev = ds, v = NAN;
-    int conv = 0;
-    const int itmx = s->itmx > 0 ? s->itmx : 1;
-    for (int it = 0; it < itmx; it++) {
-        const double st = abk_bracket_next(&br);
-        int rc = step_to(B, A, st, &B->trial, ev_each);
+    pt_copy(B, &B->la, A);
+    pt_copy(B, &B->lb, E);
+    double sa = 0.0, sb = ds;
+    double sprev = NAN, vprev = NAN, v = NAN, best = INFINITY;
+    int conv = 0, have = 0, failed = 0;
+    const int itmx = (s->itmx > 0 ? s->itmx : 1) + 4;
+    for (int it = 0; it < itmx && !conv; it++) {
+        double st = abk_bracket_next(&br);
+        int rc = solve_at(B, A, st, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
+        if (rc > 0) {   /* try the middle of the bracket once */
+            st = 0.5 * (br.a + br.b);
+            rc = solve_at(B, A, st, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
+        }
         if (rc < 0) return rc;
-        if (rc > 0) {
-            abk_msg(B->w, 1, "NOTE:Location of special point failed (no convergence)");
-            return 0;
-        }
+        if (rc > 0) { failed = 1; break; }
         v = event_value(&B->trial, ev, ref);
-        if (!isfinite(v)) return 0;
-        if (v == 0.0 || fabs(st - sprev) <= s->epss * fabs(ds) ||
-            fabs(br.b - br.a) <= s->epss * fabs(ds)) {
-            conv = 1;
-            break;
+        if (!isfinite(v)) break;
+        if (fabs(v) < best) {
+            best = fabs(v);
+            pt_copy(B, &B->keep, &B->trial);
+            B->loc_s = st;
+            have = 1;
         }
+        if (v == 0.0) { conv = 1; break; }
         abk_bracket_update(&br, st, v);
+        if (br.side == 1) { pt_copy(B, &B->lb, &B->trial); sb = st; }
+        else { pt_copy(B, &B->la, &B->trial); sa = st; }
+        const int straddle = isfinite(vprev) && (v > 0) != (vprev > 0) && fabs(st - sprev) <= tol;
+        if (straddle || fabs(br.b - br.a) <= tol) {
+            const double s0 = straddle ? sprev : (br.side == 1 ? br.a : br.b);
+            const double v0 = straddle ? vprev : (br.side == 1 ? br.fa : br.fb);
+            double ss = st - v * (st - s0) / (v - v0);
+            if (!(ss > fmin(sa, sb) && ss < fmax(sa, sb))) ss = 0.5 * (sa + sb);
+            rc = solve_at(B, A, ss, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
+            if (rc < 0) return rc;
+            if (rc == 0) {
+                const double vs = event_value(&B->trial, ev, ref);
+                if (isfinite(vs) && fabs(vs) <= best) {
+                    best = fabs(vs);
+                    pt_copy(B, &B->keep, &B->trial);
+                    B->loc_s = ss;
+                }
+                if (isfinite(vs) && vs != 0.0) {   /* the secant point narrows the bracket too */
+                    abk_bracket_update(&br, ss, vs);
+                    if (br.side == 1) { pt_copy(B, &B->lb, &B->trial); sb = ss; }
+                    else { pt_copy(B, &B->la, &B->trial); sa = ss; }
+                }
+            }
+            if (best <= ffloor || fabs(sb - sa) <= 1e-13 * fabs(ds)) conv = 1;
+            st = ss;
+            v = NAN;
+        }
         sprev = st;
+        vprev = v;
     }
-    if (!ev_each && B->isp != 0) multipliers(B, &B->trial);
+    if (!have) {
+        abk_msg(B->w, 1, "NOTE:Location of special point failed (no convergence)");
+        if (ev != EV_BP) return 0;
+        /* a BP crossing is real whatever the locator did: report it at the
+         * step's converged end (the start of the step is already out) */
+        pt_copy(B, &B->keep, E);
+        B->loc_s = ds;
+    }
+    pt_copy(B, &B->trial, &B->keep);
+    v = event_value(&B->trial, ev, ref);
+    if (!ev_each && B->isp != 0) {
+        /* the factorisation in B->S is the last solve's: redo the best point's */
+        arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
+        int rc = analyse(B, &B->trial, &arc0, 1);
+        if (rc < 0) return rc;
+        v = event_value(&B->trial, ev, ref);
+    }
     /* a genuine zero: at the located point the function really vanishes on
      * the scale of the bracket (a sign flip through a pole or a jump, e.g.
      * spurious BPs, overflowed multipliers or mesh noise, does not) */
     if (ev < EV_UZ0) {
-        const double scale = fmax(fabs(va), fabs(vb));
         const double rel = fmin(0.1, fmax(1e-6, 100.0 * s->epss));
-        int ok = fabs(v) <= rel * scale;
+        int ok = (failed || !conv) && ev == EV_BP ? 1 : fabs(v) <= rel * scale;
         if (ev == EV_PD || ev == EV_TR) ok = ok && fabs(v) <= 0.05;
         if (ev == EV_BP && ok && B->trial.have_ev && !B->trial.ev_bad) {
-            /* a BP of cycles has a second multiplier at +1 */
+            /* a BP of cycles has a second multiplier at +1 (looser when the
+             * location did not converge and the point is only near it) */
+            const double lim = conv ? BVP_EV_TOL : 4.0 * BVP_EV_TOL;
             int near1 = 0;
             for (int k = 1; k < B->n; k++)
                 if (B->trial.ev_log[k] < 700.0 &&
-                    hypot(B->trial.ev_re[k] - 1.0, B->trial.ev_im[k]) <= BVP_EV_TOL)
+                    hypot(B->trial.ev_re[k] - 1.0, B->trial.ev_im[k]) <= lim)
                     near1 = 1;
             ok = near1;
         }
         if (!ok) {
             abk_msg(B->w, 1, "NOTE:Possible special point (%s test function does not vanish at the "
-                    "located point: rejected)", ev == EV_LP ? "LP" : ev == EV_BP ? "BP" :
-                    ev == EV_PD ? "PD" : "TR");
+                    "located point: rejected)", event_name(ev));
             return 0;
         }
-        if (!conv) abk_msg(B->w, 1, "NOTE:Location of special point did not converge in ITMX steps");
+        if (ev == EV_BP) chord_tangent(B, &B->trial, &B->la, &B->lb, A->tau);
+        if (failed || !have)
+            abk_msg(B->w, 1, "NOTE:Location of %s failed (no convergence): reported at the nearest "
+                    "converged point", event_name(ev));
+        else if (!conv)
+            abk_msg(B->w, 1, "NOTE:Location of special point did not converge in ITMX steps");
     }
     *found = 1;
+    return 0;
+}
+
+/* The step after a located point is adapted, as AUTO does, by the Newton
+ * iterations of the last solve that reached it; AUTO reaches it from the
+ * step's end E, predicting along its direction vector there, which is the
+ * secant of the step A -> E.  Our locator converges from far closer
+ * predictors (1 iteration), so that count is measured by one such solve (in
+ * B->keep, free here); the located point itself is not changed.  *niter is
+ * left as it is when the solve fails. */
+static int location_iterations(bvp *B, const bvp_pt *A, const bvp_pt *E, double ds_back, int *niter)
+{
+    const size_t nu = (size_t)B->ntpl * B->n;
+    bvp_pt *X = &B->keep;
+    double *sec = X->tau;
+    for (size_t k = 0; k < nu; k++) sec[k] = E->u[k] - A->u[k];
+    for (int l = 0; l < B->np; l++) sec[nu + l] = E->par[B->ifree[l]] - A->par[B->ifree[l]];
+    if (wnormalize(B, sec) != 0) return 0;
+    memcpy(X->par, E->par, sizeof(double) * B->npa);
+    for (size_t k = 0; k < nu; k++) X->u[k] = E->u[k] + ds_back * sec[k];
+    for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds_back * sec[nu + l];
+    arc_t arc = {E->u, E->par, sec, ds_back, ARC_STEP};
+    int nit = 0;
+    int rc = newton(B, X, E, &arc, &nit);
+    if (rc < 0) return rc;
+    if (rc == 0) *niter = nit;
     return 0;
 }
 
@@ -981,6 +1125,86 @@ done:
     return rc;
 }
 
+/* Branch switching at a BP of cycles (ISW = -1).  There the collocation
+ * system without its arclength row (collocation, periodicity, phase) has a
+ * two-dimensional null space, spanned by the tangent t1 of the family the
+ * BP was found on (the record's direction) and the tangent t2 of the
+ * crossing family.  Bordered by t1 the system is singular with null vector
+ * t2 (orthogonal to t1 in the arclength inner product), so one solve with a
+ * generic right-hand side returns t2 amplified far above everything else;
+ * the t1 part left over is projected out.  The first step goes along t2
+ * from the BP orbit, on the hyperplane normal to t2. */
+static int start_from_bpc(bvp *B, const abk_solution *st, int rn, int rm, const double *rtm)
+{
+    abk_work *w = B->w;
+    bvp_pt *X = &B->cur;
+    const int n = B->n;
+    if (!(X->par[10] > 0.0))
+        return abk_fail(w, ABK_ERR_START, "the periodic record (label %d) has period PAR(11) = %g",
+                        st->lab, X->par[10]);
+    take_solution(B, rn, rm, rtm, st->u, X->u);
+    double *t1 = B->keep.tau;
+    if (!record_direction(B, st, rn, rm, rtm, t1))
+        return abk_fail(w, ABK_ERR_START,
+                        "branch switching at the BP of cycles (label %d) needs the record's branch "
+                        "direction for PAR(%d) and PAR(%d)", st->lab, B->ifree[0] + 1, B->ifree[1] + 1);
+    int rc = eval_upold(B, X);
+    if (rc != 0) {
+        if (user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        return rc;
+    }
+    arc_t arc = {X->u, X->par, t1, 0.0, ARC_STEP};
+    rc = build(B, X->u, X->par, X->u, X->upold, &arc, 1);
+    if (rc != 0) {
+        if (user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        return rc;
+    }
+    rc = abk_bsys_factor(B->S, 1);
+    if (rc < 0) return abk_fail(w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
+    if (rc > 0)
+        return abk_fail(w, ABK_ERR_START, "the collocation system is exactly singular at the BP of "
+                        "cycles (label %d): no switching direction", st->lab);
+    /* a fixed, generic right-hand side (no structure that could be orthogonal
+     * to the left null vector) */
+    const size_t nrc = (size_t)B->N * B->nr;
+    for (size_t k = 0; k < nrc; k++) B->res[k] = sin(1.0 + 0.754877666 * (double)k);
+    for (int c = 0; c < n; c++) B->rbc[c] = cos(0.5 + 1.324717957 * c);
+    double rb[BVP_NP] = {0.6180339887, -0.4142135624};
+    if (abk_bsys_solve(B->S, B->res, B->rbc, rb, X->tau) != 0)
+        return abk_fail(w, ABK_ERR_LAPACK, "LAPACK failure in the BVP solver");
+    const double c11 = wdot(B, t1, t1);
+    const double c12 = c11 > 0.0 ? wdot(B, X->tau, t1) / c11 : 0.0;
+    for (int i = 0; i < B->nx; i++) X->tau[i] -= c12 * t1[i];
+    if (wnormalize(B, X->tau) != 0)
+        return abk_fail(w, ABK_ERR_START, "no switching direction at the BP of cycles (label %d)",
+                        st->lab);
+    /* the sign: the largest component positive */
+    int kmax = 0;
+    for (int i = 1; i < B->nx; i++)
+        if (fabs(X->tau[i]) > fabs(X->tau[kmax]) * (1.0 + 1e-9)) kmax = i;
+    if (X->tau[kmax] < 0)
+        for (int i = 0; i < B->nx; i++) X->tau[i] = -X->tau[i];
+    X->bp_sign = B->S->sdet_sign;
+    X->bp_log = B->S->sdet_log;
+    for (int e = 0; e < BVP_MAXEV; e++) X->fn[e] = NAN;
+    /* the fold function has no sign at the start (t2 often has no parameter
+     * part at all): the first comparison must not see a fold */
+    X->fn[EV_LP] = NAN;
+    X->fn[EV_BP] = bp_value(X, 0.0);
+    X->have_ev = 0;
+    X->stable = -1;
+    X->nins = 0;
+    X->ev_bad = 0;
+    X->tr_angle = NAN;
+    X->niter = 0;
+    if (B->isp != 0) multipliers(B, X);   /* from the factorisation of X's own system */
+    double uz[2 * ABK_MAXLIST];
+    int nuz = 0;
+    abk_uz_eval(w, X->par, uz, &nuz);
+    for (int i = 0; i < nuz && i < 2 * ABK_MAXLIST; i++) X->fn[EV_UZ0 + i] = uz[i];
+    return ABK_OK;
+}
+
 /* ---------------------------------------------------------------- mesh */
 
 static int adapt_mesh(bvp *B, bvp_pt *X)
@@ -1117,11 +1341,10 @@ static int make_start(bvp *B, int *stab_known)
         free(rtm);
         return rc;
     }
-    if (s->isw == -1 && base == ABK_TY_BPC) {
+    if (s->isw == -1 && (base == ABK_TY_BPC || (s->start_type % 10) == ABK_TY_BPC)) {
+        rc = start_from_bpc(B, st, rn, rm, rtm);
         free(rtm);
-        return abk_fail(w, ABK_ERR_UNSUPPORTED,
-                        "branch switching at a BP of periodic orbits (ISW = -1 at label %d) is not "
-                        "implemented", st->lab);
+        return rc;
     }
     if (!(B->cur.par[10] > 0.0)) {
         free(rtm);
@@ -1178,7 +1401,9 @@ static int run(bvp *B)
      * function: the first step must not "find" it again */
     const int start_base = w->start ? (s->start_type ? s->start_type : w->start->itp) % 10 : 0;
     int start_ev = -1;
-    if (w->start && w->start->ntpl > 1 && s->isw != -1) {
+    if (w->start && w->start->ntpl > 1 && s->isw == -1 && start_base == ABK_TY_BPC)
+        start_ev = EV_BP;   /* the switched family starts on the BP */
+    else if (w->start && w->start->ntpl > 1 && s->isw != -1) {
         if (start_base == ABK_TY_LPC) start_ev = EV_LP;
         else if (start_base == ABK_TY_BPC) start_ev = EV_BP;
         else if (start_base == ABK_TY_PD) start_ev = EV_PD;
@@ -1218,7 +1443,7 @@ static int run(bvp *B)
         else if (B->far_ev >= 0) cur->fn[B->far_ev] = B->far_fn;
         B->far_ev = -1;
         const double ds_used = ds;
-        const int niter = nxt->niter;
+        int niter = nxt->niter;
 
         /* ---- special points in (cur, nxt] ---- */
         int itp = 0, uzi = -1;
@@ -1255,11 +1480,14 @@ static int run(bvp *B)
             rc = locate(B, e, cur, nxt, ds_used, &found);
             if (rc < 0) return rc;
             if (!found) continue;
+            rc = location_iterations(B, cur, nxt, B->loc_s - ds_used, &niter);
+            if (rc < 0) return rc;
             /* the located point replaces nxt */
             far_fn = nxt->fn[e];
             far_sign = nxt->bp_sign;
             far_log = nxt->bp_log;
             pt_copy(B, nxt, &B->trial);
+            nxt->niter = niter;
             located = e;
             itp = event_type(e);
             if (e >= EV_UZ0) uzi = e - EV_UZ0;

@@ -317,6 +317,44 @@ int ae_chord_point(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_
     return ae_eval(w, ws, out, gx->dir);
 }
 
+/* At a branch point [F_u F_p] has a two-dimensional null space and every
+ * bordered system is singular, so the tangent ae_eval() solves for there is
+ * dominated by the direction of the crossing branch (the closer the
+ * location, the more so).  The tangent of the branch being followed is the
+ * chord between the bracketing iterates (both on it, on either side of the
+ * point): it predicts the next step, and automatic branch switching takes
+ * the second direction orthogonal to it. */
+static void bp_chord_tangent(const struct abk_ae_ws *ws, ae_pt *p, const ae_pt *a, const ae_pt *b,
+                             const double *ref)
+{
+    double *c = ws->vrow;
+    for (int j = 0; j < ws->n1; j++) c[j] = b->x[j] - a->x[j];
+    double nz = sqrt(fabs(ae_wdot(ws, c, c)));
+    if (!(nz > 0.0) || !isfinite(nz)) return;
+    double sg = ae_wdot(ws, c, ref) < 0 ? -1.0 : 1.0;
+    for (int j = 0; j < ws->n1; j++) p->dir[j] = sg * c[j] / nz + 0.0;
+    p->f_lp = p->dir[ws->n];
+}
+
+/* Close to a branch point the hyperplane of a trial point also cuts the
+ * crossing branch (at a pitchfork at a distance of only the square root of
+ * the distance to the BP), and Newton may converge there.  A point on the
+ * followed branch lies next to the interpolation between the bracket ends;
+ * one much farther off (a quarter of the bracket) is on the other branch. */
+static int jumped(const struct abk_ae_ws *ws, const ae_pt *p, const ae_pt *a, double ta, const ae_pt *b,
+                  double tb, double t)
+{
+    const double f = tb != ta ? (t - ta) / (tb - ta) : 0.0;
+    double dev = 0.0, wid = 0.0;
+    for (int j = 0; j < ws->n1; j++) {
+        const double d = b->x[j] - a->x[j];
+        const double e = p->x[j] - (a->x[j] + f * d);
+        dev += ws->wt[j] * e * e;
+        wid += ws->wt[j] * d * d;
+    }
+    return sqrt(dev) > 0.25 * sqrt(wid) + 1e-13;
+}
+
 int ae_locate(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_pt *dx, const ae_pt *y,
               int kind, int uzi, ae_pt *out, int *found)
 {
@@ -337,8 +375,9 @@ int ae_locate(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_pt *d
     ae_pt_copy(ws, &ws->la, gx);
     ae_pt_copy(ws, &ws->lb, y);
     double ta = 0.0, tb = 1.0, tprev = NAN, fprev = NAN, fbest = INFINITY;
-    int have_best = 0, done = 0;
+    int have_best = 0, done = 0, met_tol = 0;
     const double tol = s->epss > 0 ? s->epss : 1e-12;   /* relative to the interval */
+    const double ffloor = 1e-11 * fmax(fabs(fa), fabs(fb));
     const int maxit = (s->itmx > 0 ? s->itmx : 1) + 4;
     for (int it = 0; it < maxit && !done; it++) {
         double t = abk_bracket_next(&br);
@@ -349,6 +388,11 @@ int ae_locate(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_pt *d
         }
         if (rc == AE_NOCONV) break;
         if (rc != ABK_OK) return rc;
+        if (kind == AE_EV_BP && jumped(ws, &ws->lt, &ws->la, ta, &ws->lb, tb, t)) {
+            /* this close to the BP the zero is known to the bracket */
+            met_tol = have_best;
+            break;
+        }
         double ft = ae_fval(ws, &ws->lt, kind, uzi);
         if (!isfinite(ft)) break;   /* e.g. the complex pair turned real: no bracket here */
         if (fabs(ft) < fbest) {
@@ -356,9 +400,11 @@ int ae_locate(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_pt *d
             ae_pt_copy(ws, out, &ws->lt);
             have_best = 1;
         }
-        if (ft == 0.0) {
-            *found = 1;
-            return ABK_OK;
+        /* a determinant is only as smooth as the Newton tolerance: once it is
+         * down to that noise the BP is located as well as it can be */
+        if (ft == 0.0 || (kind == AE_EV_BP && fabs(ft) <= 1e-6 * fmax(fabs(fa), fabs(fb)))) {
+            done = 1;
+            break;
         }
         abk_bracket_update(&br, t, ft);
         if (br.side == 1) {
@@ -379,15 +425,39 @@ int ae_locate(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_pt *d
             if (!(ts > fmin(ta, tb) && ts < fmax(ta, tb))) ts = 0.5 * (ta + tb);
             rc = ae_chord_point(w, ws, gx, y, ts, &ws->la, ta, &ws->lb, tb, &ws->lt);
             if (rc < 0) return rc;
-            if (rc == ABK_OK && fabs(ae_fval(ws, &ws->lt, kind, uzi)) <= fbest) ae_pt_copy(ws, out, &ws->lt);
-            done = 1;
+            if (rc == ABK_OK && kind == AE_EV_BP && jumped(ws, &ws->lt, &ws->la, ta, &ws->lb, tb, ts))
+                rc = AE_NOCONV;
+            double fs = rc == ABK_OK ? ae_fval(ws, &ws->lt, kind, uzi) : NAN;
+            met_tol = 1;
+            if (isfinite(fs) && fabs(fs) <= fbest) {
+                fbest = fabs(fs);
+                ae_pt_copy(ws, out, &ws->lt);
+            }
+            /* the test function must also be down to an absolute floor (a
+             * 1e-11 fraction of its values at the ends): the tolerance in t
+             * alone leaves e.g. a UZ at PAR = 0 at 1e-5 after a long step */
+            if (fbest <= ffloor || fabs(tb - ta) <= 1e-13 || !isfinite(fs) || fs == 0.0) {
+                done = 1;
+            } else {   /* the secant point narrows the bracket: go on */
+                abk_bracket_update(&br, ts, fs);
+                if (br.side == 1) {
+                    ae_pt_copy(ws, &ws->lb, &ws->lt);
+                    tb = ts;
+                } else {
+                    ae_pt_copy(ws, &ws->la, &ws->lt);
+                    ta = ts;
+                }
+                t = ts;
+                ft = NAN;
+            }
         }
         tprev = t;
         fprev = ft;
     }
-    if (done)
+    if (done || met_tol)
         *found = 1;
     else if (have_best)
         *found = 2;   /* not converged: the best point is in out */
+    if (*found && kind == AE_EV_BP) bp_chord_tangent(ws, out, &ws->la, &ws->lb, gx->dir);
     return ABK_OK;
 }

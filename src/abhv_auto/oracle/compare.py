@@ -134,6 +134,13 @@ _EXAMPLE_RUNS = [("ab.1", "ab", "ab.c", None), ("ab.2", "ab", "ab.c", "ab.1"),
 _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
                ("abf.1", "ab.f90", None)]
 
+# (name, user file, restart-from): the kernel's own test problems, user files and constants
+# files (c.NAME) both in examples/.  bp2: MXBF at a transcritical and a pitchfork in a row
+# (and the pitchfork again on a switched branch); bpc.*: equilibria to a Hopf point, the
+# cycles from it to a BP of cycles, and branch switching there (ISW = -1).
+_KERNEL_RUNS = [("bp2", "bp2.c", None), ("bpc.1", "bpc.c", None), ("bpc.2", "bpc.c", "bpc.1"),
+                ("bpc.3", "bpc.c", "bpc.2")]
+
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
          user_files: Optional[Path] = None) -> List["Job"]:
@@ -157,6 +164,9 @@ def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
     for name, user_file, restart in _LOCAL_RUNS:
         out.append(Job(name, user_files / f"c.{name}", equations=user_files / user_file,
                        restart=restart, group="example"))
+    for name, c_file, restart in _KERNEL_RUNS:
+        out.append(Job(name, user_files / f"c.{name}", equations=user_files / c_file,
+                       restart=restart, group="kernel"))
     return out
 
 
