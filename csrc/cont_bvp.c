@@ -655,16 +655,25 @@ static int solve_at(bvp *B, const bvp_pt *A, double st, const bvp_pt *la, double
 
 /* At a branch point every bordered system is singular, so the tangent that
  * analyse() solves for there is dominated by the null direction of the
- * crossing branch.  The tangent of the branch being followed is the chord
- * between the two iterates that bracket the located point (both on it,
- * both close): it orients the next step and is what an s. record stores
- * for branch switching (ISW = -1). */
-static void chord_tangent(bvp *B, bvp_pt *X, const bvp_pt *la, const bvp_pt *lb, const double *ref)
+ * crossing branch.  The tangent of the branch being followed comes from the
+ * iterates la (at sa) and lb (at sb) that bracket the located point (at s):
+ * the chord between them once they are close, else their own tangents
+ * (regular there) interpolated to s.  It orients the next step and is what
+ * an s. record stores for branch switching (ISW = -1). */
+static void bp_tangent(bvp *B, bvp_pt *X, double s, const bvp_pt *la, double sa, const bvp_pt *lb,
+                       double sb, double ds, const double *ref)
 {
     const size_t nu = (size_t)B->ntpl * B->n;
     double *c = B->dx;   /* scratch of nx values, free outside Newton */
-    for (size_t k = 0; k < nu; k++) c[k] = lb->u[k] - la->u[k];
-    for (int l = 0; l < B->np; l++) c[nu + l] = lb->par[B->ifree[l]] - la->par[B->ifree[l]];
+    if (fabs(sb - sa) <= 1e-3 * fabs(ds)) {
+        for (size_t k = 0; k < nu; k++) c[k] = lb->u[k] - la->u[k];
+        for (int l = 0; l < B->np; l++) c[nu + l] = lb->par[B->ifree[l]] - la->par[B->ifree[l]];
+    } else {
+        const double f = (s - sa) / (sb - sa);
+        const double ga = wdot(B, la->tau, ref) < 0 ? -1.0 : 1.0;
+        const double gb = wdot(B, lb->tau, ref) < 0 ? -1.0 : 1.0;
+        for (int i = 0; i < B->nx; i++) c[i] = (1.0 - f) * ga * la->tau[i] + f * gb * lb->tau[i];
+    }
     if (wnormalize(B, c) != 0) return;
     const double sg = wdot(B, c, ref) < 0 ? -1.0 : 1.0;
     for (int i = 0; i < B->nx; i++) X->tau[i] = sg * c[i];
@@ -797,7 +806,7 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
                     "located point: rejected)", event_name(ev));
             return 0;
         }
-        if (ev == EV_BP) chord_tangent(B, &B->trial, &B->la, &B->lb, A->tau);
+        if (ev == EV_BP) bp_tangent(B, &B->trial, B->loc_s, &B->la, sa, &B->lb, sb, ds, A->tau);
         if (failed || !have)
             abk_msg(B->w, 1, "NOTE:Location of %s failed (no convergence): reported at the nearest "
                     "converged point", event_name(ev));

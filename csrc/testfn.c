@@ -320,15 +320,24 @@ int ae_chord_point(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_
 /* At a branch point [F_u F_p] has a two-dimensional null space and every
  * bordered system is singular, so the tangent ae_eval() solves for there is
  * dominated by the direction of the crossing branch (the closer the
- * location, the more so).  The tangent of the branch being followed is the
- * chord between the bracketing iterates (both on it, on either side of the
- * point): it predicts the next step, and automatic branch switching takes
- * the second direction orthogonal to it. */
-static void bp_chord_tangent(const struct abk_ae_ws *ws, ae_pt *p, const ae_pt *a, const ae_pt *b,
-                             const double *ref)
+ * location, the more so).  The tangent of the branch being followed comes
+ * from the bracketing points a (at ta) and b (at tb) on either side: the
+ * chord between them once they are close, else their own tangents (regular
+ * there) interpolated to the point, which is second-order accurate.  It
+ * predicts the next step, and automatic branch switching takes the second
+ * direction orthogonal to it. */
+static void bp_tangent(const struct abk_ae_ws *ws, ae_pt *p, const ae_pt *a, double ta, const ae_pt *b,
+                       double tb, const double *ref)
 {
     double *c = ws->vrow;
-    for (int j = 0; j < ws->n1; j++) c[j] = b->x[j] - a->x[j];
+    if (fabs(tb - ta) <= 1e-3) {
+        for (int j = 0; j < ws->n1; j++) c[j] = b->x[j] - a->x[j];
+    } else {
+        const double f = (p->t - ta) / (tb - ta);
+        const double sa = ae_wdot(ws, a->dir, ref) < 0 ? -1.0 : 1.0;
+        const double sb = ae_wdot(ws, b->dir, ref) < 0 ? -1.0 : 1.0;
+        for (int j = 0; j < ws->n1; j++) c[j] = (1.0 - f) * sa * a->dir[j] + f * sb * b->dir[j];
+    }
     double nz = sqrt(fabs(ae_wdot(ws, c, c)));
     if (!(nz > 0.0) || !isfinite(nz)) return;
     double sg = ae_wdot(ws, c, ref) < 0 ? -1.0 : 1.0;
@@ -458,6 +467,6 @@ int ae_locate(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_pt *d
         *found = 1;
     else if (have_best)
         *found = 2;   /* not converged: the best point is in out */
-    if (*found && kind == AE_EV_BP) bp_chord_tangent(ws, out, &ws->la, &ws->lb, gx->dir);
+    if (*found && kind == AE_EV_BP) bp_tangent(ws, out, &ws->la, ta, &ws->lb, tb, gx->dir);
     return ABK_OK;
 }

@@ -136,10 +136,11 @@ _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
 
 # (name, user file, restart-from): the kernel's own test problems, user files and constants
 # files (c.NAME) both in examples/.  bp2: MXBF at a transcritical and a pitchfork in a row
-# (and the pitchfork again on a switched branch); bpc.*: equilibria to a Hopf point, the
+# (and the pitchfork again on a switched branch); pf2: two pitchforks of a symmetric system
+# and a secondary one on a switched branch; bpc.*: equilibria to a Hopf point, the
 # cycles from it to a BP of cycles, and branch switching there (ISW = -1).
-_KERNEL_RUNS = [("bp2", "bp2.c", None), ("bpc.1", "bpc.c", None), ("bpc.2", "bpc.c", "bpc.1"),
-                ("bpc.3", "bpc.c", "bpc.2")]
+_KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c", None),
+                ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
