@@ -16,75 +16,16 @@
  * factorisation.  Each accepted point is re-linearised once: the Jacobian
  * at the converged point gives its tangent, its multipliers and its
  * determinant, so every test function is a function of the point alone.
+ * The location of special points and branch switching at a BP of cycles
+ * are in cycle_bif.c (the shared state in cycle_bif.h).
  */
-#include "internal.h"
-#include "collocation.h"
-#include "condense.h"
-#include "floquet.h"
+#include "cycle_bif.h"
 #include "mesh.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <stdio.h>
 #include <string.h>
-
-#define BVP_NP 2                 /* free parameters of a periodic orbit */
-#define BVP_SAFETY_STEPS 200000  /* NMX = 0 means unlimited: keep the loop bounded anyway */
-#define BVP_EV_TOL 5e-2          /* |mu_1 - 1| beyond this: multipliers inaccurate (AUTO) */
-
-enum { EV_LP = 0, EV_BP, EV_PD, EV_TR, EV_UZ0 };
-#define BVP_MAXEV (EV_UZ0 + 2 * ABK_MAXLIST)
-
-enum { ARC_STEP = 0, ARC_FIXP = 1 };   /* arclength row: pseudo-arclength / principal parameter fixed */
-
-typedef struct {
-    double *u;        /* ntpl x n */
-    double *par;      /* npar_alloc */
-    double *upold;    /* ntpl x n: T f(u) on the mesh (phase condition of steps from here) */
-    double *tau;      /* nx: unit tangent (mesh part, then the free parameters) */
-    double *ev_re, *ev_im, *ev_log;   /* n Floquet multipliers, sorted */
-    int have_ev, nins, stable, ev_bad;
-    double fn[BVP_MAXEV];
-    int bp_sign;
-    double bp_log;
-    double tr_angle;
-    int niter;
-} bvp_pt;
-
-typedef struct {
-    abk_work *w;
-    const abk_settings *s;
-    int n, m, N, np, ntpl, nx, nr, nuz, npa;
-    int ifree[BVP_NP];   /* 0-based indices of the free parameters */
-    int icp_out[BVP_NP];
-    int nfdc, fdcols[BVP_NP];   /* free parameters other than the period: FD/user dfdp columns */
-    abk_colloc col;
-    double *tm, *t, *wq, *thu, thl[BVP_NP];
-    abk_bsys *S;
-    abk_floquet_ws *fw;
-    /* scratch */
-    double *res, rbc_[64], rb[BVP_NP], *dx, *cscr, *f, *dfdu, *dfdp, *zero_rc;
-    double *rbc;
-    const double *cur_par;      /* parameters of the current rhs evaluations */
-    int rhs_np;                 /* parameter columns the rhs evaluations fill (np, or 0) */
-    double trace_int;           /* int_0^1 trace(T f_u) dt of the last Jacobian (Liouville) */
-    /* points */
-    bvp_pt cur, nxt, trial, keep;
-    bvp_pt la, lb;      /* location: the iterates bracketing the zero */
-    double loc_s;       /* arclength of the located point from the step's start */
-    /* mesh adaption */
-    double *tm2, *mscr, *ubuf, *tbuf;
-    /* emission */
-    double *pout, *umax, *umin;
-    int isp;
-    /* the event located at the current point: its far-side value stands in
-     * for the (vanishing) value there at the next comparison */
-    int far_ev, far_sign;
-    double far_fn, far_log;
-    /* saved non-finite diagnosis */
-    int nonfinite;
-    char nf_msg[512];
-} bvp;
 
 /* ---------------------------------------------------------------- memory */
 
@@ -108,7 +49,7 @@ static void pt_free(bvp_pt *p)
     free(p->ev_re); free(p->ev_im); free(p->ev_log);
 }
 
-static void pt_copy(const bvp *B, bvp_pt *d, const bvp_pt *s)
+void bvp_pt_copy(const bvp *B, bvp_pt *d, const bvp_pt *s)
 {
     const size_t nu = (size_t)B->ntpl * B->n;
     memcpy(d->u, s->u, nu * sizeof(double));
@@ -179,7 +120,7 @@ static void set_mesh(bvp *B)
 }
 
 /* weighted inner product of two nx vectors (THU on states, THL on parameters) */
-static double wdot(const bvp *B, const double *a, const double *b)
+double bvp_wdot(const bvp *B, const double *a, const double *b)
 {
     const int n = B->n;
     double s = 0.0;
@@ -192,9 +133,9 @@ static double wdot(const bvp *B, const double *a, const double *b)
     return s;
 }
 
-static int wnormalize(const bvp *B, double *v)
+int bvp_wnormalize(const bvp *B, double *v)
 {
-    double nv = wdot(B, v, v);
+    double nv = bvp_wdot(B, v, v);
     if (!(nv > 0.0) || !isfinite(nv)) return -1;
     nv = 1.0 / sqrt(nv);
     for (int i = 0; i < B->nx; i++) v[i] *= nv;
@@ -203,7 +144,7 @@ static int wnormalize(const bvp *B, double *v)
 
 /* A user-routine failure: non-finite values are remembered (a step may be
  * retried with a smaller step), anything else is fatal. */
-static int user_error(bvp *B, int rc)
+int bvp_user_error(bvp *B, int rc)
 {
     if (rc == ABK_ERR_NONFINITE) {
         B->nonfinite = 1;
@@ -246,7 +187,7 @@ static int rhs_fn(void *ctx, const double *u, double *g, double *dgdu, double *d
 }
 
 /* upold = T f(u) at the mesh points */
-static int eval_upold(bvp *B, bvp_pt *X)
+int bvp_eval_upold(bvp *B, bvp_pt *X)
 {
     B->cur_par = X->par;
     for (int q = 0; q < B->ntpl; q++) {
@@ -256,16 +197,11 @@ static int eval_upold(bvp *B, bvp_pt *X)
     return 0;
 }
 
-typedef struct {
-    const double *u, *par, *tau;   /* base point and direction of the arclength row */
-    double ds;
-    int mode;                      /* ARC_STEP or ARC_FIXP */
-} arc_t;
 
 /* Residual (B->res, B->rbc, B->rb) and, if jac, the Jacobian (into S) of
  * the periodic BVP at (u, par); phase condition relative to (ph_u, ph_up). */
-static int build(bvp *B, const double *u, const double *par, const double *ph_u,
-                 const double *ph_up, const arc_t *arc, int jac)
+int bvp_build(bvp *B, const double *u, const double *par, const double *ph_u,
+              const double *ph_up, const arc_t *arc, int jac)
 {
     const int n = B->n, m = B->m, N = B->N, np = B->np, ntpl = B->ntpl, nx = B->nx;
     abk_bsys *S = B->S;
@@ -328,7 +264,7 @@ static int build(bvp *B, const double *u, const double *par, const double *ph_u,
 /* Newton / chord iterations on X (predictor in, solution out), the phase
  * condition relative to base.  Returns 0 converged, 1 not converged (or a
  * singular / non-finite step), < 0 fatal. */
-static int newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *niter)
+int bvp_newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *niter)
 {
     const abk_settings *s = B->s;
     const int n = B->n, ntpl = B->ntpl, np = B->np;
@@ -337,8 +273,8 @@ static int newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *
     *niter = 0;
     for (int it = 1; it <= s->itnw; it++) {
         const int full = !have_fact || it <= s->nwtn;
-        int rc = build(B, X->u, X->par, base->u, base->upold, arc, full);
-        if (rc != 0) return user_error(B, rc);
+        int rc = bvp_build(B, X->u, X->par, base->u, base->upold, arc, full);
+        if (rc != 0) return bvp_user_error(B, rc);
         if (full) {
             rc = abk_bsys_factor(B->S, 0);
             if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
@@ -373,7 +309,7 @@ static int newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *
 }
 
 /* BP test value relative to a reference log scale (for the bracketing) */
-static double bp_value(const bvp_pt *X, double ref)
+double bvp_bp_value(const bvp_pt *X, double ref)
 {
     if (X->bp_sign == 0 || !isfinite(X->bp_log)) return NAN;
     double e = X->bp_log - ref;
@@ -402,7 +338,7 @@ static int liouville_ok(const bvp *B, const bvp_pt *X)
 /* The Floquet multipliers of X from the factorisation of X's own Jacobian,
  * which must be the last one in B->S (analyse), with the stability and the
  * PD / TR test functions that depend on them. */
-static void multipliers(bvp *B, bvp_pt *X)
+void bvp_multipliers(bvp *B, bvp_pt *X)
 {
     const int n = B->n;
     if (abk_floquet_bsys(B->fw, B->S, X->ev_re, X->ev_im, X->ev_log) != 0) return;
@@ -419,13 +355,13 @@ static void multipliers(bvp *B, bvp_pt *X)
  * phase row and the arclength row of arc, its factorisation, the tangent,
  * the scaled determinant, the multipliers and the test functions.
  * Returns 0, 1 if the Jacobian is singular, < 0 fatal. */
-static int analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
+int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
 {
     const int n = B->n, ntpl = B->ntpl;
-    int rc = eval_upold(B, X);
-    if (rc != 0) return user_error(B, rc);
-    rc = build(B, X->u, X->par, X->u, X->upold, arc, 1);
-    if (rc != 0) return user_error(B, rc);
+    int rc = bvp_eval_upold(B, X);
+    if (rc != 0) return bvp_user_error(B, rc);
+    rc = bvp_build(B, X->u, X->par, X->u, X->upold, arc, 1);
+    if (rc != 0) return bvp_user_error(B, rc);
     rc = abk_bsys_factor(B->S, 1);
     if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
     if (rc > 0) return 1;
@@ -435,18 +371,18 @@ static int analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
         return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK failure in the BVP solver");
     for (int i = 0; i < B->nx; i++)
         if (!isfinite(X->tau[i])) return 1;
-    if (wnormalize(B, X->tau) != 0) return 1;
+    if (bvp_wnormalize(B, X->tau) != 0) return 1;
     X->bp_sign = B->S->sdet_sign;
     X->bp_log = B->S->sdet_log;
     X->fn[EV_LP] = X->tau[(size_t)ntpl * n];
-    X->fn[EV_BP] = bp_value(X, 0.0);
+    X->fn[EV_BP] = bvp_bp_value(X, 0.0);
     X->fn[EV_PD] = X->fn[EV_TR] = NAN;
     X->tr_angle = NAN;
     X->have_ev = 0;
     X->stable = -1;
     X->nins = 0;
     X->ev_bad = 0;
-    if (want_ev) multipliers(B, X);
+    if (want_ev) bvp_multipliers(B, X);
     double uz[2 * ABK_MAXLIST];
     int nuz = 0;
     abk_uz_eval(B->w, X->par, uz, &nuz);
@@ -602,9 +538,9 @@ static int crosses(const bvp *B, int ev, const bvp_pt *a, const bvp_pt *b)
     return (fa < 0 && fb > 0) || (fa > 0 && fb < 0);
 }
 
-static double event_value(const bvp_pt *X, int ev, double bpref)
+double bvp_event_value(const bvp_pt *X, int ev, double bpref)
 {
-    return ev == EV_BP ? bp_value(X, bpref) : X->fn[ev];
+    return ev == EV_BP ? bvp_bp_value(X, bpref) : X->fn[ev];
 }
 
 /* A step from base along base->tau by ds into X (predictor + Newton +
@@ -619,228 +555,12 @@ static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X, int want_ev
     for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds * base->tau[nu + l];
     arc_t arc = {base->u, base->par, base->tau, ds, ARC_STEP};
     int nit = 0;
-    int rc = newton(B, X, base, &arc, &nit);
+    int rc = bvp_newton(B, X, base, &arc, &nit);
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP};
-    rc = analyse(B, X, &arc0, want_ev);
+    rc = bvp_analyse(B, X, &arc0, want_ev);
     return rc;
-}
-
-/* The point at arclength st from A along A's tangent, the Newton start
- * interpolated between the bracket ends la (at sa) and lb (at sb): both lie
- * on the branch, so the predictor error shrinks with the bracket, and Newton
- * converges even next to a branch point, where the system it solves is
- * nearly singular and a tangent predictor from A is too far off.
- * Returns 0 ok, 1 failed, < 0 fatal. */
-static int solve_at(bvp *B, const bvp_pt *A, double st, const bvp_pt *la, double sa,
-                    const bvp_pt *lb, double sb, bvp_pt *X, int want_ev)
-{
-    const size_t nu = (size_t)B->ntpl * B->n;
-    const double a = sb != sa ? (st - sa) / (sb - sa) : 0.0;
-    memcpy(X->par, A->par, sizeof(double) * B->npa);
-    for (size_t k = 0; k < nu; k++) X->u[k] = la->u[k] + a * (lb->u[k] - la->u[k]);
-    for (int l = 0; l < B->np; l++) {
-        const int f = B->ifree[l];
-        X->par[f] = la->par[f] + a * (lb->par[f] - la->par[f]);
-    }
-    arc_t arc = {A->u, A->par, A->tau, st, ARC_STEP};
-    int nit = 0;
-    int rc = newton(B, X, A, &arc, &nit);
-    if (rc != 0) return rc;
-    X->niter = nit;
-    arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
-    return analyse(B, X, &arc0, want_ev);
-}
-
-/* At a branch point every bordered system is singular, so the tangent that
- * analyse() solves for there is dominated by the null direction of the
- * crossing branch.  The tangent of the branch being followed comes from the
- * iterates la (at sa) and lb (at sb) that bracket the located point (at s):
- * the chord between them once they are close, else their own tangents
- * (regular there) interpolated to s.  It orients the next step and is what
- * an s. record stores for branch switching (ISW = -1). */
-static void bp_tangent(bvp *B, bvp_pt *X, double s, const bvp_pt *la, double sa, const bvp_pt *lb,
-                       double sb, double ds, const double *ref)
-{
-    const size_t nu = (size_t)B->ntpl * B->n;
-    double *c = B->dx;   /* scratch of nx values, free outside Newton */
-    if (fabs(sb - sa) <= 1e-3 * fabs(ds)) {
-        for (size_t k = 0; k < nu; k++) c[k] = lb->u[k] - la->u[k];
-        for (int l = 0; l < B->np; l++) c[nu + l] = lb->par[B->ifree[l]] - la->par[B->ifree[l]];
-    } else {
-        const double f = (s - sa) / (sb - sa);
-        const double ga = wdot(B, la->tau, ref) < 0 ? -1.0 : 1.0;
-        const double gb = wdot(B, lb->tau, ref) < 0 ? -1.0 : 1.0;
-        for (int i = 0; i < B->nx; i++) c[i] = (1.0 - f) * ga * la->tau[i] + f * gb * lb->tau[i];
-    }
-    if (wnormalize(B, c) != 0) return;
-    const double sg = wdot(B, c, ref) < 0 ? -1.0 : 1.0;
-    for (int i = 0; i < B->nx; i++) X->tau[i] = sg * c[i];
-    X->fn[EV_LP] = X->tau[nu];
-}
-
-static const char *event_name(int ev)
-{
-    return ev == EV_LP ? "LP" : ev == EV_BP ? "BP" : ev == EV_PD ? "PD" : ev == EV_TR ? "TR" : "UZ";
-}
-
-/* Locate event ev between A (s = 0) and E (s = ds, the step's result).
- * On success (*found = 1) B->trial holds the located point.
- *
- * Bracketing (Anderson-Bjorck regula falsi) in the arclength s from A.
- * The zero is known to EPSS relative to the step once two iterates
- * straddle it that closely; one secant step between them then lands far
- * inside that.  The test function itself must also have come down to
- * an absolute floor (a 1e-11 fraction of its values at the ends): a
- * relative criterion alone leaves a UZ at PAR = 0 at 1e-5 when the step is
- * long. */
-static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int *found)
-{
-    const abk_settings *s = B->s;
-    *found = 0;
-    const double ref = (ev == EV_BP) ? fmax(A->bp_log, E->bp_log) : 0.0;
-    const double va = event_value(A, ev, ref), vb = event_value(E, ev, ref);
-    if (!isfinite(va) || !isfinite(vb)) return 0;
-    /* only PD and TR are functions of the multipliers; for the other events
-     * the multipliers are computed at the located point alone (below), from
-     * the factorisation its analysis left in B->S */
-    const int ev_each = (ev == EV_PD || ev == EV_TR) && B->isp != 0;
-    const double scale = fmax(fabs(va), fabs(vb));
-    const double ffloor = 1e-11 * scale;
-    const double tol = s->epss * fabs(ds);
-    abk_bracket br;
-    abk_bracket_init(&br, 0.0, va, ds, vb);
-    pt_copy(B, &B->la, A);
-    pt_copy(B, &B->lb, E);
-    double sa = 0.0, sb = ds;
-    double sprev = NAN, vprev = NAN, v = NAN, best = INFINITY;
-    int conv = 0, have = 0, failed = 0;
-    const int itmx = (s->itmx > 0 ? s->itmx : 1) + 4;
-    for (int it = 0; it < itmx && !conv; it++) {
-        double st = abk_bracket_next(&br);
-        int rc = solve_at(B, A, st, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
-        if (rc > 0) {   /* try the middle of the bracket once */
-            st = 0.5 * (br.a + br.b);
-            rc = solve_at(B, A, st, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
-        }
-        if (rc < 0) return rc;
-        if (rc > 0) { failed = 1; break; }
-        v = event_value(&B->trial, ev, ref);
-        if (!isfinite(v)) break;
-        if (fabs(v) < best) {
-            best = fabs(v);
-            pt_copy(B, &B->keep, &B->trial);
-            B->loc_s = st;
-            have = 1;
-        }
-        if (v == 0.0) { conv = 1; break; }
-        abk_bracket_update(&br, st, v);
-        if (br.side == 1) { pt_copy(B, &B->lb, &B->trial); sb = st; }
-        else { pt_copy(B, &B->la, &B->trial); sa = st; }
-        const int straddle = isfinite(vprev) && (v > 0) != (vprev > 0) && fabs(st - sprev) <= tol;
-        if (straddle || fabs(br.b - br.a) <= tol) {
-            const double s0 = straddle ? sprev : (br.side == 1 ? br.a : br.b);
-            const double v0 = straddle ? vprev : (br.side == 1 ? br.fa : br.fb);
-            double ss = st - v * (st - s0) / (v - v0);
-            if (!(ss > fmin(sa, sb) && ss < fmax(sa, sb))) ss = 0.5 * (sa + sb);
-            rc = solve_at(B, A, ss, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
-            if (rc < 0) return rc;
-            if (rc == 0) {
-                const double vs = event_value(&B->trial, ev, ref);
-                if (isfinite(vs) && fabs(vs) <= best) {
-                    best = fabs(vs);
-                    pt_copy(B, &B->keep, &B->trial);
-                    B->loc_s = ss;
-                }
-                if (isfinite(vs) && vs != 0.0) {   /* the secant point narrows the bracket too */
-                    abk_bracket_update(&br, ss, vs);
-                    if (br.side == 1) { pt_copy(B, &B->lb, &B->trial); sb = ss; }
-                    else { pt_copy(B, &B->la, &B->trial); sa = ss; }
-                }
-            }
-            if (best <= ffloor || fabs(sb - sa) <= 1e-13 * fabs(ds)) conv = 1;
-            st = ss;
-            v = NAN;
-        }
-        sprev = st;
-        vprev = v;
-    }
-    if (!have) {
-        abk_msg(B->w, 1, "NOTE:Location of special point failed (no convergence)");
-        if (ev != EV_BP) return 0;
-        /* a BP crossing is real whatever the locator did: report it at the
-         * step's converged end (the start of the step is already out) */
-        pt_copy(B, &B->keep, E);
-        B->loc_s = ds;
-    }
-    pt_copy(B, &B->trial, &B->keep);
-    v = event_value(&B->trial, ev, ref);
-    if (!ev_each && B->isp != 0) {
-        /* the factorisation in B->S is the last solve's: redo the best point's */
-        arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
-        int rc = analyse(B, &B->trial, &arc0, 1);
-        if (rc < 0) return rc;
-        v = event_value(&B->trial, ev, ref);
-    }
-    /* a genuine zero: at the located point the function really vanishes on
-     * the scale of the bracket (a sign flip through a pole or a jump, e.g.
-     * spurious BPs, overflowed multipliers or mesh noise, does not) */
-    if (ev < EV_UZ0) {
-        const double rel = fmin(0.1, fmax(1e-6, 100.0 * s->epss));
-        int ok = (failed || !conv) && ev == EV_BP ? 1 : fabs(v) <= rel * scale;
-        if (ev == EV_PD || ev == EV_TR) ok = ok && fabs(v) <= 0.05;
-        if (ev == EV_BP && ok && B->trial.have_ev && !B->trial.ev_bad) {
-            /* a BP of cycles has a second multiplier at +1 (looser when the
-             * location did not converge and the point is only near it) */
-            const double lim = conv ? BVP_EV_TOL : 4.0 * BVP_EV_TOL;
-            int near1 = 0;
-            for (int k = 1; k < B->n; k++)
-                if (B->trial.ev_log[k] < 700.0 &&
-                    hypot(B->trial.ev_re[k] - 1.0, B->trial.ev_im[k]) <= lim)
-                    near1 = 1;
-            ok = near1;
-        }
-        if (!ok) {
-            abk_msg(B->w, 1, "NOTE:Possible special point (%s test function does not vanish at the "
-                    "located point: rejected)", event_name(ev));
-            return 0;
-        }
-        if (ev == EV_BP) bp_tangent(B, &B->trial, B->loc_s, &B->la, sa, &B->lb, sb, ds, A->tau);
-        if (failed || !have)
-            abk_msg(B->w, 1, "NOTE:Location of %s failed (no convergence): reported at the nearest "
-                    "converged point", event_name(ev));
-        else if (!conv)
-            abk_msg(B->w, 1, "NOTE:Location of special point did not converge in ITMX steps");
-    }
-    *found = 1;
-    return 0;
-}
-
-/* The step after a located point is adapted, as AUTO does, by the Newton
- * iterations of the last solve that reached it; AUTO reaches it from the
- * step's end E, predicting along its direction vector there, which is the
- * secant of the step A -> E.  Our locator converges from far closer
- * predictors (1 iteration), so that count is measured by one such solve (in
- * B->keep, free here); the located point itself is not changed.  *niter is
- * left as it is when the solve fails. */
-static int location_iterations(bvp *B, const bvp_pt *A, const bvp_pt *E, double ds_back, int *niter)
-{
-    const size_t nu = (size_t)B->ntpl * B->n;
-    bvp_pt *X = &B->keep;
-    double *sec = X->tau;
-    for (size_t k = 0; k < nu; k++) sec[k] = E->u[k] - A->u[k];
-    for (int l = 0; l < B->np; l++) sec[nu + l] = E->par[B->ifree[l]] - A->par[B->ifree[l]];
-    if (wnormalize(B, sec) != 0) return 0;
-    memcpy(X->par, E->par, sizeof(double) * B->npa);
-    for (size_t k = 0; k < nu; k++) X->u[k] = E->u[k] + ds_back * sec[k];
-    for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds_back * sec[nu + l];
-    arc_t arc = {E->u, E->par, sec, ds_back, ARC_STEP};
-    int nit = 0;
-    int rc = newton(B, X, E, &arc, &nit);
-    if (rc < 0) return rc;
-    if (rc == 0) *niter = nit;
-    return 0;
 }
 
 /* ---------------------------------------------------------------- starts */
@@ -902,7 +622,7 @@ static int start_from_hb(bvp *B, const abk_solution *st)
         }
     }
     for (int l = 0; l < B->np; l++) X->tau[(size_t)B->ntpl * n + l] = 0.0;
-    if (wnormalize(B, X->tau) != 0) {
+    if (bvp_wnormalize(B, X->tau) != 0) {
         rc = abk_fail(w, ABK_ERR_START, "degenerate Hopf eigenvector at label %d", st->lab);
         goto done;
     }
@@ -914,8 +634,8 @@ done:
 }
 
 /* Map the record's free-parameter direction onto ours; 1 if it fits. */
-static int record_direction(bvp *B, const abk_solution *st, int rn, int rm, const double *rtm,
-                            double *tau)
+int bvp_record_direction(bvp *B, const abk_solution *st, int rn, int rm, const double *rtm,
+                         double *tau)
 {
     if (st->nfpr < B->np || !st->udot || !st->rldot || !st->icp) return 0;
     double rl[BVP_NP];
@@ -928,7 +648,7 @@ static int record_direction(bvp *B, const abk_solution *st, int rn, int rm, cons
     }
     abk_mesh_interp(B->n, rn, rm, rtm, st->udot, B->N, B->m, B->tm, tau, B->tbuf);
     for (int l = 0; l < B->np; l++) tau[(size_t)B->ntpl * B->n + l] = rl[l];
-    return wnormalize(B, tau) == 0;
+    return bvp_wnormalize(B, tau) == 0;
 }
 
 /* Record mesh of a periodic record: rtm[0..rn] (allocated). */
@@ -965,7 +685,7 @@ static int record_mesh(bvp *B, const abk_solution *st, int *rn, int *rm, double 
 }
 
 /* Put a record's solution (rn, rm, rtm, ru) onto our mesh (adapted to it). */
-static void take_solution(bvp *B, int rn, int rm, const double *rtm, const double *ru, double *u)
+void bvp_take_solution(bvp *B, int rn, int rm, const double *rtm, const double *ru, double *u)
 {
     if (rn == B->N) {
         memcpy(B->tm, rtm, sizeof(double) * (rn + 1));
@@ -984,15 +704,15 @@ static void take_solution(bvp *B, int rn, int rm, const double *rtm, const doubl
 static int correct_start(bvp *B, bvp_pt *X, int have_dir)
 {
     abk_work *w = B->w;
-    int rc = eval_upold(B, X);
+    int rc = bvp_eval_upold(B, X);
     if (rc != 0) {
-        if (user_error(B, rc) == 1) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        if (bvp_user_error(B, rc) == 1) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
         return rc;
     }
-    pt_copy(B, &B->keep, X);
+    bvp_pt_copy(B, &B->keep, X);
     arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, have_dir ? ARC_STEP : ARC_FIXP};
     int nit = 0;
-    rc = newton(B, X, &B->keep, &arc, &nit);
+    rc = bvp_newton(B, X, &B->keep, &arc, &nit);
     if (rc < 0) return rc;
     if (rc > 0) {
         if (B->nonfinite) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
@@ -1000,7 +720,7 @@ static int correct_start(bvp *B, bvp_pt *X, int have_dir)
                         "the collocation system at the start)");
     }
     X->niter = nit;
-    rc = analyse(B, X, &arc, B->isp != 0);
+    rc = bvp_analyse(B, X, &arc, B->isp != 0);
     if (rc < 0) return rc;
     if (rc > 0)
         return abk_fail(w, ABK_ERR_START, "the collocation system is singular at the starting orbit");
@@ -1119,99 +839,19 @@ static int start_from_pd(bvp *B, const abk_solution *st, int rn, int rm, const d
             dv[(rt - 1 + q) * n + c] = -v[q * n + c];
         }
     X->par[10] = 2.0 * st->par[10];
-    take_solution(B, dn, rm, dtm, du, X->u);
+    bvp_take_solution(B, dn, rm, dtm, du, X->u);
     abk_mesh_interp(n, dn, rm, dtm, dv, B->N, B->m, B->tm, X->tau, B->tbuf);
     for (int l = 0; l < B->np; l++) X->tau[(size_t)B->ntpl * n + l] = 0.0;
-    if (wnormalize(B, X->tau) != 0) { rc = abk_fail(w, ABK_ERR_START, "degenerate PD eigenfunction"); goto done; }
-    rc = eval_upold(B, X);
+    if (bvp_wnormalize(B, X->tau) != 0) { rc = abk_fail(w, ABK_ERR_START, "degenerate PD eigenfunction"); goto done; }
+    rc = bvp_eval_upold(B, X);
     if (rc != 0) {
-        if (user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
+        if (bvp_user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
         goto done;
     }
     mark_unanalysed(w, X);
 done:
     free(v); free(du); free(dv); free(dtm);
     return rc;
-}
-
-/* Branch switching at a BP of cycles (ISW = -1).  There the collocation
- * system without its arclength row (collocation, periodicity, phase) has a
- * two-dimensional null space, spanned by the tangent t1 of the family the
- * BP was found on (the record's direction) and the tangent t2 of the
- * crossing family.  Bordered by t1 the system is singular with null vector
- * t2 (orthogonal to t1 in the arclength inner product), so one solve with a
- * generic right-hand side returns t2 amplified far above everything else;
- * the t1 part left over is projected out.  The first step goes along t2
- * from the BP orbit, on the hyperplane normal to t2. */
-static int start_from_bpc(bvp *B, const abk_solution *st, int rn, int rm, const double *rtm)
-{
-    abk_work *w = B->w;
-    bvp_pt *X = &B->cur;
-    const int n = B->n;
-    if (!(X->par[10] > 0.0))
-        return abk_fail(w, ABK_ERR_START, "the periodic record (label %d) has period PAR(11) = %g",
-                        st->lab, X->par[10]);
-    take_solution(B, rn, rm, rtm, st->u, X->u);
-    double *t1 = B->keep.tau;
-    if (!record_direction(B, st, rn, rm, rtm, t1))
-        return abk_fail(w, ABK_ERR_START,
-                        "branch switching at the BP of cycles (label %d) needs the record's branch "
-                        "direction for PAR(%d) and PAR(%d)", st->lab, B->ifree[0] + 1, B->ifree[1] + 1);
-    int rc = eval_upold(B, X);
-    if (rc != 0) {
-        if (user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
-        return rc;
-    }
-    arc_t arc = {X->u, X->par, t1, 0.0, ARC_STEP};
-    rc = build(B, X->u, X->par, X->u, X->upold, &arc, 1);
-    if (rc != 0) {
-        if (user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
-        return rc;
-    }
-    rc = abk_bsys_factor(B->S, 1);
-    if (rc < 0) return abk_fail(w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
-    if (rc > 0)
-        return abk_fail(w, ABK_ERR_START, "the collocation system is exactly singular at the BP of "
-                        "cycles (label %d): no switching direction", st->lab);
-    /* a fixed, generic right-hand side (no structure that could be orthogonal
-     * to the left null vector) */
-    const size_t nrc = (size_t)B->N * B->nr;
-    for (size_t k = 0; k < nrc; k++) B->res[k] = sin(1.0 + 0.754877666 * (double)k);
-    for (int c = 0; c < n; c++) B->rbc[c] = cos(0.5 + 1.324717957 * c);
-    double rb[BVP_NP] = {0.6180339887, -0.4142135624};
-    if (abk_bsys_solve(B->S, B->res, B->rbc, rb, X->tau) != 0)
-        return abk_fail(w, ABK_ERR_LAPACK, "LAPACK failure in the BVP solver");
-    const double c11 = wdot(B, t1, t1);
-    const double c12 = c11 > 0.0 ? wdot(B, X->tau, t1) / c11 : 0.0;
-    for (int i = 0; i < B->nx; i++) X->tau[i] -= c12 * t1[i];
-    if (wnormalize(B, X->tau) != 0)
-        return abk_fail(w, ABK_ERR_START, "no switching direction at the BP of cycles (label %d)",
-                        st->lab);
-    /* the sign: the largest component positive */
-    int kmax = 0;
-    for (int i = 1; i < B->nx; i++)
-        if (fabs(X->tau[i]) > fabs(X->tau[kmax]) * (1.0 + 1e-9)) kmax = i;
-    if (X->tau[kmax] < 0)
-        for (int i = 0; i < B->nx; i++) X->tau[i] = -X->tau[i];
-    X->bp_sign = B->S->sdet_sign;
-    X->bp_log = B->S->sdet_log;
-    for (int e = 0; e < BVP_MAXEV; e++) X->fn[e] = NAN;
-    /* the fold function has no sign at the start (t2 often has no parameter
-     * part at all): the first comparison must not see a fold */
-    X->fn[EV_LP] = NAN;
-    X->fn[EV_BP] = bp_value(X, 0.0);
-    X->have_ev = 0;
-    X->stable = -1;
-    X->nins = 0;
-    X->ev_bad = 0;
-    X->tr_angle = NAN;
-    X->niter = 0;
-    if (B->isp != 0) multipliers(B, X);   /* from the factorisation of X's own system */
-    double uz[2 * ABK_MAXLIST];
-    int nuz = 0;
-    abk_uz_eval(w, X->par, uz, &nuz);
-    for (int i = 0; i < nuz && i < 2 * ABK_MAXLIST; i++) X->fn[EV_UZ0 + i] = uz[i];
-    return ABK_OK;
 }
 
 /* ---------------------------------------------------------------- mesh */
@@ -1226,16 +866,16 @@ static int adapt_mesh(bvp *B, bvp_pt *X)
     memcpy(X->tau, B->ubuf, sizeof(double) * B->ntpl * n);
     memcpy(B->tm, B->tm2, sizeof(double) * (N + 1));
     set_mesh(B);
-    wnormalize(B, X->tau);
+    bvp_wnormalize(B, X->tau);
     /* re-linearise on the new mesh: tangent and determinant sign there */
-    pt_copy(B, &B->keep, X);
+    bvp_pt_copy(B, &B->keep, X);
     arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, ARC_STEP};
     const int have_ev = X->have_ev, nins = X->nins, stable = X->stable, bad = X->ev_bad;
     double pd = X->fn[EV_PD], tr = X->fn[EV_TR], ang = X->tr_angle;
-    int rc = analyse(B, X, &arc, 0);
+    int rc = bvp_analyse(B, X, &arc, 0);
     if (rc < 0) return rc;
     if (rc > 0) {
-        pt_copy(B, X, &B->keep);   /* keep the interpolated data */
+        bvp_pt_copy(B, X, &B->keep);   /* keep the interpolated data */
         return 0;
     }
     memcpy(X->ev_re, B->keep.ev_re, sizeof(double) * n);
@@ -1351,7 +991,7 @@ static int make_start(bvp *B, int *stab_known)
         return rc;
     }
     if (s->isw == -1 && (base == ABK_TY_BPC || (s->start_type % 10) == ABK_TY_BPC)) {
-        rc = start_from_bpc(B, st, rn, rm, rtm);
+        rc = bvp_start_from_bpc(B, st, rn, rm, rtm);
         free(rtm);
         return rc;
     }
@@ -1360,8 +1000,8 @@ static int make_start(bvp *B, int *stab_known)
         return abk_fail(w, ABK_ERR_START, "the periodic record (label %d) has period PAR(11) = %g",
                         st->lab, B->cur.par[10]);
     }
-    take_solution(B, rn, rm, rtm, st->u, B->cur.u);
-    int have_dir = record_direction(B, st, rn, rm, rtm, B->cur.tau);
+    bvp_take_solution(B, rn, rm, rtm, st->u, B->cur.u);
+    int have_dir = bvp_record_direction(B, st, rn, rm, rtm, B->cur.tau);
     free(rtm);
     return correct_start(B, &B->cur, have_dir);
 }
@@ -1468,8 +1108,8 @@ static int run(bvp *B)
                     continue;
             }
             if (!crosses(B, e, cur, nxt)) continue;
-            double fa = event_value(cur, e, fmax(cur->bp_log, nxt->bp_log));
-            double fb = event_value(nxt, e, fmax(cur->bp_log, nxt->bp_log));
+            double fa = bvp_event_value(cur, e, fmax(cur->bp_log, nxt->bp_log));
+            double fb = bvp_event_value(nxt, e, fmax(cur->bp_log, nxt->bp_log));
             double sfrac = (isfinite(fa) && isfinite(fb) && fa != fb) ? fa / (fa - fb) : 0.5;
             cand[ncand] = e;
             sest[ncand++] = sfrac;
@@ -1486,16 +1126,16 @@ static int run(bvp *B)
         for (int i = 0; i < ncand; i++) {
             const int e = cand[i];
             int found = 0;
-            rc = locate(B, e, cur, nxt, ds_used, &found);
+            rc = bvp_locate(B, e, cur, nxt, ds_used, &found);
             if (rc < 0) return rc;
             if (!found) continue;
-            rc = location_iterations(B, cur, nxt, B->loc_s - ds_used, &niter);
+            rc = bvp_location_iterations(B, cur, nxt, B->loc_s - ds_used, &niter);
             if (rc < 0) return rc;
             /* the located point replaces nxt */
             far_fn = nxt->fn[e];
             far_sign = nxt->bp_sign;
             far_log = nxt->bp_log;
-            pt_copy(B, nxt, &B->trial);
+            bvp_pt_copy(B, nxt, &B->trial);
             nxt->niter = niter;
             located = e;
             itp = event_type(e);
