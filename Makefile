@@ -5,7 +5,7 @@ export MPLBACKEND = Agg
 # Always this checkout's package, whatever else is installed.
 export PYTHONPATH := $(CURDIR)/src$(if $(PYTHONPATH),:$(PYTHONPATH))
 
-.PHONY: setup run-cases test asan compare bench clean
+.PHONY: setup run-cases test asan compare bench sweep-demo clean
 
 setup:
 	@bash tools/setup.sh
@@ -29,6 +29,13 @@ compare: setup
 # Ours against the stock AUTO-07p, solver alone and end to end; not a test.
 bench: setup
 	$(PY) -m abhv_auto bench --out $(OUT)/bench.json
+	$(PY) -m abhv_auto.study.sweep.bench --out $(OUT)/bench.json
+
+# A small study on Dask (local cluster, 2 workers): fold/Hopf under coefficient
+# uncertainty and the EBA schedules for a family of climb angles, into $(OUT)/sweep/.
+sweep-demo: setup
+	$(PY) -m abhv_auto sweep examples/studies/demo_aero.toml --workers 2 --out $(OUT)/sweep
+	$(PY) -m abhv_auto sweep examples/studies/demo_eba.toml --workers 2 --out $(OUT)/sweep/eba
 
 clean:
 	rm -rf $(OUT) build .pytest_cache

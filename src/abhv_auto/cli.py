@@ -40,6 +40,23 @@ def _cmd_cases(a) -> int:
     return 0
 
 
+def _cmd_sweep(a) -> int:
+    from .study.sweep import sweep
+    from .study.sweep.figures import make_figures
+    client = "serial" if a.serial else a.scheduler
+    try:
+        res = sweep(a.study, client, workers=a.workers, outdir=a.out, resume=a.resume,
+                    limit=a.limit, progress=not a.quiet)
+    except KeyboardInterrupt:
+        return 130
+    if not a.no_figures:
+        res.figures = make_figures(res, a.out)
+    print(res.summary())
+    for f in res.figures:
+        print(f"figure: {f}")
+    return 0
+
+
 def _trim_from_args(a):
     from .vehicle.trim import trim
     kw = {}
@@ -153,6 +170,23 @@ def build_parser() -> argparse.ArgumentParser:
     cm.add_argument("--reuse", action="store_true",
                     help="compare the files already in --out without running either engine")
     cm.set_defaults(fn=_cmd_compare)
+
+    w = sub.add_parser("sweep", help="a study (grid / Monte Carlo of a run sequence) on Dask")
+    w.add_argument("study", help="study description (TOML), see docs/sweep.md")
+    w.add_argument("--scheduler", help="address of an existing Dask scheduler "
+                   "(tcp://host:8786); default: a local cluster on this machine")
+    w.add_argument("--workers", type=int, help="worker processes of the local cluster "
+                   "(default: one per core)")
+    w.add_argument("--serial", action="store_true", help="no Dask: run the variants here, "
+                   "one after the other")
+    w.add_argument("--out", default="out/sweep", help="folder of the tables and figures "
+                   "(default out/sweep)")
+    w.add_argument("--resume", action="store_true", help="keep the finished variants in --out "
+                   "and run only the missing ones")
+    w.add_argument("--limit", type=int, help="run at most this many new variants now")
+    w.add_argument("--no-figures", action="store_true", help="tables only")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(fn=_cmd_sweep)
 
     b = sub.add_parser("bench", help="time ours against the stock AUTO-07p")
     b.add_argument("--out", default="out/bench.json")

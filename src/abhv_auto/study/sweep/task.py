@@ -1,0 +1,150 @@
+"""One variant of a study, as a worker runs it: build the variant's model, run
+the base sequence, return a compact record (labelled points, status), never
+whole branches.
+
+Everything here must pickle (it crosses to Dask workers): the study and the
+variant go in, plain dicts and lists come back.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+import traceback
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+from .spec import BASES, Study, Variant
+
+__all__ = ["run_variant", "point_row", "POINT_COLUMNS"]
+
+DEG = 180.0 / math.pi
+
+#: Columns of a labelled-point row (after 'variant' and the varied names).
+POINT_COLUMNS = ["run", "BR", "PT", "TY", "LAB", "PAR(1)", "PAR(2)", "PAR(3)", "PAR(11)",
+                 "U(1)", "U(2)", "U(3)", "U(4)", "stable", "l1"]
+#: The vehicle's readable columns, added for the ABHV bases.
+VEHICLE_COLUMNS = ["de_deg", "phi", "gamma_c_deg", "Ma", "alpha_deg", "theta_deg", "inside_envelope"]
+
+
+def _constants_dir() -> Path:
+    from ..cases import constants_dir
+    return constants_dir()
+
+
+def point_row(run: str, p, vehicle: bool) -> Dict[str, Any]:
+    """The compact record of one labelled point."""
+    u = p.umax if p.ips == 2 else p.u[0]
+    row = {"run": run, "BR": int(p.ibr), "PT": int(p.ntot), "TY": p.type_name, "LAB": int(p.lab),
+           "PAR(1)": float(p.par[0]), "PAR(2)": float(p.par[1]), "PAR(3)": float(p.par[2]),
+           "PAR(11)": float(p.par[10]) if len(p.par) > 10 else math.nan,
+           "stable": None if p.stable is None else bool(p.stable),
+           "l1": float(getattr(p, "l1", math.nan) if getattr(p, "l1", None) is not None else math.nan)}
+    for i in range(4):
+        row[f"U({i + 1})"] = float(u[i]) if i < len(u) else math.nan
+    if vehicle:
+        from ...vehicle.model import VALIDITY
+        phi = float(p.par[6]) if len(p.par) > 6 else float(p.par[1])
+        alpha_deg = float(u[1]) * DEG
+        row.update(de_deg=float(p.par[0]), phi=phi, gamma_c_deg=float(p.par[2]), Ma=float(u[0]),
+                   alpha_deg=alpha_deg, theta_deg=float(u[2]) * DEG,
+                   inside_envelope=bool(VALIDITY["phi"].contains(phi)
+                                        and VALIDITY["de_deg"].contains(float(p.par[0]))
+                                        and VALIDITY["alpha_deg"].contains(alpha_deg)))
+    return row
+
+
+def _split(study: Study, variant: Variant):
+    """(Parameters changes, PAR overrides {i: v}, gamma_c or None)."""
+    params, pars, gamma_c = {}, {}, None
+    for name, value in variant.values:
+        kind, key = study.target(name)
+        if kind == "param":
+            params[name] = value
+        elif kind == "par":
+            pars[key] = value
+        else:
+            gamma_c = value
+    return params, pars, gamma_c
+
+
+def _run_sequence(study: Study, params, pars: Dict[int, float], outdir: Optional[Path]):
+    """Run the base sequence; yields (run name, Result)."""
+    from ...engine.runner import run
+    results: Dict[str, Any] = {}
+    if isinstance(study.base, str):
+        seq = [(str(_constants_dir() / f"c.{n}"), r, None) for n, r in BASES[study.base]]
+    else:
+        seq = [(r.constants, r.restart, r.equations) for r in study.base]
+    start_overrides: Dict[str, Any] = {}
+    start_pars = {i: v for i, v in pars.items() if i in (1, 2)} if study.is_vehicle else {}
+    later_pars = {i: v for i, v in pars.items() if i not in start_pars}
+    if study.is_vehicle and (params or start_pars):
+        # the generated stpnt is the nominal trim of the default vehicle: a changed vehicle,
+        # or another throttle/elevator, starts from its own level trim there
+        from ...vehicle.model import NOMINAL_TRIM, Parameters
+        from ...vehicle.trim import trim
+        p = Parameters.from_dict(params) if params else None
+        if 1 in start_pars and 2 not in start_pars:
+            tr = trim(de=start_pars[1], gamma=0.0, params=p, check_validity=False)
+        else:
+            tr = trim(phi=start_pars.get(2, NOMINAL_TRIM.phi), gamma=0.0, params=p,
+                      check_validity=False)
+        start_overrides = {"U": {i + 1: float(v) for i, v in enumerate(tr.state)},
+                           "PAR": {1: tr.de_deg, 2: tr.phi}}
+    for k, (constants, restart, equations) in enumerate(seq):
+        name = Path(constants).name[2:] if Path(constants).name.startswith("c.") else Path(constants).name
+        over: Dict[str, Any] = {}
+        if restart is None and start_overrides:
+            over = {"U": dict(start_overrides["U"]), "PAR": dict(start_overrides["PAR"])}
+        # PAR(1)/PAR(2) of the vehicle set the start trim; a restart continues from its
+        # record, so only the other PAR overrides apply to every run
+        if later_pars:
+            over.setdefault("PAR", {}).update(later_pars)
+        res = run(constants, equations, restart=results.get(restart), outdir=outdir,
+                  params=params or None, **over)
+        results[name] = res
+        yield name, res
+
+
+def run_variant(study: Study, variant: Variant, outdir: Optional[str] = None) -> Dict[str, Any]:
+    """Run one variant; never raises for a failing problem (status 'failed' with the
+    message), so one bad variant is a row, not the end of the study."""
+    t0 = time.perf_counter()
+    out: Dict[str, Any] = {"variant": variant.id, "values": variant.as_dict(), "status": "ok",
+                           "message": "", "rows": [], "extra": {}, "pid": os.getpid()}
+    vehicle = study.is_vehicle
+    files = None
+    if outdir is not None and study.keep_files:
+        files = Path(outdir) / "runs" / variant.id
+        files.mkdir(parents=True, exist_ok=True)
+    try:
+        params, pars, gamma_c = _split(study, variant)
+        if study.base == "eba":
+            from ...vehicle.model import Parameters
+            from ..eba import level_flight
+            res = level_flight(0.0 if gamma_c is None else gamma_c,
+                               params=Parameters.from_dict(params) if params else None,
+                               outdir=files)
+            for name, r in res.results().items():
+                out["rows"] += [point_row(name, p, True) for p in r.labelled]
+            out["extra"] = {"schedule_de": list(res.schedule.de_nodes_deg),
+                            "schedule_phi": list(res.schedule.phi_nodes),
+                            "all_unstable": res.all_unstable()}
+        else:
+            for name, r in _run_sequence(study, params, pars, files):
+                out["rows"] += [point_row(name, p, vehicle) for p in r.labelled]
+                if r.kernel is not None and r.kernel.status != 0:
+                    out["status"] = "MX"
+                    out["message"] = f"{name}: {r.kernel.message}"
+    except Exception as exc:  # a failed variant is data, whatever failed
+        partial = getattr(exc, "result", None)
+        if partial is not None:
+            out["rows"] += [point_row(partial.name, p, vehicle) for p in partial.labelled]
+        out["status"] = "failed"
+        msg = str(exc).strip().splitlines()
+        out["message"] = f"{type(exc).__name__}: {msg[0] if msg else ''}"
+        if os.environ.get("ABHV_AUTO_DEBUG"):
+            out["message"] += "\n" + traceback.format_exc()
+    out["seconds"] = time.perf_counter() - t0
+    return out
