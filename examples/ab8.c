@@ -3,7 +3,7 @@
  *   U3' = 3 U2^2 - 28 U3                       (U3 = 3 U2^2 / 28)
  *   Uk' = (k-2) U(k-1) - (k-1) Uk,  k = 4..8   (Uk = 2 U3 / (k-1))
  * These reproduce the equilibria of AUTO's ab8 run in
- * shared/spec/auto07p_examples/ab8 (b.ab8.1, s.ab8.1) to all printed
+ * tests/data/auto07p/ab8 (b.ab8.1, s.ab8.1) to all printed
  * digits; the slaved block is stable (eigenvalues -28, -3, ..., -7), so the
  * stability of the ab block decides the PT signs. */
 #include "auto_f2c.h"

@@ -1,7 +1,11 @@
-"""Shared fixtures: where the spec and AUTO-07p's golden files live.
+"""Shared fixtures: where the golden AUTO-07p runs live, and the no-skip rule of CI.
 
-The spec directory is ``$ABHV_SPEC_DIR`` if set, else ``shared/spec`` beside
-the repository clone (repo_root/../shared/spec), which is how CI lays it out.
+Everything the tests read is in the repository: AUTO-07p's own runs of its demo
+problems under tests/data/auto07p/ (see the README there), the examples' user files
+and constants files under examples/.
+
+With ``ABHV_NO_SKIPS=1`` (set by .ci/run) a skipped test is reported as a failure:
+CI has everything the suite needs, so a skip there is a defect, not an excuse.
 """
 from __future__ import annotations
 
@@ -12,31 +16,37 @@ import numpy as np
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-
-
-def _spec_dir() -> Path:
-    env = os.environ.get("ABHV_SPEC_DIR")
-    if env:
-        return Path(env).resolve()
-    return REPO_ROOT.parent / "shared" / "spec"
+DATA_DIR = REPO_ROOT / "tests" / "data"
+GOLDEN_DIR = DATA_DIR / "auto07p"
+NO_SKIPS = os.environ.get("ABHV_NO_SKIPS", "") not in ("", "0")
 
 
 @pytest.fixture(scope="session")
-def spec_dir() -> Path:
-    """shared/spec (AUTO_FORMATS.md, MODEL.md, auto07p_examples/)."""
-    d = _spec_dir()
-    if not d.is_dir():
-        pytest.skip(f"spec directory {d} not found (set ABHV_SPEC_DIR)")
-    return d
+def examples_dir() -> Path:
+    """tests/data/auto07p: AUTO-07p's own c./b./s./d./out. files, one folder per problem."""
+    assert GOLDEN_DIR.is_dir(), f"golden AUTO-07p runs missing: {GOLDEN_DIR}"
+    return GOLDEN_DIR
 
 
-@pytest.fixture(scope="session")
-def examples_dir(spec_dir: Path) -> Path:
-    """shared/spec/auto07p_examples: AUTO-07p's own c./b./s./d./out. files."""
-    d = spec_dir / "auto07p_examples"
-    if not d.is_dir():
-        pytest.skip(f"golden files {d} not found")
-    return d
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if NO_SKIPS and report.skipped and not hasattr(report, "wasxfail"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        report.outcome = "failed"
+        report.longrepr = f"skipped, and ABHV_NO_SKIPS=1 forbids skips: {reason}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    # a whole module skipped at import (pytest.importorskip, allow_module_level)
+    outcome = yield
+    report = outcome.get_result()
+    if NO_SKIPS and report.skipped:
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        report.outcome = "failed"
+        report.longrepr = f"module skipped, and ABHV_NO_SKIPS=1 forbids skips: {reason}"
 
 
 AUTO_PY = "/usr/lib/auto-07p/python"
@@ -45,7 +55,7 @@ AUTO_PY = "/usr/lib/auto-07p/python"
 @pytest.fixture
 def auto_parsers(monkeypatch):
     if not os.path.isdir(os.path.join(AUTO_PY, "auto")):
-        pytest.skip("AUTO-07p's Python parsers are not installed")
+        pytest.skip("AUTO-07p's Python parsers are not installed (Debian package auto-07p)")
     monkeypatch.syspath_prepend(AUTO_PY)
     from auto import parseB, parseS
 

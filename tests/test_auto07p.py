@@ -1,6 +1,6 @@
 """The stock AUTO-07p wrapper (abhv_auto.oracle.auto07p) against AUTO's own golden runs.
 
-Our compile of the user files must reproduce the runs in shared/spec/auto07p_examples, and each
+Our compile of the user files must reproduce AUTO's own runs in tests/data/auto07p, and each
 failure mode of the always-exit-0 executable must surface as Auto07pError naming its cause.
 """
 from __future__ import annotations
@@ -19,10 +19,9 @@ from abhv_auto.engine.io import read_b
 pytestmark = pytest.mark.auto07p
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-SPEC_DIR = Path(os.environ.get("ABHV_SPEC_DIR") or REPO_ROOT.parent / "shared" / "spec")
-EXAMPLES = SPEC_DIR / "auto07p_examples"
+EXAMPLES = REPO_ROOT / "tests" / "data" / "auto07p"
 
-# Tiny AUTO-style user files (the problems of the golden runs, AUTO_FORMATS.md header).
+# Tiny AUTO-style user files (the problems of the golden runs, tests/data/auto07p/README.md).
 PF_C = r"""
 #include "auto_f2c.h"
 /* pitchfork u' = p u - u^3, started from p = -1, u = 0 */
@@ -65,8 +64,6 @@ ABS_FLOOR = 1e-12  # for values that are exactly 0 in the golden file
 def _stock_auto():
     if not auto07p.ensure_installed():
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
-    if not EXAMPLES.is_dir():
-        pytest.skip(f"golden AUTO-07p examples not found at {EXAMPLES} (set ABHV_SPEC_DIR)")
 
 
 @pytest.fixture(scope="module")

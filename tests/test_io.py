@@ -1,6 +1,6 @@
 """b./s./d./screen readers and writers against AUTO-07p's own output files.
 
-Truth: the golden files AUTO wrote (shared/spec/auto07p_examples) and, where
+Truth: the golden files AUTO wrote (tests/data/auto07p) and, where
 installed, AUTO's own Python parsers (parseB/parseS) reading our output.
 """
 from __future__ import annotations
@@ -128,6 +128,7 @@ def test_every_golden_file_reads(examples_dir):
             seen.add(kind)
     assert seen == set(readers)
     assert read_constants(examples_dir / "ab/c.ab.1")["NTST"] == 15
+
 
 
 # --------------------------------------------------------------------------

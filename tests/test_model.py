@@ -1,8 +1,10 @@
 """abhv_auto.vehicle.model against MODEL.md and the paper, with an independent numpy model."""
+import json
 import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,15 +14,10 @@ from abhv_auto.vehicle import model
 from abhv_auto.vehicle.model import (NOMINAL_TRIM, PARNAMES, UNAMES, VALIDITY, ParameterError,
                              Parameters, PhiSchedule)
 
-# MODEL.md, typed in again (not read from the package)
-MODEL_MD = dict(
-    CLa=4.6773, CLde=0.76224, CL0=-1.8714e-2,
-    CDa2=5.8224, CDa=-4.5315e-2, CDde2=0.81993, CDde=2.7699e-4, CD0=1.0131e-2,
-    CMa2=6.2926, CMa=2.1335, CM0=0.18979, c_e=-1.2897,
-    b1=-3.7693e5, b2=-3.7225e4, b3=2.6814e4, b4=-1.7277e4,
-    b5=3.5542e4, b6=-2.4216e3, b7=6.3785e3, b8=-1.0090e2,
-    m=300.0, Iyy=5.0e5, S=17.0, cbar=17.0, z_T=8.36, rho=6.7429e-5, g=32.17, v=1125.33,
-)
+# MODEL.md's numbers (docs/model.md), kept as data in tests/data/model_md.json, not read from the package
+_MODEL_MD_FILE = json.loads((Path(__file__).resolve().parent / "data" / "model_md.json").read_text())
+MODEL_MD = _MODEL_MD_FILE["constants"]
+TRIM_MD = _MODEL_MD_FILE["nominal_trim"]
 
 
 def reference_rhs(x, de, phi, c=MODEL_MD, gamma_c=0.0):
@@ -143,9 +140,9 @@ def test_symbolic_contract_indexing():
 def test_nominal_trim_is_an_equilibrium_with_the_published_eigenvalues():
     s, f4 = _lambdified(4)
     t = NOMINAL_TRIM
-    assert t.de_deg == 12.546604844712 and t.phi == 0.268
-    assert t.u == (6.839997313668657, 0.0287519188, 0.0287519188, 0.0)
-    assert math.degrees(t.u[1]) == pytest.approx(1.6473636, abs=1e-7)
+    assert t.de_deg == TRIM_MD["de_deg"] and t.phi == TRIM_MD["phi"]
+    assert t.u == tuple(TRIM_MD["u"])
+    assert math.degrees(t.u[1]) == pytest.approx(TRIM_MD["alpha_deg"], abs=1e-7)
     x = np.array(t.u)
     f = reference_rhs(x, math.radians(t.de_deg), t.phi)
     # the trim is printed to ~10 digits; the residual is at that level
@@ -153,11 +150,13 @@ def test_nominal_trim_is_an_equilibrium_with_the_published_eigenvalues():
     J = np.array(sympy.lambdify(list(s.u) + [s.par[1], s.par[2]], s.dfdu())(*x, t.de_deg, t.phi),
                  dtype=float)
     ev = np.sort_complex(np.linalg.eigvals(J))
-    assert ev[0].real == pytest.approx(-1.7627, abs=5e-5)
-    assert ev[-1].real == pytest.approx(1.6931, abs=5e-5)
+    e = TRIM_MD["eigenvalues"]
+    assert ev[0].real == pytest.approx(e["short_period_stable"], abs=e["abs_tol"])
+    assert ev[-1].real == pytest.approx(e["short_period_unstable"], abs=e["abs_tol"])
     ph = ev[1:3]
-    assert np.allclose(ph.real, -0.0008, atol=5e-5)
-    assert sorted(ph.imag) == pytest.approx([-0.00632, 0.00632], abs=5e-6)
+    assert np.allclose(ph.real, e["phugoid_real"], atol=e["abs_tol"])
+    assert sorted(ph.imag) == pytest.approx([-e["phugoid_imag"], e["phugoid_imag"]],
+                                            abs=e["phugoid_imag_abs_tol"])
     np.testing.assert_array_equal(t.state(5), list(t.u) + [0.268])
     np.testing.assert_array_equal(t.par(36)[:4], [12.546604844712, 0.268, 0.0, 0.0])
 

@@ -16,6 +16,8 @@ from abhv_auto.engine.runner import run
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
+# AUTO-07p's own runs of the examples: the c. files whose published answers the tests use
+GOLDEN = REPO / "tests" / "data" / "auto07p"
 
 HOPF_NF = r"""
 #include "auto_f2c.h"
@@ -71,9 +73,9 @@ def test_hopf_normal_form_orbits_are_exact(hopf_nf):
     assert all(p.ibr == hb.lab for p in po.points)      # AUTO: BR = IRS label from a HB
 
 
-def test_ab_periodic_branch_lp_of_cycles(spec_dir, tmp_path):
-    run(spec_dir / "auto07p_examples/ab/c.ab.1", EXAMPLES / "ab.c", outdir=tmp_path)
-    po = run(spec_dir / "auto07p_examples/ab/c.ab.2", EXAMPLES / "ab.c",
+def test_ab_periodic_branch_lp_of_cycles(tmp_path):
+    run(GOLDEN / "ab/c.ab.1", EXAMPLES / "ab.c", outdir=tmp_path)
+    po = run(GOLDEN / "ab/c.ab.2", EXAMPLES / "ab.c",
              restart=tmp_path / "s.ab.1", outdir=tmp_path)
     pts = [p for p in po.points if p.stable is not None]
     assert all(p.stable for p in pts[:100])                       # supercritical: stable orbits
@@ -82,18 +84,18 @@ def test_ab_periodic_branch_lp_of_cycles(spec_dir, tmp_path):
     assert lp.par[10] > 20.0
 
 
-def test_ab_ntst100_climbs_to_the_homoclinic_limit(spec_dir, tmp_path):
-    run(spec_dir / "auto07p_examples/ab/c.ab.1", EXAMPLES / "ab.c", outdir=tmp_path)
-    po = run(spec_dir / "auto07p_examples/ab/c.ab.2", EXAMPLES / "ab.c",
+def test_ab_ntst100_climbs_to_the_homoclinic_limit(tmp_path):
+    run(GOLDEN / "ab/c.ab.1", EXAMPLES / "ab.c", outdir=tmp_path)
+    po = run(GOLDEN / "ab/c.ab.2", EXAMPLES / "ab.c",
              restart=tmp_path / "s.ab.1", NTST=100, NMX=400, name="ab.2n100")
     top = max(po.points, key=lambda p: p.par[10])
     assert top.par[10] > 1000.0
     assert top.par[0] == pytest.approx(0.10550707, rel=1e-6)
 
 
-def test_lorenz_branch_reaches_period_40(spec_dir, tmp_path):
-    run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
-    po = run(spec_dir / "auto07p_examples/lor/c.lor.2", EXAMPLES / "lor.c",
+def test_lorenz_branch_reaches_period_40(tmp_path):
+    run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
+    po = run(GOLDEN / "lor/c.lor.2", EXAMPLES / "lor.c",
              restart=tmp_path / "s.lor.1", outdir=tmp_path)
     end = po.labelled[-1]
     assert end.type_name == "UZ"

@@ -22,6 +22,8 @@ from abhv_auto.engine.runner import run
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
+# AUTO-07p's own runs of the examples: the c. files whose published answers the tests use
+GOLDEN = REPO / "tests" / "data" / "auto07p"
 MODELS = Path(__file__).resolve().parent / "models"
 
 
@@ -58,8 +60,8 @@ def _ab_hopf_truth() -> float:
     return float(z[2])
 
 
-def test_ab_run1_folds_and_hopf_via_cli(spec_dir, tmp_path):
-    r = cli("run", spec_dir / "auto07p_examples/ab/c.ab.1", "-e", EXAMPLES / "ab.c", "-o", tmp_path)
+def test_ab_run1_folds_and_hopf_via_cli(tmp_path):
+    r = cli("run", GOLDEN / "ab/c.ab.1", "-e", EXAMPLES / "ab.c", "-o", tmp_path)
     assert r.returncode == 0, r.stderr
     assert " LP " in r.stdout and " HB " in r.stdout      # AUTO's screen summary
     lps = sorted(row[0] for row in labelled(tmp_path / "b.ab.1", "LP"))
@@ -77,8 +79,8 @@ def test_ab_run1_folds_and_hopf_via_cli(spec_dir, tmp_path):
     assert br.stable[0] and not br.stable[len(br.stable) // 2]
 
 
-def test_lorenz_hopf_is_analytic(spec_dir, tmp_path):
-    r = cli("run", spec_dir / "auto07p_examples/lor/c.lor.1", "-e", EXAMPLES / "lor.c", "-o", tmp_path)
+def test_lorenz_hopf_is_analytic(tmp_path):
+    r = cli("run", GOLDEN / "lor/c.lor.1", "-e", EXAMPLES / "lor.c", "-o", tmp_path)
     assert r.returncode == 0, r.stderr
     sigma, b = 10.0, 8.0 / 3.0
     r_hopf = sigma * (sigma + b + 3.0) / (sigma - b - 1.0)       # = 470/19
@@ -89,8 +91,8 @@ def test_lorenz_hopf_is_analytic(spec_dir, tmp_path):
     assert uz == pytest.approx([24.0], rel=1e-7)
 
 
-def test_pitchfork_branch_point_and_both_branches(spec_dir, tmp_path):
-    r = cli("run", spec_dir / "auto07p_examples/pf/c.pf", "-e", EXAMPLES / "pf.c", "-o", tmp_path)
+def test_pitchfork_branch_point_and_both_branches(tmp_path):
+    r = cli("run", GOLDEN / "pf/c.pf", "-e", EXAMPLES / "pf.c", "-o", tmp_path)
     assert r.returncode == 0, r.stderr
     bif = aio.read_b(tmp_path / "b.pf")
     bps = labelled(tmp_path / "b.pf", "BP")
@@ -103,17 +105,17 @@ def test_pitchfork_branch_point_and_both_branches(spec_dir, tmp_path):
     assert ends[0] < 0 < ends[1]                          # one branch each way
 
 
-def test_restart_from_label_and_hb_spec(spec_dir, tmp_path):
-    res1 = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
+def test_restart_from_label_and_hb_spec(tmp_path):
+    res1 = run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
     hb = res1["HB1"]
     # restart at the HB label with a different direction and a short run
-    res2 = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c",
+    res2 = run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c",
                restart=tmp_path / "s.lor.1", IRS=hb.lab, DS=-0.1, NMX=5, name="lor.r")
     assert res2.points[0].par[0] == pytest.approx(hb.par[0], rel=1e-10)
     assert res2.points[-1].par[0] < hb.par[0]
     assert res2.points[0].lab == 0                      # a restart point is not relabelled
     assert min(p.lab for p in res2.labelled) > max(p.lab for p in res1.labelled)
-    res3 = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", restart=res1,
+    res3 = run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c", restart=res1,
                IRS="HB1", NMX=3, name="lor.r3")
     assert res3.points[0].par[0] == pytest.approx(hb.par[0], rel=1e-10)
 
@@ -136,12 +138,12 @@ def test_bad_value_names_key(tmp_path):
         run(c, EXAMPLES / "pf.c")
 
 
-def test_missing_restart_label_names_label(spec_dir, tmp_path):
-    run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
+def test_missing_restart_label_names_label(tmp_path):
+    run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
     with pytest.raises(RestartError, match="77"):
-        run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c",
+        run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c",
             restart=tmp_path / "s.lor.1", IRS=77)
-    r = cli("run", spec_dir / "auto07p_examples/lor/c.lor.2", "-e", EXAMPLES / "lor.c",
+    r = cli("run", GOLDEN / "lor/c.lor.2", "-e", EXAMPLES / "lor.c",
             "-s", tmp_path / "s.missing", "-o", tmp_path)
     assert r.returncode == 1 and "s.missing" in r.stderr
 
@@ -181,9 +183,9 @@ def test_singular_start_is_a_kernel_error_not_a_hang(tmp_path):
 
 
 # ------------------------------------------------------------------ AUTO's parsers read our files
-def test_auto_parsers_read_our_own_runs(spec_dir, tmp_path, auto_parsers):
+def test_auto_parsers_read_our_own_runs(tmp_path, auto_parsers):
     parseB, parseS = auto_parsers
-    res = run(spec_dir / "auto07p_examples/pf/c.pf", EXAMPLES / "pf.c", outdir=tmp_path)
+    res = run(GOLDEN / "pf/c.pf", EXAMPLES / "pf.c", outdir=tmp_path)
     theirs = parseB.parseBR(str(tmp_path / "b.pf"))
     sections = res.sections
     assert len(theirs) == len(sections) == 3
@@ -201,13 +203,13 @@ def test_auto_parsers_read_our_own_runs(spec_dir, tmp_path, auto_parsers):
         assert np.allclose(s["PAR"][:1] if "PAR" in s else [s.PAR[0]], p.par[:1], rtol=1e-9, atol=1e-300)
 
 
-def test_restart_with_par_override_moves_the_hopf_point_analytically(spec_dir, tmp_path):
+def test_restart_with_par_override_moves_the_hopf_point_analytically(tmp_path):
     """PAR overrides apply to the restart solution: the Lorenz C+ equilibrium
     does not depend on sigma, so restarting at the UZ (r = 24) with sigma = 12
     is a valid start, and the Hopf point must move to sigma (sigma + b + 3) /
     (sigma - b - 1) for the new sigma."""
-    run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
-    res = run(spec_dir / "auto07p_examples/lor/c.lor.1", EXAMPLES / "lor.c",
+    run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c", outdir=tmp_path)
+    res = run(GOLDEN / "lor/c.lor.1", EXAMPLES / "lor.c",
               restart=tmp_path / "s.lor.1", IRS="UZ1", PAR={"sigma": 12.0}, UZR={}, name="lor.s12")
     sigma, b = 12.0, 8.0 / 3.0
     assert res.points[0].par[1] == 12.0
@@ -215,14 +217,14 @@ def test_restart_with_par_override_moves_the_hopf_point_analytically(spec_dir, t
     assert hb.par[0] == pytest.approx(sigma * (sigma + b + 3) / (sigma - b - 1), rel=1e-7)
 
 
-def test_branch_switching_at_bp_with_isw_minus_one(spec_dir, tmp_path):
+def test_branch_switching_at_bp_with_isw_minus_one(tmp_path):
     """ISW = -1 from the BP label continues on the bifurcating branch u^2 = p,
     with AUTO's new branch number (max BR in the restart file + 1)."""
-    base = run(spec_dir / "auto07p_examples/pf/c.pf", EXAMPLES / "pf.c", MXBF=0, outdir=tmp_path,
+    base = run(GOLDEN / "pf/c.pf", EXAMPLES / "pf.c", MXBF=0, outdir=tmp_path,
                name="pf0")
     assert len(base.sections) == 1
     bp = base["BP1"]
-    sw = run(spec_dir / "auto07p_examples/pf/c.pf", EXAMPLES / "pf.c", restart=tmp_path / "s.pf0",
+    sw = run(GOLDEN / "pf/c.pf", EXAMPLES / "pf.c", restart=tmp_path / "s.pf0",
              IRS=bp.lab, ISW=-1, MXBF=0, NMX=20, name="pf.sw")
     far = [p for p in sw.points if abs(p.u[0, 0]) > 0.1]
     assert far, "the switched branch leaves u = 0"
@@ -231,8 +233,8 @@ def test_branch_switching_at_bp_with_isw_minus_one(spec_dir, tmp_path):
     assert all(p.ibr == 2 for p in sw.points)
 
 
-def test_sp_and_stop_lists(spec_dir):
-    c = spec_dir / "auto07p_examples/ab/c.ab.1"
+def test_sp_and_stop_lists():
+    c = GOLDEN / "ab/c.ab.1"
     no_lp = run(c, EXAMPLES / "ab.c", SP=["LP0"], name="ab.nolp")
     assert not no_lp.special("LP") and no_lp.special("HB")
     stop_lp2 = run(c, EXAMPLES / "ab.c", STOP=["LP2"], name="ab.stop")

@@ -9,8 +9,8 @@ set -u
 cd "$(dirname "$0")/../.."
 ROOT=$PWD
 OUT=${OUT:-$(mktemp -d /tmp/abk_tests.XXXXXX)}
-G=/work/shared/spec/auto07p_examples
-[ -d "$G" ] || G=$ROOT/shared/spec/auto07p_examples
+G=$ROOT/tests/data/auto07p    # AUTO-07p's own runs of the demo problems
+PY=${PY:-python3}
 
 CFLAGS="-O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined"
 if [ "${SAN:-1}" = "0" ]; then CFLAGS="-O2"; fi
@@ -99,14 +99,15 @@ run sqrt-nonfinite  sqrtend sqrtend --status -3 --msg "func returned a non-finit
 # ABHV Case 1 (constants/c.case1a): the fold with a Hopf point on each side,
 # which the stock AUTO-07p misses at DSMAX = 0.2.  Needs the Python code
 # generator for the model file.
-if python3 -c "from abhv_auto.vehicle.codegen import write_model_c; write_model_c('$OUT/abhv.c')" 2>"$OUT/codegen.txt"; then
+if "$PY" -c "from abhv_auto.vehicle.codegen import write_model_c; write_model_c('$OUT/abhv.c')" 2>"$OUT/codegen.txt"; then
     build abhv "$OUT/abhv.c" && {
         run case1a       abhv case1a --check
         run case1a-ds2   abhv case1a DSMAX=2 --check
         run case1b       abhv case1b --status 0
     }
 else
-    note "skip  case1a (abhv_auto.vehicle.codegen not importable: $(tail -1 "$OUT/codegen.txt"))"
+    note "FAIL  case1a: the code generator did not run ($PY): $(tail -1 "$OUT/codegen.txt")"
+    fail=1
 fi
 
 if [ $fail -ne 0 ]; then note "SOME CHECKS FAILED (logs in $OUT)"; exit 1; fi

@@ -1,7 +1,7 @@
 /*
  * run_ae.c -- test driver for the algebraic kernel.  Links the kernel
  * (csrc/ *.c) and ONE user equations file; runs a hard-coded AUTO constants
- * case (the c. files of shared/spec/auto07p_examples, with AUTO's INIT
+ * case (the c. files of tests/data/auto07p, with AUTO's INIT
  * adjustments applied), optionally with KEY=VALUE overrides, and prints
  * every point as a b.-style row.
  *

@@ -859,16 +859,21 @@ static void run_bench(void)
 
 /* ------------------------------------------------------------ ab, lor */
 
-static const char *spec_dir(void)
+/* AUTO-07p's own runs: $ABK_GOLDEN_DIR, else the checkout's tests/data/auto07p
+ * (run_bvp.sh compiles that path in as ABK_GOLDEN_DIR). */
+#ifndef ABK_GOLDEN_DIR
+#define ABK_GOLDEN_DIR "tests/data/auto07p"
+#endif
+static const char *golden_dir(void)
 {
-    const char *d = getenv("ABK_SPEC");
-    return d ? d : "/work/shared/spec/auto07p_examples";
+    const char *d = getenv("ABK_GOLDEN_DIR");
+    return d && *d ? d : ABK_GOLDEN_DIR;
 }
 
 static void run_ab(int ntst)
 {
     char path[512];
-    snprintf(path, sizeof path, "%s/ab/s.ab.1", spec_dir());
+    snprintf(path, sizeof path, "%s/ab/s.ab.1", golden_dir());
     srec hb;
     if (read_s(path, 4, &hb) != 0) { check(0, "read HB label 4 of %s", path); return; }
     abk_solution st = srec_solution(&hb);
@@ -927,7 +932,7 @@ static void run_ab(int ntst)
 static void run_lor(void)
 {
     char path[512];
-    snprintf(path, sizeof path, "%s/lor/s.lor.1", spec_dir());
+    snprintf(path, sizeof path, "%s/lor/s.lor.1", golden_dir());
     srec hb;
     if (read_s(path, 3, &hb) != 0) { check(0, "read HB label 3 of %s", path); return; }
     abk_solution st = srec_solution(&hb);

@@ -15,7 +15,7 @@ root=$(cd "$here/../.." && pwd)
 out=${OUT:-/tmp/abk_run_bvp}
 mkdir -p "$out"
 cc=${CC:-gcc}
-common="-std=gnu17 -Wall -Wextra -I$root/csrc/include -I$root/csrc"
+common="-std=gnu17 -Wall -Wextra -I$root/csrc/include -I$root/csrc -DABK_GOLDEN_DIR=\"$root/tests/data/auto07p\""
 libs="-llapack -lblas -lm"
 status=0
 

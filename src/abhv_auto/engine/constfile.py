@@ -2,7 +2,7 @@
 comments, strings, lists, dicts, multi-line brackets, parameter names), the old
 positional style (a line whose first non-blank character is a digit starts it;
 Fortran list-directed reads) and a mix of both (keyword lines before an old block),
-as shared/spec/AUTO_FORMATS.md 5(a) describes them.
+as AUTO-07p writes them (golden files: tests/data/auto07p).
 
 The values are checked and typed by constants.coerce and kept in a Constants;
 every error is a ConstantsError naming the key, the line and the file.

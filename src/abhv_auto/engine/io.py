@@ -1,7 +1,7 @@
 """Readers and writers of AUTO-07p's files: b. (bifurcation diagram), s.
 (solutions), d. (diagnostics) and the screen summary.
 
-Layouts follow shared/spec/AUTO_FORMATS.md 5(b)-(d) and reproduce AUTO's
+Layouts are AUTO-07p's (golden files: tests/data/auto07p), reproducing AUTO's
 files byte for byte: Fortran ``ES19.10E3`` numbers, the ``(I4,I6,I4,I5)``
 row prefix, the fixed-width b. header lines and column titles, the
 ``FORMAT(6I6,I8,I6,I8,7I5)`` s. header with an exact NROWPR.

@@ -80,11 +80,9 @@ def repo_root() -> Path:
     return Path(__file__).resolve().parents[3]
 
 
-def spec_examples_dir() -> Path:
-    """shared/spec/auto07p_examples ($ABHV_SPEC_DIR/auto07p_examples if that is set)."""
-    env = os.environ.get("ABHV_SPEC_DIR")
-    spec = Path(env) if env else repo_root().parent / "shared" / "spec"
-    return spec / "auto07p_examples"
+def golden_examples_dir(root: Optional[Path] = None) -> Path:
+    """AUTO-07p's own runs of the examples (tests/data/auto07p: c./b./s./d./out. files)."""
+    return (Path(root) if root else repo_root()) / "tests" / "data" / "auto07p"
 
 
 @dataclass(frozen=True)
@@ -95,7 +93,7 @@ class Job:
     file for both engines, written by codegen.write_model_c); ``eba_step2``: the equations
     are the schedule model of Case 4 step 2, asked from eba.py at run time.
     ``restart``: the job whose s. file (of the same engine) this run restarts from.
-    ``golden``: AUTO's own b. file of this run in the spec (examples), checked too.
+    ``golden``: AUTO's own b. file of this run (examples, tests/data/auto07p), checked too.
     """
 
     name: str
@@ -138,9 +136,10 @@ _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
          user_files: Optional[Path] = None) -> List["Job"]:
     """Every comparison job: the shipped constants files present in constants/, then the
-    examples.  ``user_files`` is where the examples' C files live (default <repo>/examples)."""
+    examples.  ``user_files`` is where the examples' user files live (default <repo>/examples);
+    ``examples`` holds AUTO's golden runs with the c. files AUTO ran (default tests/data/auto07p)."""
     root = Path(root) if root else repo_root()
-    examples = Path(examples) if examples else spec_examples_dir()
+    examples = Path(examples) if examples else golden_examples_dir(root)
     user_files = Path(user_files) if user_files else root / "examples"
     out = []
     for name, restart in _CASE_RUNS:
@@ -360,7 +359,7 @@ def run_ours(job: Job, equations: Path, restart: Optional[Path], outdir: Path) -
 
 
 def golden_run(job: Job) -> EngineRun:
-    """AUTO's own files of an example, as shipped in the spec."""
+    """AUTO's own files of an example, as shipped in tests/data/auto07p."""
     if job.golden is None or not job.golden.is_file():
         raise CompareError(f"job {job.name} has no golden b. file")
     s = job.golden.with_name("s." + job.golden.name[2:])
@@ -846,7 +845,7 @@ def compare_job(job: Job, rtol: float = DEFAULT_RTOL, *, session: Optional[Sessi
 
     Without ``session`` the runs happen in a temporary directory that is removed after.
     ``known`` defaults to data/known_differences.json.  For examples the stock AUTO run
-    is also checked against AUTO's golden b. file in the spec (same rtol).
+    is also checked against AUTO's golden b. file (tests/data/auto07p, same rtol).
     """
     if session is None:
         tmp = Path(tempfile.mkdtemp(prefix=f"abhv-compare-{job.name}-"))

@@ -1,4 +1,4 @@
-"""The ABHV longitudinal model (shared/spec/MODEL.md): parameters, equations, helpers.
+"""The ABHV longitudinal model (docs/model.md): parameters, equations, helpers.
 
 Three layers, all from the same definitions:
 
