@@ -4,6 +4,11 @@ OUT ?= out
 export MPLBACKEND = Agg
 # Always this checkout's package, whatever else is installed.
 export PYTHONPATH := $(CURDIR)/src$(if $(PYTHONPATH),:$(PYTHONPATH))
+# The interpreter: tools/py runs .venv/bin/python once tools/setup.sh has made .venv (where
+# pip may not install into $(PY): PEP 668, no write access), else $(PY).  It decides at each
+# call: on a fresh clone `make test` makes .venv in its own setup step, after make read this.
+export PY
+PYTHON = tools/py
 
 .PHONY: setup run-cases test asan compare bench clean
 
@@ -12,23 +17,23 @@ setup:
 
 # Cases 1-4 of the paper: AUTO files, diagrams, figures and the summary table in $(OUT)/.
 run-cases: setup
-	$(PY) -m abhv_auto cases --out $(OUT)
+	$(PYTHON) -m abhv_auto cases --out $(OUT)
 
 test: setup
-	$(PY) -m pytest -q
+	$(PYTHON) -m pytest -q
 
 # The kernel under AddressSanitizer/UBSan: C harnesses, then the kernel-facing
 # Python tests with the sanitised library preloaded into the interpreter.
 asan: setup
-	bash tools/asan.sh
+	PY="$$($(PYTHON) -c 'import sys; print(sys.executable)')" bash tools/asan.sh
 
 # Labelled points of every shipped constants file and example: ours vs the stock AUTO-07p.
 compare: setup
-	$(PY) -m abhv_auto compare
+	$(PYTHON) -m abhv_auto compare
 
 # Ours against the stock AUTO-07p, solver alone and end to end; not a test.
 bench: setup
-	$(PY) -m abhv_auto bench --out $(OUT)/bench.json
+	$(PYTHON) -m abhv_auto bench --out $(OUT)/bench.json
 
 clean:
 	rm -rf $(OUT) build .pytest_cache
