@@ -19,6 +19,10 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 DATA_DIR = REPO_ROOT / "tests" / "data"
 GOLDEN_DIR = DATA_DIR / "auto07p"
 NO_SKIPS = os.environ.get("ABHV_NO_SKIPS", "") not in ("", "0")
+# The stock AUTO-07p's OpenMP threads spin while they wait: on a busy 2-core machine a
+# run of c.case2po then took minutes instead of 0.5 s (and timed out).  One thread, as
+# `make compare` runs it; the tests that call AUTO directly inherit this.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 @pytest.fixture(scope="session")
