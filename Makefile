@@ -4,6 +4,11 @@ OUT ?= out
 export MPLBACKEND = Agg
 # Always this checkout's package, whatever else is installed.
 export PYTHONPATH := $(CURDIR)/src$(if $(PYTHONPATH),:$(PYTHONPATH))
+# The interpreter: tools/py runs .venv/bin/python once tools/setup.sh has made .venv (where
+# pip may not install into $(PY): PEP 668, no write access), else $(PY).  It decides at each
+# call: on a fresh clone `make test` makes .venv in its own setup step, after make read this.
+export PY
+PYTHON = tools/py
 
 .PHONY: setup run-cases test asan compare bench fuzz sweep-demo clean
 
@@ -12,34 +17,34 @@ setup:
 
 # Cases 1-4 of the paper: AUTO files, diagrams, figures and the summary table in $(OUT)/.
 run-cases: setup
-	$(PY) -m abhv_auto cases --out $(OUT)
+	$(PYTHON) -m abhv_auto cases --out $(OUT)
 
 test: setup
-	$(PY) -m pytest -q
+	$(PYTHON) -m pytest -q
 
 # The fuzz suite of `make test` at 12x its budget (> 2000 generated inputs), tally printed.
 fuzz: setup
-	ABHV_FUZZ_SCALE=12 $(PY) -m pytest -q -s -p no:cacheprovider tests/test_fuzz.py
+	ABHV_FUZZ_SCALE=12 $(PYTHON) -m pytest -q -s -p no:cacheprovider tests/test_fuzz.py
 
 # The kernel under AddressSanitizer/UBSan: C harnesses, then the kernel-facing
 # Python tests with the sanitised library preloaded into the interpreter.
 asan: setup
-	bash tools/asan.sh
+	PY="$$($(PYTHON) -c 'import sys; print(sys.executable)')" bash tools/asan.sh
 
 # Labelled points of every shipped constants file and example: ours vs the stock AUTO-07p.
 compare: setup
-	$(PY) -m abhv_auto compare
+	$(PYTHON) -m abhv_auto compare
 
 # Ours against the stock AUTO-07p, solver alone and end to end; not a test.
 bench: setup
-	$(PY) -m abhv_auto bench --out $(OUT)/bench.json
-	$(PY) -m abhv_auto.study.sweep.bench --out $(OUT)/bench.json
+	$(PYTHON) -m abhv_auto bench --out $(OUT)/bench.json
+	$(PYTHON) -m abhv_auto.study.sweep.bench --out $(OUT)/bench.json
 
 # A small study on Dask (local cluster, 2 workers): fold/Hopf under coefficient
 # uncertainty and the EBA schedules for a family of climb angles, into $(OUT)/sweep/.
 sweep-demo: setup
-	$(PY) -m abhv_auto sweep examples/studies/demo_aero.toml --workers 2 --out $(OUT)/sweep
-	$(PY) -m abhv_auto sweep examples/studies/demo_eba.toml --workers 2 --out $(OUT)/sweep/eba
+	$(PYTHON) -m abhv_auto sweep examples/studies/demo_aero.toml --workers 2 --out $(OUT)/sweep
+	$(PYTHON) -m abhv_auto sweep examples/studies/demo_eba.toml --workers 2 --out $(OUT)/sweep/eba
 
 clean:
 	rm -rf $(OUT) build .pytest_cache
