@@ -296,7 +296,7 @@ static int analyze(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_
         can_refine = 0;   /* the midpoint failed: locate what can be located */
     }
     if (!simple)
-        abk_msg(w, 1, "NOTE:Possible special point: several events in one step could not be separated");
+        abk_msg(w, 1, "Possible special point: several events in one step could not be separated");
 
     int nloc = 0, found = 0, rc;
     /* Hopf: the counts say one pair crossed; or, when the step could not be
@@ -327,11 +327,11 @@ static int analyze(abk_work *w, struct abk_ae_ws *ws, const ae_pt *gx, const ae_
                 if (rc != AE_NOCONV) return rc;
                 can_refine = 0;
             }
-            abk_msg(w, 1, "NOTE:Possible special point (%s) could not be located", kind_name(kind));
+            abk_msg(w, 1, "Possible special point (%s) could not be located", kind_name(kind));
             continue;
         }
         if (found == 2)
-            abk_msg(w, 1, "NOTE:Location of %s did not converge in ITMX iterations", kind_name(kind));
+            abk_msg(w, 1, "Location of %s did not converge in ITMX iterations", kind_name(kind));
         /* the located crossing must account for the stability change */
         if (hbchk && simple && can_refine) {
             int m = kind == AE_EV_HB ? 2 : 1;
@@ -396,13 +396,13 @@ static int take_step(abk_work *w, struct abk_ae_ws *ws, const ae_pt *from, const
             return ae_eval(w, ws, to, from->dir);
         }
         if (fabs(*ds) <= s->dsmin * (1.0 + 1e-12)) {
-            abk_msg(w, 1, "NOTE:No convergence using minimum step size");
+            abk_msg(w, 1, "No convergence using minimum step size");
             *mx = 1;
             return ABK_OK;
         }
         *ds *= 0.5;
         if (fabs(*ds) < s->dsmin) *ds = *ds < 0 ? -s->dsmin : s->dsmin;
-        abk_msg(w, 1, "NOTE:Retrying step");
+        abk_msg(w, 1, "Retrying step");
     }
 }
 
@@ -580,7 +580,7 @@ static int run_branch(abk_work *w, struct abk_ae_ws *ws, const branch_init *bi)
     ws->have_sec = 0;
     for (;;) {
         if (++steps > AE_SAFETY_STEPS) {
-            abk_msg(w, 2, "NOTE:Branch stopped after %d steps (NMX = 0 means unlimited; safety cap)",
+            abk_msg(w, 2, "Branch stopped after %d steps (NMX = 0 means unlimited; safety cap)",
                     AE_SAFETY_STEPS);
             break;
         }

@@ -647,7 +647,7 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
         int rc = step_to(B, A, st, &B->trial, ev_each);
         if (rc < 0) return rc;
         if (rc > 0) {
-            abk_msg(B->w, 1, "NOTE:Location of special point failed (no convergence)");
+            abk_msg(B->w, 1, "Location of special point failed (no convergence)");
             return 0;
         }
         v = event_value(&B->trial, ev, ref);
@@ -679,12 +679,12 @@ static int locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, i
             ok = near1;
         }
         if (!ok) {
-            abk_msg(B->w, 1, "NOTE:Possible special point (%s test function does not vanish at the "
+            abk_msg(B->w, 1, "Possible special point (%s test function does not vanish at the "
                     "located point: rejected)", ev == EV_LP ? "LP" : ev == EV_BP ? "BP" :
                     ev == EV_PD ? "PD" : "TR");
             return 0;
         }
-        if (!conv) abk_msg(B->w, 1, "NOTE:Location of special point did not converge in ITMX steps");
+        if (!conv) abk_msg(B->w, 1, "Location of special point did not converge in ITMX steps");
     }
     *found = 1;
     return 0;
@@ -1146,9 +1146,9 @@ static void ev_notes(bvp *B, const bvp_pt *prev, const bvp_pt *X)
 {
     if (!X->have_ev) return;
     if (X->ev_bad && (!prev->have_ev || !prev->ev_bad))
-        abk_msg(B->w, 1, "NOTE:Multiplier inaccurate");
+        abk_msg(B->w, 1, "Multiplier inaccurate");
     else if (!X->ev_bad && prev->have_ev && prev->ev_bad)
-        abk_msg(B->w, 1, "NOTE:Multiplier accurate again");
+        abk_msg(B->w, 1, "Multiplier accurate again");
 }
 
 static int run(bvp *B)
@@ -1187,7 +1187,7 @@ static int run(bvp *B)
     }
     for (long step = 0;; step++) {
         if (step >= BVP_SAFETY_STEPS) {
-            abk_msg(w, 2, "NOTE:Branch stopped after %d steps (NMX = 0 means unlimited; safety cap)",
+            abk_msg(w, 2, "Branch stopped after %d steps (NMX = 0 means unlimited; safety cap)",
                     BVP_SAFETY_STEPS);
             return ABK_OK;
         }
@@ -1198,7 +1198,7 @@ static int run(bvp *B)
             if (rc < 0) return rc;
             if (rc == 0) break;
             if (fabs(ds) <= s->dsmin * (1.0 + 1e-12)) {
-                abk_msg(w, 1, "NOTE:No convergence using minimum step size");
+                abk_msg(w, 1, "No convergence using minimum step size");
                 if (B->nonfinite) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
                 w->any_mx = 1;
                 const int lab = abk_new_label(w, ABK_TY_MX);
@@ -1208,7 +1208,7 @@ static int run(bvp *B)
                          "MX: no convergence at the minimum step size DSMIN = %g", s->dsmin);
                 return ABK_MX;
             }
-            abk_msg(w, 1, "NOTE:Retrying step");
+            abk_msg(w, 1, "Retrying step");
             double a = fabs(ds) * 0.5;
             if (a < s->dsmin) a = s->dsmin;
             ds = ds < 0 ? -a : a;

@@ -17,7 +17,9 @@ void abk_msg(abk_work *w, int level, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    abk_output_note(w, w->ibr, w->ntot, buf);   /* d. file, when the kernel writes it */
+    /* Notes (level >= 1) go into the d. file as AUTO's "NOTE:..." lines (the writer adds
+     * the tag, so texts never carry it); level-0 progress stays with the callback. */
+    if (level >= 1) abk_output_note(w, w->ibr, w->ntot, buf);
     if (w->cb.message) w->cb.message(w->cb.ctx, level, w->ibr, w->ntot, buf);
 }
 

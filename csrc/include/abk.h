@@ -141,7 +141,9 @@ typedef struct {
 
 /* Return 0 to continue; non-zero aborts the run with ABK_ERR_USER. */
 typedef int (*abk_point_cb)(void *ctx, const abk_point *p);
-/* Progress and notes ("Retrying step", "Possible special point", ...). level: 0 info, 1 note, 2 warning */
+/* Progress and notes ("Retrying step", "Possible special point", ...). level: 0 info, 1 note,
+ * 2 warning.  The text carries no "NOTE:" tag: the d. writers add it to levels >= 1 (level 0
+ * never reaches the d. file). */
 typedef void (*abk_msg_cb)(void *ctx, int level, int ibr, int ntot, const char *msg);
 
 /* ---- optional file output in the kernel (csrc/output.c) -------------

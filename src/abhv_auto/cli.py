@@ -25,7 +25,13 @@ def _cmd_run(a) -> int:
     from .engine.runner import run
     res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True,
               isolate=not a.in_process, timeout=a.timeout)
-    print(res.summary(), end="")
+    if getattr(res.equations, "params", None) is not None and not a.auto_table:
+        # the generated ABHV model: one unit system (deg), as `cases` prints it
+        from .study.cases import format_summary, summary_rows
+        print(format_summary(summary_rows({res.name: res})), end="")
+        print("(AUTO's own table, U in rad: --auto-table; the b./s./d. files are AUTO's)")
+    else:
+        print(res.summary(), end="")
     k = res.kernel
     print(f" Total Time    {k.solve_seconds:.3E}")
     if res.files:
@@ -43,9 +49,17 @@ def _cmd_script(a) -> int:
 
 def _cmd_cases(a) -> int:
     from .study.cases import run_cases
-    only = [s.strip() for s in a.only.split(",")] if a.only else None
-    run_cases(Path(a.out), only=only, fmt=a.format)
+    run_cases(Path(a.out), only=a.only, fmt=a.format)
     return 0
+
+
+def _case_list(text: str) -> list:
+    """--only's value: comma-separated case names, checked before anything runs."""
+    from .study.cases import check_only
+    try:
+        return check_only(text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _trim_from_args(a):
@@ -127,6 +141,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the kernel in this process (faster start; a crash in user code "
                         "then ends abhv-auto without a report)")
     r.add_argument("--timeout", type=float, help="stop a run that takes longer (seconds)")
+    r.add_argument("--auto-table", action="store_true",
+                   help="print AUTO's screen table even for the ABHV model (states in rad) "
+                        "instead of the table in flight units (deg)")
     r.set_defaults(fn=_cmd_run)
 
     sc = sub.add_parser("script", help="run an AUTO-07p-style Python script (run, load, save, "
@@ -135,8 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
     sc.set_defaults(fn=_cmd_script)
 
     c = sub.add_parser("cases", help="the paper's Cases 1-4: AUTO files, diagrams, summary")
-    c.add_argument("--out", default="out")
-    c.add_argument("--only", help="comma-separated subset, e.g. 1,3")
+    c.add_argument("--out", default="out", help="output directory (default out)")
+    c.add_argument("--only", type=_case_list,
+                   help="comma-separated subset of 1, 2, 3, 4, 5, model (e.g. 1,3); "
+                        "2 and 3 also run 1, which they restart from; 5 runs 1, 2, 3")
     c.add_argument("--format", default="png", choices=["png", "pdf", "svg"],
                    help="figure file format (default png at 200 dpi; pdf/svg with embedded fonts)")
     c.set_defaults(fn=_cmd_cases)
@@ -151,33 +170,39 @@ def build_parser() -> argparse.ArgumentParser:
         t.set_defaults(fn=fn)
 
     s = sub.add_parser("simulate", help="time simulation from a (perturbed) trim or a state")
-    s.add_argument("--phi", type=float, default=0.268)
+    s.add_argument("--phi", type=float, default=0.268,
+                   help="fuel-equivalence ratio, held constant (default 0.268)")
     s.add_argument("--de", type=float, help="elevator [deg] (default: the level trim's)")
     s.add_argument("--x0", help="initial state Ma,alpha,theta,Q (rad); default the level trim at --phi")
     s.add_argument("--dalpha", type=float, default=0.1, help="perturbation of alpha [deg] (default 0.1)")
     s.add_argument("--no-limits", action="store_true", help="do not stop at the model's validity bounds")
-    s.add_argument("--t-end", dest="t_end", type=float, default=15.0)
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--t-end", dest="t_end", type=float, default=15.0,
+                   help="simulated time [s] (default 15)")
+    s.add_argument("--json", action="store_true", help="the time history as JSON")
     s.set_defaults(fn=_cmd_simulate)
 
     e = sub.add_parser("eba", help="Case 4: level/climbing flight by Extended Bifurcation Analysis")
     e.add_argument("--gamma", type=float, default=0.0, help="constrained flight-path angle [deg]")
-    e.add_argument("--out", default="out")
+    e.add_argument("--out", default="out", help="output directory (default out)")
     e.add_argument("--format", default="png", choices=["png", "pdf", "svg"],
                    help="figure file format (default png at 200 dpi)")
     e.set_defaults(fn=_cmd_eba)
 
     cm = sub.add_parser("compare", help="labelled points: bundled kernel vs stock AUTO-07p")
-    cm.add_argument("--rtol", type=float, default=1e-6)
-    cm.add_argument("--out", default="out/compare")
+    cm.add_argument("--rtol", type=float, default=1e-6,
+                    help="relative tolerance for labelled-point values (default 1e-6)")
+    cm.add_argument("--out", default="out/compare",
+                    help="where both engines' files go (default out/compare)")
     cm.add_argument("--only", help="comma-separated job names (e.g. case1a,ab.1)")
     cm.add_argument("--reuse", action="store_true",
                     help="compare the files already in --out without running either engine")
     cm.set_defaults(fn=_cmd_compare)
 
     b = sub.add_parser("bench", help="time ours against the stock AUTO-07p")
-    b.add_argument("--out", default="out/bench.json")
-    b.add_argument("--repeat", type=int, default=5)
+    b.add_argument("--out", default="out/bench.json",
+                   help="the JSON report (default out/bench.json)")
+    b.add_argument("--repeat", type=int, default=5,
+                   help="alternating runs per engine and job; medians are reported (default 5)")
     b.set_defaults(fn=_cmd_bench)
     return p
 
@@ -216,8 +241,14 @@ def _close_stdout_quietly():
         pass
 
 
+def _progress_to_stderr(line: str) -> None:
+    print(f"abhv-auto: {line}", file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    from .engine import build
+    build.set_build_progress(_progress_to_stderr)   # a first compile takes seconds: say so
     if os.environ.get("ABHV_AUTO_DEBUG"):
         return args.fn(args)
     from .engine.errors import AbhvAutoError

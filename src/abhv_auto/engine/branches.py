@@ -1,9 +1,11 @@
 """Quantities along a branch, by name, and branch sections.
 
 A name resolves, in this order, to: a quantity a model registered (the vehicle
-registers 'de', 'alpha', 'gamma', ... with their units), a name declared in the
-run's constants (parnames/unames), AUTO's own 'PERIOD' (PAR(11)), 'PAR(i)',
-'U(i)' and 'L2-NORM'.  On a periodic branch a state gives its maximum
+registers 'de', 'alpha', 'gamma', ... with their units; only for runs of that
+model, ``registered=True``), a name declared in the run's constants
+(parnames/unames), AUTO's own 'PERIOD' (PAR(11)), 'PAR(i)', 'U(i)' and 'L2-NORM'.
+A run of a user's C file therefore never sees the vehicle's names: its 'alpha'
+is whatever its constants call 'alpha'.  On a periodic branch a state gives its maximum
 (which='max') or minimum (which='min') over the orbit, as AUTO's b. file does.
 """
 from __future__ import annotations
@@ -45,9 +47,10 @@ def _indexed(name: str, prefix: str) -> Optional[int]:
     return None
 
 
-def quantity(name: str, constants=None) -> Quantity:
-    """The Quantity called `name` (see the module docstring for the order)."""
-    if name in QUANTITIES:
+def quantity(name: str, constants=None, registered: bool = True) -> Quantity:
+    """The Quantity called `name` (see the module docstring for the order);
+    `registered`: consider the quantities models registered (QUANTITIES)."""
+    if registered and name in QUANTITIES:
         return QUANTITIES[name]
     if constants is not None:
         for key, kind in (("parnames", "par"), ("unames", "u")):
@@ -63,16 +66,18 @@ def quantity(name: str, constants=None) -> Quantity:
         i = _indexed(name, prefix)
         if i is not None and i >= 0:
             return Quantity(kind, i, 1.0, name)
-    known = list(QUANTITIES) + ["PAR(i)", "U(i)", "PERIOD", "L2-NORM"]
+    known = (list(QUANTITIES) if registered else []) + ["PAR(i)", "U(i)", "PERIOD", "L2-NORM"]
     if constants is not None:
         for key in ("parnames", "unames"):
             known += [str(n) for n in dict(constants.get(key) or {}).values()]
+    known = list(dict.fromkeys(known))
     raise KeyError(f"unknown quantity {name!r}; known: {', '.join(known)}")
 
 
-def values(points: Sequence, name: str, which: str = "max", *, constants=None) -> np.ndarray:
+def values(points: Sequence, name: str, which: str = "max", *, constants=None,
+           registered: bool = True) -> np.ndarray:
     """One quantity along a list of Points (see the module docstring)."""
-    q = quantity(name, constants)
+    q = quantity(name, constants, registered)
     out = np.empty(len(points))
     for k, p in enumerate(points):
         if q.kind == "par":

@@ -22,7 +22,7 @@ import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import cffi
 import numpy as np
@@ -31,11 +31,28 @@ from .errors import AbhvAutoError, BuildError
 from .constants import NPARX
 
 __all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "load_equations", "load_source",
-           "Equations", "UserRoutineError", "BUILD_STATS", "NPARX", "atomic_write", "sha"]
+           "Equations", "UserRoutineError", "BUILD_STATS", "NPARX", "atomic_write", "sha",
+           "set_build_progress"]
 
 #: Counters of this process: 'compiles' (gcc runs), 'cache_hits' (library found in the
 #: cache), 'generated' (model C files printed from sympy).
 BUILD_STATS: Dict[str, int] = {"compiles": 0, "cache_hits": 0, "generated": 0}
+
+# Told one line ("building kernel + ab.c ...") before each compile.  None, the default,
+# keeps the library silent; the CLI installs a printer to stderr (a compile takes seconds).
+_BUILD_PROGRESS: Optional[Callable[[str], None]] = None
+
+
+def set_build_progress(callback: Optional[Callable[[str], None]]) -> Optional[Callable[[str], None]]:
+    """Install `callback(line)`, called once before each compile (never on a cache hit);
+    None silences it.  Returns the previous callback.
+
+        build.set_build_progress(lambda line: print(line, file=sys.stderr))
+    """
+    global _BUILD_PROGRESS
+    previous, _BUILD_PROGRESS = _BUILD_PROGRESS, callback
+    return previous
+
 
 _CC = "gcc"
 # -z defs: an unresolved symbol is a link error naming its user, not a dlopen failure later
@@ -219,6 +236,9 @@ def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
         raise BuildError(f"cannot write the build cache {so.parent}: {exc.strerror or exc} "
                          f"(set ABHV_AUTO_CACHE to a writable directory)") from None
     os.close(fd)
+    if _BUILD_PROGRESS is not None:
+        _BUILD_PROGRESS(f"building {'kernel + ' if kernel else ''}{source.name}"
+                        f"{' (ASan)' if asan else ''} ...")
     cmd = ([_CC] + flags + [f"-I{root / 'include'}", f"-I{root}"]
            + [str(s) for s in sources] + [str(source), "-o", tmp] + libs)
     try:

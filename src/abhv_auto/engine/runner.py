@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Union
@@ -22,7 +23,7 @@ import numpy as np
 
 from . import io as aio
 from .constants import Constants, effective, parse_constants
-from .errors import KernelError, RestartError
+from .errors import ConstantsError, KernelError, RestartError
 from . import isolation
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
 from .outlock import OutputLock
@@ -35,9 +36,26 @@ USER_FILE_EXTENSIONS = (".f90", ".f", ".c")
 
 
 # ---------------------------------------------------------------- the result
-@dataclass
+@dataclass(repr=False)
 class Result:
-    """One run: every accepted point, the labelled solutions, the files."""
+    """One run of a constants file: every accepted point, the labelled solutions, the files.
+
+    Attributes:
+        name: the run's name (``c.NAME`` gives NAME; the files are b./s./d.NAME).
+        constants: the `Constants` the run used (file values plus keyword overrides).
+        points: every accepted `Point`, in order (labelled ones have ``lab > 0``).
+        notes: the kernel's messages as (level, BR, point number, text); level 1 and 2
+            are AUTO's notes ("Retrying step", ...), which the d. file also holds.
+        kernel: the `KernelRun` (status, message, ``solve_seconds`` = the solver's own
+            time, the "Total Time" AUTO would print).
+        files: {'b': path, 's': path, 'd': path} when run with ``outdir``, else {}.
+        equations: the loaded `Equations` (reuse it: ``run(..., equations=res.equations)``).
+        build_seconds: time spent generating/compiling or loading the model library before
+            the run (0.0 when the equations were passed in loaded); not part of the run.
+
+    ``print(res)`` gives a short summary (name, points, labels by type, files);
+    ``res.summary()`` the AUTO screen table of the labelled points.
+    """
     name: str
     constants: Constants
     points: list = field(default_factory=list)
@@ -45,14 +63,19 @@ class Result:
     kernel: Optional[KernelRun] = None
     files: dict = field(default_factory=dict)
     equations: object = None
+    build_seconds: float = 0.0
 
     # --- views
     @property
     def labelled(self) -> list:
+        """The labelled points (``lab > 0``: EP, LP, HB, UZ, BP, ... and NPR's regular
+        labels), in the order they were computed."""
         return [p for p in self.points if p.lab > 0]
 
     @property
     def solutions(self) -> list:
+        """The labelled points as s.-file records (`Solution`, what ``s.NAME`` holds):
+        ``sol['t']``, ``sol['x']`` (a ``unames`` name or 'U(1)'), ``sol['PAR(2)']``."""
         return [Solution.from_point(p, self.constants) for p in self.labelled]
 
     @property
@@ -62,12 +85,14 @@ class Result:
         return split_branches(self.points)
 
     def special(self, type_name: Optional[str] = None) -> list:
-        """Labelled points of one type ('LP', 'HB', 'BP', 'UZ', ...), in order."""
+        """Labelled points of one type ('LP', 'HB', 'BP', 'UZ', 'EP', ...), in order;
+        all labelled points when `type_name` is None."""
         return [p for p in self.labelled
                 if type_name is None or p.type_name == type_name]
 
     def __getitem__(self, key) -> Point:
-        """res[4] (label) or res['HB1'] (the first HB)."""
+        """``res[4]``: the point with label 4; ``res['HB1']`` (or ``res['HB']``): the first
+        HB point, ``res['UZ2']`` the second UZ.  RestartError when there is none."""
         if isinstance(key, str):
             name = key.rstrip("0123456789")
             n = int(key[len(name):] or 1)
@@ -82,15 +107,52 @@ class Result:
                            f"{[p.lab for p in self.labelled]}")
 
     def column(self, name: str, which: str = "max") -> np.ndarray:
-        """One quantity along the branch, one value per point: a name declared in the
-        constants (parnames/unames, e.g. 'b'), 'PAR(i)', 'U(i)', 'PERIOD', 'L2-NORM',
-        or a quantity a model registered (the vehicle's 'de', 'alpha', ... in deg).
-        On periodic branches a state gives its max (which='max') or min over the orbit."""
+        """One quantity along the branch, one value per point (all of `points`).
+
+        `name`: a name declared in the constants (``parnames``/``unames``, e.g. 'b' or 'x'),
+        'PAR(i)', 'U(i)' (1-based, as in AUTO), 'PERIOD' (PAR(11)), 'L2-NORM', or a quantity
+        a model registered (the vehicle's 'de', 'alpha', 'gamma', ... with angles in deg).
+        On periodic branches a state gives its maximum over the orbit (which='max') or its
+        minimum (which='min'), as AUTO's b. file does.  KeyError lists the known names.
+        A model's registered names apply only to runs of that model (not of a user file)."""
         from .branches import values
-        return values(self.points, name, which, constants=self.constants)
+        from_model = getattr(self.equations, "params", None) is not None
+        return values(self.points, name, which, constants=self.constants, registered=from_model)
 
     def summary(self) -> str:
+        """AUTO's screen table of the labelled points (BR, PT, TY, LAB and the b. columns),
+        as the stock AUTO-07p prints it for the same run."""
         return aio.screen_summary(self.points, self.constants)
+
+    def _label_counts(self) -> str:
+        counts: dict = {}
+        for p in self.labelled:
+            key = p.type_name or "regular"
+            counts[key] = counts.get(key, 0) + 1
+        return ", ".join(f"{n} {k}" for k, n in counts.items()) or "none"
+
+    def __repr__(self) -> str:
+        status = "not run" if self.kernel is None else status_text(self.kernel.status, "")
+        labels = " ".join(f"{p.type_name or 'lab'}{p.lab}" for p in self.labelled[:12])
+        if len(self.labelled) > 12:
+            labels += f" ... (+{len(self.labelled) - 12})"
+        return (f"<Result {self.name!r}: {len(self.points)} points in {len(self.sections)} "
+                f"branch section(s), labels [{labels}], {status}>")
+
+    def __str__(self) -> str:
+        lines = [f"run {self.name!r}: {len(self.points)} points, "
+                 f"{len(self.sections)} branch section(s)",
+                 f"  labels: {self._label_counts()}"
+                 + (f" ({' '.join(f'{p.type_name or chr(45)}{p.lab}' for p in self.labelled[:20])}"
+                    f"{' ...' if len(self.labelled) > 20 else ''})" if self.labelled else "")]
+        if self.kernel is not None:
+            lines.append(f"  status: {status_text(self.kernel.status, self.kernel.message)}; "
+                         f"solver {self.kernel.solve_seconds:.3g} s")
+        if self.files:
+            lines.append("  files: " + ", ".join(str(p) for p in self.files.values()))
+        lines.append("  (res.summary(): the table of labelled points; res['HB1'], "
+                     "res.column('PAR(1)'): points and columns)")
+        return "\n".join(lines)
 
     def solution_file(self):
         """The labelled solutions as an s.-file object (for restarts)."""
@@ -105,7 +167,8 @@ class Result:
             for p in self.points:
                 files.point(p)
             for lvl, ibr, ntot, text in self.notes:
-                files.note(ibr, ntot, text)
+                if lvl >= 1:
+                    files.note(ibr, ntot, text)
         return files.paths
 
 
@@ -311,6 +374,21 @@ def _check_periodic_start(start: _Start, ips: int) -> None:
                            "stpnt, in PAR={11: ...} or give dat='NAME' (a table of t, U)")
 
 
+def _default_model(c: Constants, constants, params, ndim: int):
+    """The default model provider's equations (the generated ABHV model) for a run that
+    names no equations file; a constants file it cannot serve (e.g. NDIM 2) was most
+    likely meant for a user file: say so instead of the provider's bare complaint."""
+    from .build import load_equations
+    try:
+        return load_equations(params=params, ndim=ndim)
+    except ValueError as exc:
+        raise ConstantsError(
+            f"NDIM = {ndim} and no equations file given, so the built-in model was tried: "
+            f"{exc}. Pass your problem's C file with -e FILE.c (Python: equations='FILE.c') "
+            f"or name it in the constants with e='NAME' (NAME.c beside the file)",
+            key="NDIM", line=c.line_of("NDIM"), path=c.path) from None
+
+
 # ---------------------------------------------------------------- run
 def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] = None,
         name: Optional[str] = None, params=None, quiet: bool = True, progress=None,
@@ -347,12 +425,14 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     ndim = int(c.get("NDIM"))
     if equations is None:
         equations = _equations_from_e(c, constants, outdir)
+    t_build = time.perf_counter()   # generating/compiling is not the run: timed apart
     if equations is None:
-        eq = load_equations(params=params, ndim=ndim)
+        eq = _default_model(c, constants, params, ndim)
     elif hasattr(equations, "lib") and hasattr(equations, "user"):
         eq = equations
     else:
         eq = load_equations(equations)
+    build_seconds = time.perf_counter() - t_build
 
     irs = c.get("IRS")
     ips = int(c.get("IPS"))
@@ -411,7 +491,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         kernel_eff = dict(eff, NDIM=ndim)
     limits.check_run(c, eff, lab0=lab0, start=start)
 
-    result = Result(name=run_name, constants=c, equations=eq)
+    result = Result(name=run_name, constants=c, equations=eq, build_seconds=build_seconds)
     # Who writes the files: the kernel itself (csrc/output.c) or io.py; byte-identical either way.
     from . import cwriter
     if writer is None:
@@ -453,7 +533,9 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             link.point(p)
 
         def on_message(level, ibr_, ntot, text):
-            if files is not None:
+            # the d. file gets notes only (level >= 1), tagged "NOTE:" by its writer, as the
+            # kernel's own writer does; level-0 progress messages stay in result.notes
+            if files is not None and level >= 1:
                 files.note(ibr_, ntot, text)
             link.message(level, ibr_, ntot, text)
 
@@ -519,7 +601,7 @@ def _rewrite_files(paths: dict, constants: Constants, eff: dict, events: list) -
             for tag, item in events:
                 if tag == "P":
                     files.point(item)
-                else:
+                elif item[0] >= 1:   # notes only, as the streaming writers
                     files.note(*item[1:])
         for k, p in paths.items():
             os.replace(tmp[k], p)

@@ -46,6 +46,18 @@ CASES = {
                                      ("case5f", "case5s"), ("case5g", "case5s"), ("case5h", "case5s"))],
 }
 ORDER = ["1", "3", "2", "4", "5"]
+#: What `run_cases(only=...)` and `abhv-auto cases --only` accept ('model': the model figures).
+VALID_ONLY = ("1", "2", "3", "4", "5", "model")
+
+
+def check_only(only) -> list:
+    """The `only` selection as a list of names; ValueError naming the valid ones otherwise."""
+    names = [str(s).strip() for s in only]
+    bad = [n for n in names if n not in VALID_ONLY]
+    if bad or not names:
+        raise ValueError(f"unknown case(s) {', '.join(repr(b) for b in bad) or '(none given)'}; "
+                         f"valid: {', '.join(VALID_ONLY)} (comma-separated, e.g. 1,3)")
+    return names
 
 
 def _log(msg: str):
@@ -71,7 +83,10 @@ def run_case_runs(case: str, outdir: Path, results: dict) -> list:
                   outdir=outdir, progress=progress)
         results[cr.name] = res
         kinds = ", ".join(f"{p.type_name}{p.lab}" for p in res.labelled)
-        _log(f"  {cr.name}: {len(res.points)} points in {time.perf_counter() - t0:.2f} s; labels {kinds}")
+        # the run's time without the one-off model generation/compile (reported beside it)
+        seconds = time.perf_counter() - t0 - res.build_seconds
+        built = f" (+ {res.build_seconds:.1f} s building the model)" if res.build_seconds > 0.5 else ""
+        _log(f"  {cr.name}: {len(res.points)} points in {seconds:.2f} s{built}; labels {kinds}")
         done.append(res)
     return done
 
@@ -113,7 +128,15 @@ def summary_rows(results: dict) -> list:
     return rows
 
 
-def format_summary(rows: list) -> str:
+SUMMARY_LEGEND = (
+    "Units: angles in deg, Q in deg/s, Ma and phi dimensionless, period in s (the AUTO files keep\n"
+    "U(2..4) in rad and rad/s).  Periodic-orbit rows give the maximum over the orbit.\n"
+    "Blank 'st': stability not computed, or not the vehicle's (the EBA runs' augmented NDIM 5\n"
+    "system).  Blank 'period[s]': an equilibrium (only periodic orbits and HB points have one).\n")
+
+
+def format_summary(rows: list, legend: bool = True) -> str:
+    """The labelled-point table in flight units (see SUMMARY_LEGEND, appended with `legend`)."""
     head = (f"{'run':<9}{'BR':>4}{'PT':>6} {'TY':<3}{'LAB':>4}{'de[deg]':>12}{'phi':>10}{'Ma':>10}"
             f"{'alpha[deg]':>12}{'theta[deg]':>12}{'Q[deg/s]':>11}{'gamma[deg]':>12}{'st':>3}"
             f"{'period[s]':>12}  inside")
@@ -125,7 +148,7 @@ def format_summary(rows: list) -> str:
         per = f"{'':12}" if math.isnan(r[13]) else f"{r[13]:12.4f}"
         lines.append(f"{r[0]:<9}{r[1]:4d}{r[2]:6d} {r[3]:<3}{r[4]:4d}{r[5]:12.6f}{r[6]:10.6f}"
                      f"{r[7]:10.5f}{r[8]:12.5f}{r[9]:12.4f}{r[10]:11.2e}{r[11]:12.5f}{r[12]:>3}{per}  {r[14]}")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + ("\n" + SUMMARY_LEGEND if legend else "")
 
 
 def write_summary(results: dict, outdir: Path, notes: Optional[list] = None) -> str:
@@ -149,7 +172,9 @@ from .case_figures import case_figures, periodic_figures  # noqa: E402,F401
 # ------------------------------------------------------------------ driver
 def run_cases(outdir: Path, only=None, fmt: str = "png") -> dict:
     """Run the cases (all, or `only`), write their files, figures (in `fmt`: png, pdf or
-    svg), figures.md and the summary into outdir; returns {run name: Result}."""
+    svg), figures.md and the summary into outdir; returns {run name: Result}.
+    `only`: a subset of VALID_ONLY (None: everything; Cases 2 and 3 also run Case 1,
+    which they restart from; Case 5 runs 1, 2, 3)."""
     from .figures import output_format
     with output_format(fmt):
         return _run_cases(Path(outdir), only)
@@ -159,7 +184,7 @@ def _run_cases(outdir: Path, only=None) -> dict:
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     results: dict = {}
-    wanted = set(only) if only else set(ORDER)
+    wanted = set(check_only(only)) if only is not None else set(ORDER)
     # Cases 2 and 3 restart from Case 1.
     needed = set(wanted)
     if wanted & {"2", "3"}:
