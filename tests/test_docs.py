@@ -100,3 +100,34 @@ def test_relative_links_resolve(page):
         assert dest.exists(), f"{page.name}: link to missing {target}"
         if anchor and dest.suffix == ".md":
             assert anchor in _anchors(dest), f"{page.name}: no heading #{anchor} in {dest.name}"
+
+
+def _public_members(cls):
+    for name, member in vars(cls).items():
+        if name.startswith("_") and name not in ("__getitem__", "__str__"):
+            continue
+        if isinstance(member, property):
+            yield name, member.fget
+        elif isinstance(member, (classmethod, staticmethod)):
+            yield name, member.__func__
+        elif callable(member):
+            yield name, member
+
+
+def test_every_public_name_has_a_docstring():
+    import abhv_auto
+    from abhv_auto.engine.results import Bifurcation, Branch, Point, Solution, SolutionFile
+    from abhv_auto.vehicle.modal import Modal
+    from abhv_auto.vehicle.simulate import Simulation
+    from abhv_auto.vehicle.trim import Trim
+    missing = [n for n in abhv_auto.__all__
+               if callable(getattr(abhv_auto, n)) and not (getattr(abhv_auto, n).__doc__ or "").strip()]
+    for cls in (abhv_auto.Result, abhv_auto.Constants, abhv_auto.Parameters, Point, Solution,
+                SolutionFile, Branch, Bifurcation, Trim, Modal, Simulation):
+        missing += [f"{cls.__name__}.{n}" for n, f in _public_members(cls)
+                    if not (getattr(f, "__doc__", None) or "").strip()]
+    assert not missing, f"no docstring: {missing}"
+    # what a reader of the periodic example needs to know about Point.ev
+    assert "Floquet multipliers" in Point.__doc__ and "eigenvalues" in Point.__doc__
+    for name in ("column", "labelled", "solutions", "summary"):
+        assert len(getattr(abhv_auto.Result, name).__doc__) > 60, name

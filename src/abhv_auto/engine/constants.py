@@ -387,6 +387,7 @@ class Constants:
 
     # -- mapping protocol over user keys
     def __getitem__(self, key: str) -> Any:
+        """The value of `key`: the user's, else AUTO's default (see `get`)."""
         return self.get(key)
 
     def get(self, key: str) -> Any:
@@ -425,12 +426,15 @@ class Constants:
         return len(self._values)
 
     def keys(self):
+        """The keys the user set (not the defaulted ones)."""
         return self._values.keys()
 
     def items(self):
+        """(key, copy of value) for the keys the user set."""
         return [(k, _copy.deepcopy(v)) for k, v in self._values.items()]
 
     def values(self):
+        """Copies of the values the user set."""
         return [_copy.deepcopy(v) for v in self._values.values()]
 
     def __eq__(self, other: object) -> bool:

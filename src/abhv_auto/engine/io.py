@@ -209,11 +209,17 @@ class _Row:
 
 
 def read_b(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -> Bifurcation:
-    """Read a b. file into a Bifurcation (one Branch per section).
+    """Read a b. file into a Bifurcation (a list with one Branch per section).
+
+        bif = read_b("out/b.brusselator.1")
+        br = bif[0]
+        br["b"], br["PAR(2)"], br["MAX x"], br["L2-NORM"]   # columns, by title or name
+        br.stable, br.labels()                              # PT < 0; (row, type, label)
 
     A section starts at header lines (first field 0), at a row with PT=+-1
     (unless the previous PT was 9999, a wrap-around) or where BR changes.
     ``constants`` supplies parnames/unames when the header has none.
+    Raises FormatError naming file and line for a malformed row.
     """
     text, path = _read_text(path_or_file)
     text = _cut_last_line(text, path)
@@ -311,10 +317,15 @@ def write_bifurcation(path_or_file: PathOrFile, branches: Iterable[Branch]) -> N
 # s. files
 
 def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -> SolutionFile:
-    """Read an s. file.  Headers of 16 or 12 integers; NROWPR must be exact.
+    """Read an s. file into a SolutionFile (a list of Solution records).
 
-    Raises FormatError naming file and line for a wrong NROWPR, a truncated
-    record or a non-numeric field.
+        sols = read_s("out/s.brusselator.2", constants=parse_constants("c.brusselator.2"))
+        orbit = sols.by_spec("UZ1")          # or by_label(7), by_spec(-1): the last record
+        orbit["t"], orbit["x"], orbit["U(2)"], orbit["b"], orbit.period
+
+    ``constants`` supplies unames/parnames for lookups by name (the file has none).
+    Headers of 16 or 12 integers; NROWPR must be exact.  Raises FormatError naming
+    file and line for a wrong NROWPR, a truncated record or a non-numeric field.
     """
     text, path = _read_text(path_or_file)
     cut = bool(text) and not text.endswith("\n")
@@ -426,7 +437,9 @@ def write_solutions(path_or_file: PathOrFile, solutions: Iterable[Solution]) -> 
 # d. files
 
 def read_d(path_or_file: PathOrFile) -> List[str]:
-    """The blocks of a d. file, split on lines of 47 '=' (dashed lines if none)."""
+    """The blocks of a d. file as text, one per point, split on AUTO's lines of 47 '='
+    (dashed lines if none): each holds the point's row, its eigenvalues or Floquet
+    multipliers, test functions, Newton iterations and any "NOTE:" lines."""
     text, _ = _read_text(path_or_file)
     lines = _lines_of(text)
     if any(ln.strip() == D_SEPARATOR for ln in lines):

@@ -35,9 +35,33 @@ def _nan_fn() -> Dict[str, float]:
 class Point:
     """One accepted continuation point, as handed over by the kernel.
 
-    ``u``/``udot`` are (ntpl, ndim); ``umax`` holds U(i) for algebraic
-    problems and MAX U(i) over the orbit for periodic/BVP ones; ``stable`` is
-    None when stability was not computed.
+    Fields (indices into arrays are 0-based: ``par[1]`` is AUTO's PAR(2)):
+
+    * ``par``: PAR(1..NPAR) after the user's pvls; ``par[10]`` is PAR(11), the period
+      of a periodic orbit (see ``period``).
+    * ``u``: the solution, shape (ntpl, ndim): one row for an equilibrium, the orbit
+      at its ntpl = NTST*NCOL+1 mesh times ``t`` (in [0, 1]; times ``period`` for
+      seconds) for a periodic solution.  ``udot``: the branch direction, same shape
+      (None when not stored); ``rldot``: its parameter part, ``icp`` the free
+      parameters (1-based).
+    * ``umax``/``umin``: U(i) for equilibria; max/min of U(i) over the orbit for
+      periodic solutions (the b. file's MAX U(i)).
+    * ``ev``: the stability data, complex: the **eigenvalues** of the Jacobian dF/dU on
+      equilibrium branches (IPS = 1), the **Floquet multipliers** on periodic branches
+      (IPS = 2; one of them is the trivial multiplier 1).  Empty when not computed.
+      ``ev_logabs``: log|multiplier|, finite even when a multiplier overflows.
+    * ``stable``: True/False from ``ev`` (the b. file's PT < 0), None when not computed
+      (IPS = 0, the first point of an orbit branch started at a Hopf point, ISP = 0).
+    * ``itp``/``type_name``: AUTO's type code and its letters ('HB', 'LP', 'UZ', 'EP',
+      ...; '' for an unlabelled point, 'RG' for a regular NPR label); ``lab``: the label
+      (0 when not labelled).
+    * ``ibr``: branch number; ``ntot``: point number on the branch (1-based);
+      ``new_branch``: the first point of a new b.-file section; ``ips``, ``ndim``,
+      ``ntst``, ``ncol``: the problem's type and sizes.
+    * ``measure``: the b. file's second column (L2 norm, or what IPLT chose).
+    * d.-file diagnostics: ``nins`` (AUTO's "Stable:" count), ``niter`` (Newton
+      iterations), ``ds_next`` (next step size), ``fn`` (test-function values of
+      LP, BP, HB, PD, TR; NaN when not evaluated).
     """
     ibr: int
     ntot: int
@@ -150,10 +174,12 @@ class Solution:
 
     @property
     def type_name(self) -> str:
+        """'HB', 'LP', 'UZ', 'EP', ... (AUTO's letters for ``itp``)."""
         return ty_name(self.itp)
 
     @property
     def period(self) -> float:
+        """PAR(11), the period of a periodic solution (NaN when NPAR < 11)."""
         return float(self.par[10]) if len(self.par) > 10 else math.nan
 
     @property
@@ -163,6 +189,7 @@ class Solution:
 
     @property
     def has_direction(self) -> bool:
+        """True when the record stores the branch direction (AUTO's IIS rule)."""
         return self.udot is not None
 
     def __getitem__(self, key: Union[int, str]) -> Any:
@@ -243,6 +270,7 @@ class SolutionFile(list):
         return str(self.path) if self.path else "the solution file"
 
     def labels(self) -> List[int]:
+        """The records' labels, in file order."""
         return [s.lab for s in self]
 
     def by_label(self, lab: int) -> Solution:
@@ -310,6 +338,7 @@ class Branch:
         self.icp = list(icp) if icp else None
 
     def __len__(self) -> int:
+        """Number of rows (points) in the section."""
         return len(self.pt)
 
     def __repr__(self) -> str:

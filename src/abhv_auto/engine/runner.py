@@ -132,6 +132,7 @@ class Result:
         return ", ".join(f"{n} {k}" for k, n in counts.items()) or "none"
 
     def __repr__(self) -> str:
+        """One line: name, points, sections, the first labels, status."""
         status = "not run" if self.kernel is None else status_text(self.kernel.status, "")
         labels = " ".join(f"{p.type_name or 'lab'}{p.lab}" for p in self.labelled[:12])
         if len(self.labelled) > 12:
@@ -140,6 +141,7 @@ class Result:
                 f"branch section(s), labels [{labels}], {status}>")
 
     def __str__(self) -> str:
+        """A few lines (``print(res)``): points, labels by type, status, files."""
         lines = [f"run {self.name!r}: {len(self.points)} points, "
                  f"{len(self.sections)} branch section(s)",
                  f"  labels: {self._label_counts()}"
@@ -394,14 +396,29 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         name: Optional[str] = None, params=None, quiet: bool = True, progress=None,
         writer: Optional[str] = None, isolate: bool = True, timeout: Optional[float] = None,
         **overrides) -> Result:
-    """Run one AUTO constants file (path, text, Constants or dict) with the
-    bundled kernel.  `equations`: None (the generated ABHV model, NDIM from
-    the constants), a path to an AUTO-style C file, or a loaded Equations.
-    `restart`: an s. file, a previous Result, or a list of solutions (IRS
-    picks the record).  `writer`: who writes the b./s./d. files with `outdir`:
-    "c" (the kernel's writer, csrc/output.c; the default when the library has
-    it) or "python" (io.py's writers); the files are byte-identical.
-    Keyword overrides set constants (e.g. DS=-0.01).
+    """Run one AUTO constants file with the bundled kernel and return its `Result`.
+
+    constants: a path to a c. file, its text, a `Constants` or a dict of keys.
+    equations: a path to an AUTO-style C user file (or its source text), or an
+        already loaded `Equations` (``res.equations``: no rebuild).  None: the file
+        named by ``e='NAME'`` in the constants (NAME.c beside the constants file,
+        in the current directory or in `outdir`), else the default model (the
+        generated ABHV model, NDIM 4 or 5, built with `params`).
+    restart: where IRS != 0 finds its start: an s. file, a previous Result, or a
+        list of solutions; IRS picks the record (a label, 'HB1', or -n).
+    outdir: write b.NAME, s.NAME, d.NAME there as the points come (NAME: the c.NAME
+        file's suffix, or `name`); None writes no files.
+    params: the ABHV model's `Parameters` (or a dict of changes) for the default model.
+    quiet: False prints AUTO's notes to stderr and the summary table to stdout.
+    progress: called with every accepted `Point` as it is computed.
+    writer: who writes the files: "c" (the kernel's writer, csrc/output.c; the
+        default when the library has it) or "python" (io.py); byte-identical.
+    overrides: constants set on top of the file's, e.g. ``DS=-0.01, NMX=50``.
+
+    Raises ConstantsError (names key, line, file), RestartError, BuildError, or
+    KernelError when the kernel fails (``.result`` holds the points computed
+    before, and the files written so far are kept).  An MX end is not an error:
+    see ``res.kernel.status``.
 
     `isolate` (default True): the kernel and the user's routines run in a
     forked child process (engine/isolation.py), so a segfault, abort() or

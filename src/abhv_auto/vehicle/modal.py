@@ -60,6 +60,7 @@ class Mode:
 
     @property
     def stable(self) -> bool:
+        """True when the eigenvalue has a negative real part."""
         return self.eigenvalue.real < 0
 
     def to_dict(self) -> Dict[str, Any]:
@@ -128,14 +129,17 @@ class Modal:
 
     @property
     def stable(self) -> bool:
+        """True when every eigenvalue has a negative real part (open loop)."""
         return bool(np.all(self.eigenvalues.real < 0))
 
     @property
     def n_unstable(self) -> int:
+        """Number of eigenvalues in the right half-plane."""
         return int(np.sum(self.eigenvalues.real > 0))
 
     @property
     def minimum_phase(self) -> bool:
+        """True when no transmission zero lies in the closed right half-plane."""
         return bool(np.all(np.real(self.zeros) < 0))
 
     def to_dict(self) -> Dict[str, Any]:

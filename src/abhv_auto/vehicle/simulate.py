@@ -109,18 +109,22 @@ class Simulation:
 
     @property
     def success(self) -> bool:
+        """True when the integration reached t_end (status 'completed')."""
         return self.status == "completed"
 
     @property
     def Ma(self) -> np.ndarray:
+        """Mach number along the time history."""
         return self.states[:, 0]
 
     @property
     def alpha_deg(self) -> np.ndarray:
+        """Angle of attack [deg]."""
         return np.degrees(self.states[:, 1])
 
     @property
     def theta_deg(self) -> np.ndarray:
+        """Pitch angle [deg]."""
         return np.degrees(self.states[:, 2])
 
     @property
@@ -130,6 +134,7 @@ class Simulation:
 
     @property
     def gamma_deg(self) -> np.ndarray:
+        """Flight-path angle theta - alpha [deg]."""
         return np.degrees(self.states[:, 2] - self.states[:, 1])
 
     @property

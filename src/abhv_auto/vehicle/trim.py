@@ -117,22 +117,27 @@ class Trim:
 
     @property
     def Ma(self) -> float:
+        """Mach number U(1)."""
         return float(self.state[0])
 
     @property
     def alpha_deg(self) -> float:
+        """Angle of attack [deg] (U(2) is in rad)."""
         return math.degrees(self.state[1])
 
     @property
     def theta_deg(self) -> float:
+        """Pitch angle [deg] (U(3) is in rad)."""
         return math.degrees(self.state[2])
 
     @property
     def Q_deg(self) -> float:
+        """Pitch rate [deg/s] (0 at a trim)."""
         return math.degrees(self.state[3])
 
     @property
     def de_rad(self) -> float:
+        """Elevator [rad] (PAR(1) is in deg)."""
         return self.de_deg * _DEG
 
     @property
