@@ -210,3 +210,11 @@ def test_d_file_notes_carry_the_note_tag_once(tmp_path, writer):
     assert notes and all(ln.count("NOTE:") == 1 for ln in notes)
     assert "   1     1 NOTE:Retrying step" in notes
     assert notes[-1] == "   1     1 NOTE:No convergence using minimum step size"
+
+
+def test_modal_report_names_its_units_and_explains_dashes():
+    from abhv_auto.vehicle.modal import modal_report
+    text = modal_report(abhv_auto.modal(abhv_auto.trim(phi=0.268, gamma=0.0)))
+    header = next(ln for ln in text.splitlines() if ln.startswith("Eigenvectors"))
+    assert "alpha, theta [rad]" in header and "Q [rad/s]" in header
+    assert "('-': no such time" in text

@@ -196,7 +196,8 @@ def modal_report(m: Modal) -> str:
         e = md.eigenvalue
         precise = f"{e.real:.6g}{'+' if e.imag >= 0 else '-'}{abs(e.imag):.6g}i"
         lines.append(f"  l{md.index:<5}{_c(e, 9):>20}   {md.name:<14}{precise:>30}")
-    lines += ["", "Eigenvectors (unit 2-norm; Table 6)",
+    lines += ["", "Eigenvectors (unit 2-norm; Table 6; components in the model's units: "
+              "Ma [-], alpha, theta [rad], Q [rad/s])",
               f"  {'state':<7}" + "".join(f"{'l' + str(md.index):>20}" for md in m.modes)]
     for i, s in enumerate(STATE_LABELS):
         lines.append(f"  {s:<7}" + "".join(f"{_c(md.eigenvector[i]):>20}" for md in m.modes))
@@ -211,7 +212,9 @@ def modal_report(m: Modal) -> str:
         lines.append(f"  l{md.index:<4}{md.name:<14}{md.damping_ratio:>9.4f}"
                      f"{md.natural_frequency:>12.5g}{opt(md.period):>12}"
                      f"{opt(md.time_to_double):>14}{opt(md.time_to_half):>12}")
-    lines += ["", "Transmission zeros, inputs (phi, delta_e), outputs (V, gamma)"]
+    lines += ["  ('-': no such time: period only for oscillatory modes, t_double only for "
+              "growing ones, t_half only for decaying ones)",
+              "", "Transmission zeros, inputs (phi, delta_e), outputs (V, gamma)"]
     zeros = np.asarray(m.zeros, dtype=complex)
     lines += [f"  z{i}  {_c(z, 9)}" for i, z in enumerate(zeros, start=1)] or ["  (none)"]
     verdict = "stable" if m.stable else f"unstable ({m.n_unstable} eigenvalue(s) in the RHP)"
