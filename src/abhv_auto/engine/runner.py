@@ -399,11 +399,12 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     """Run one AUTO constants file with the bundled kernel and return its `Result`.
 
     constants: a path to a c. file, its text, a `Constants` or a dict of keys.
-    equations: a path to an AUTO-style C user file (or its source text), or an
-        already loaded `Equations` (``res.equations``: no rebuild).  None: the file
-        named by ``e='NAME'`` in the constants (NAME.c beside the constants file,
-        in the current directory or in `outdir`), else the default model (the
-        generated ABHV model, NDIM 4 or 5, built with `params`).
+    equations: a path to an AUTO-style user file (C, or Fortran .f90/.f/.f77; a C
+        file may also be given as its source text), or an already loaded
+        `Equations` (``res.equations``: no rebuild).  None: the file named by
+        ``e='NAME'`` in the constants (NAME.f90, NAME.f or NAME.c beside the
+        constants file, in the current directory or in `outdir`), else the default
+        model (the generated ABHV model, NDIM 4 or 5, built with `params`).
     restart: where IRS != 0 finds its start: an s. file, a previous Result, or a
         list of solutions; IRS picks the record (a label, 'HB1', or -n).
     outdir: write b.NAME, s.NAME, d.NAME there as the points come (NAME: the c.NAME
