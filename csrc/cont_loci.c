@@ -698,7 +698,7 @@ static int analyse(abk_work *w, loc_ws *ws, double ds, int *nemit, int *stop)
         int rc = locate(w, ws, &ws->cur, &ws->B, k, e, &found);
         if (rc != ABK_OK) return rc;
         if (!found) {
-            abk_msg(w, 1, "NOTE:Possible special point (%s) could not be located",
+            abk_msg(w, 1, "Possible special point (%s) could not be located",
                     k >= TF_N ? "UZ" : (const char *[]){"BT", "CP", "ZH", "GH", "HH"}[k]);
             continue;
         }
@@ -839,10 +839,10 @@ static int run(abk_work *w, loc_ws *ws)
             if (fabs(ds) <= s->dsmin * (1.0 + 1e-12)) break;
             ds *= 0.5;
             if (fabs(ds) < s->dsmin) ds = ds < 0 ? -s->dsmin : s->dsmin;
-            abk_msg(w, 1, "NOTE:Retrying step");
+            abk_msg(w, 1, "Retrying step");
         }
         if (!ok) {
-            abk_msg(w, 1, "NOTE:No convergence using minimum step size");
+            abk_msg(w, 1, "No convergence using minimum step size");
             w->any_mx = 1;
             return emit(w, ws, cur, mx, 0, ds);
         }

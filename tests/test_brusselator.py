@@ -132,6 +132,7 @@ def test_floquet_multipliers_one_trivial_and_one_from_liouville(runs):
         assert abs(other.imag) < 1e-12
         assert other.real == pytest.approx(_liouville_multiplier(p), rel=1e-6)
         assert 0 < other.real < 1 and p.stable                      # supercritical: stable orbits
+    assert runs[1]["HB1"].criticality == "supercritical"            # l1 < 0 agrees
     # labels: NPR regular points, the UZ at b = 2.5, the end at RL1
     assert po["UZ1"].par[1] == pytest.approx(2.5, abs=1e-10)
     assert po.labelled[-1].type_name == "EP"

@@ -100,13 +100,13 @@ def test_abhv_run_table_is_in_degrees_and_explains_blanks(tmp_path):
 
 # ------------------------------------------------------------------ CLI input and help
 def test_cases_only_rejects_unknown_cases_naming_the_valid_ones():
-    r = cli_run("cases", "--only", "5", "--out", "unused")
+    r = cli_run("cases", "--only", "6", "--out", "unused")
     assert r.returncode == 2
-    assert "'5'" in r.stderr and "1, 2, 3, 4, model" in r.stderr
+    assert "'6'" in r.stderr and "1, 2, 3, 4, 5, model" in r.stderr
     assert "Traceback" not in r.stderr
     from abhv_auto.study.cases import run_cases
-    with pytest.raises(ValueError, match="valid: 1, 2, 3, 4, model"):
-        run_cases(Path("unused"), only=["1", "5"])
+    with pytest.raises(ValueError, match="valid: 1, 2, 3, 4, 5, model"):
+        run_cases(Path("unused"), only=["1", "6"])
 
 
 def _actions(parser: argparse.ArgumentParser, path: str = "abhv-auto"):
@@ -218,3 +218,11 @@ def test_modal_report_names_its_units_and_explains_dashes():
     header = next(ln for ln in text.splitlines() if ln.startswith("Eigenvectors"))
     assert "alpha, theta [rad]" in header and "Q [rad/s]" in header
     assert "('-': no such time" in text
+
+
+def test_kernel_message_texts_carry_no_note_tag():
+    """The d. writers add "NOTE:"; a kernel text that has it too would print it twice."""
+    tagged = [f"{f.name}:{n}" for f in sorted((REPO / "csrc").glob("*.c"))
+              for n, line in enumerate(f.read_text().splitlines(), 1)
+              if "abk_msg(" in line and '"NOTE:' in line]
+    assert not tagged, f"abk_msg texts with a NOTE: tag: {tagged}"

@@ -61,7 +61,10 @@ class Point:
     * ``measure``: the b. file's second column (L2 norm, or what IPLT chose).
     * d.-file diagnostics: ``nins`` (AUTO's "Stable:" count), ``niter`` (Newton
       iterations), ``ds_next`` (next step size), ``fn`` (test-function values of
-      LP, BP, HB, PD, TR; NaN when not evaluated).
+      LP, BP, HB, PD, TR and, at Hopf points, 'L1'; NaN when not evaluated).
+    * ``locus``: 0 on a one-parameter branch, 2 on a fold curve, 3 on a Hopf curve
+      (ISW = 2; ``u`` then holds the extended system's values); ``l1`` and
+      ``criticality``: the first Lyapunov coefficient at Hopf points.
     """
     ibr: int
     ntot: int
