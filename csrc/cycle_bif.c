@@ -149,7 +149,7 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
         vprev = v;
     }
     if (!have) {
-        abk_msg(B->w, 1, "NOTE:Location of special point failed (no convergence)");
+        abk_msg(B->w, 1, "Location of special point failed (no convergence)");
         if (ev != EV_BP) return 0;
         /* a BP crossing is real whatever the locator did: report it at the
          * step's converged end (the start of the step is already out) */
@@ -184,16 +184,16 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
             ok = near1;
         }
         if (!ok) {
-            abk_msg(B->w, 1, "NOTE:Possible special point (%s test function does not vanish at the "
+            abk_msg(B->w, 1, "Possible special point (%s test function does not vanish at the "
                     "located point: rejected)", event_name(ev));
             return 0;
         }
         if (ev == EV_BP) bp_tangent(B, &B->trial, B->loc_s, &B->la, sa, &B->lb, sb, ds, A->tau);
         if (failed || !have)
-            abk_msg(B->w, 1, "NOTE:Location of %s failed (no convergence): reported at the nearest "
+            abk_msg(B->w, 1, "Location of %s failed (no convergence): reported at the nearest "
                     "converged point", event_name(ev));
         else if (!conv)
-            abk_msg(B->w, 1, "NOTE:Location of special point did not converge in ITMX steps");
+            abk_msg(B->w, 1, "Location of special point did not converge in ITMX steps");
     }
     *found = 1;
     return 0;

@@ -24,7 +24,7 @@ import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -34,13 +34,17 @@ from .constants import NPARX
 
 __all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "kernel_library",
            "compile_user_object", "link_user_library", "load_equations", "load_source",
-           "Equations", "UserRoutineError", "BUILD_STATS", "NPARX", "atomic_write", "sha"]
+           "Equations", "UserRoutineError", "BUILD_STATS", "NPARX", "atomic_write", "sha",
+           "set_build_progress"]
 
 #: Counters of this process: 'compiles' (user files compiled), 'links' (user libraries
 #: linked), 'kernel_builds' (kernel libraries compiled), 'cache_hits' (user library found
 #: in the cache), 'generated' (model C files printed from sympy).
 BUILD_STATS: Dict[str, int] = {"compiles": 0, "links": 0, "kernel_builds": 0, "cache_hits": 0,
                                "generated": 0}
+
+from .buildlog import set_build_progress  # noqa: E402,F401 (re-exported)
+from . import buildlog as _buildlog  # noqa: E402
 
 
 class UserRoutineError(AbhvAutoError):
@@ -283,6 +287,11 @@ def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
     if so.is_file() and _verified(so):
         BUILD_STATS["cache_hits"] += 1
         return so
+    if _buildlog.progress is not None:
+        fresh_kernel = kernel and not (cache_dir() / "lib" /
+                                       f"libabk{'-asan' if asan else ''}-{kernel_key[:24]}.so").is_file()
+        _buildlog.progress(f"building {'kernel + ' if fresh_kernel else ''}{source.name}"
+                        f"{' (ASan)' if asan else ''} ...")
     obj = compile_user_object(source, asan=asan, extra_cflags=extra_cflags, key=obj_key)
     klib = kernel_library(asan, kernel_key) if kernel else None
     return link_user_library([obj], so, asan=asan, kernel_lib=klib)
