@@ -71,7 +71,8 @@ def one_line_error(proc):
     """CLI exit 1 with one line on stderr naming the cause, no traceback."""
     assert proc.returncode == 1, (proc.returncode, proc.stderr)
     assert "Traceback" not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
+    # the progress line of a first compile ("abhv-auto: building ...") is not an error line
+    lines = [ln for ln in proc.stderr.strip().splitlines() if not ln.startswith("abhv-auto: building ")]
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("abhv-auto: error:"), lines[0]
     return lines[0]
@@ -437,11 +438,23 @@ def test_constants_path_a_directory(tmp_path, capsys):
     assert str(tmp_path) in line
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root reads files without read permission")
-def test_constants_unreadable(tmp_path, capsys):
+def _unreadable_file(tmp_path):
+    """A file this process cannot read: mode 0 for a normal user; for root (which reads
+    any mode) a write-only procfs file, which refuses reading even to root."""
     c = tmp_path / "c.ab"
     c.write_text(AB_C)
     c.chmod(0)
+    if os.geteuid() == 0:
+        c = Path("/proc/sys/vm/compact_memory")
+    try:
+        c.read_bytes()
+    except PermissionError:
+        return c
+    raise AssertionError(f"{c} is readable: no unreadable file for this test")
+
+
+def test_constants_unreadable(tmp_path, capsys):
+    c = _unreadable_file(tmp_path)
     line = main_error(capsys, "run", c, "-e", AB, "-o", tmp_path)
     assert str(c) in line
 
@@ -481,16 +494,19 @@ def test_truncated_cached_library_is_rebuilt(tmp_path, monkeypatch):
     so = build.build_library(src, kernel=False)
     data = so.read_bytes()
     so.write_bytes(data[: len(data) // 2])    # a crash or a full disk while it was written
-    n = build.BUILD_STATS["compiles"]
+    def builds():   # a rebuild recompiles the object or relinks the library (or both)
+        return build.BUILD_STATS["compiles"] + build.BUILD_STATS["links"]
+    n = builds()
     so2 = build.build_library(src, kernel=False)
-    assert so2 == so and build.BUILD_STATS["compiles"] == n + 1
+    assert so2 == so and builds() >= n + 1
     assert so.read_bytes() == data or build._verified(so)
     # a flipped byte (same size) is caught by the digest
     bad = bytearray(so.read_bytes())
     bad[len(bad) // 2] ^= 0xFF
     so.write_bytes(bytes(bad))
+    m = builds()
     build.build_library(src, kernel=False)
-    assert build.BUILD_STATS["compiles"] == n + 2 and build._verified(so)
+    assert builds() >= m + 1 and build._verified(so)
 
 
 def test_stdout_closed_pipe_and_full_device(tmp_path):

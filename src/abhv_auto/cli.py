@@ -311,7 +311,16 @@ def main(argv=None) -> int:
     only = argv[0] if argv and argv[0] in _COMMANDS else None
     args = build_parser(only).parse_args(argv)
     from .engine import buildlog
-    buildlog.set_build_progress(_progress_to_stderr)   # a first compile takes seconds: say so
+    # a first compile takes seconds: say so; a library caller's setting comes back after
+    previous = buildlog.set_build_progress(_progress_to_stderr)
+    try:
+        return _dispatch(args)
+    finally:
+        buildlog.set_build_progress(previous)
+
+
+def _dispatch(args) -> int:
+    """Run the subcommand; every error becomes one line on stderr and an exit status."""
     if os.environ.get("ABHV_AUTO_DEBUG"):
         return args.fn(args)
     from .engine.errors import AbhvAutoError

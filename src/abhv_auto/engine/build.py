@@ -423,7 +423,7 @@ class Equations:
         self.lib = lib
         try:
             self.user = ffi.addressof(lib, "user")
-        except (AttributeError, KeyError) as exc:
+        except (AttributeError, KeyError, ffi.error) as exc:
             raise BuildError(f"{source_path}: no user routine table ('user'): an equations file "
                              f"must #include \"auto_f2c.h\" and define func, stpnt, bcnd, icnd, "
                              f"fopt and pvls ({exc})") from None
