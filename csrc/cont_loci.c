@@ -428,10 +428,7 @@ static int eval(abk_work *w, loc_ws *ws, loc_pt *p, const double *border, const 
     }
     p->measure = measure_of(w, p->x);
     if (w->prob.user->pvls) {
-        abk_getp_ctx ctx = {n, 0, 0, 1, &ws->tzero, p->x, p->dir, p->measure};
-        abk_set_getp_ctx(&ctx);
-        rc = abk_call_pvls(w, p->x, p->par);
-        abk_set_getp_ctx(NULL);
+        rc = abk_call_pvls_equilibrium(w, n, &ws->tzero, p->x, p->dir, p->measure, p->par);
         if (rc != ABK_OK) return rc;
         p->par[ws->ip1] = p->x[m];
         p->par[ws->ip2] = p->x[m - 1];

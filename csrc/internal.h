@@ -99,6 +99,10 @@ typedef struct {
 /* getp() in the user interface has no context argument; the kernel sets a
  * thread-local pointer around pvls calls. */
 void abk_set_getp_ctx(const abk_getp_ctx *ctx);
+/* pvls at an equilibrium point (one time point t), with getp() reading that point:
+ * the one call of the algebraic branches and of the fold/Hopf curves. */
+int abk_call_pvls_equilibrium(abk_work *w, int ndim, const double *t, const double *u,
+                              const double *udot, double measure, double *par);
 
 /* ---- appended by the AE kernel ---------------------------------------- */
 /* abk_call_func with dfdp restricted to the listed 0-based parameter

@@ -25,6 +25,16 @@ static inline void enter_user(const abk_work *w, int routine)
 
 void abk_set_getp_ctx(const abk_getp_ctx *ctx) { tls_getp_ctx = ctx; }
 
+int abk_call_pvls_equilibrium(abk_work *w, int ndim, const double *t, const double *u,
+                              const double *udot, double measure, double *par)
+{
+    abk_getp_ctx ctx = {ndim, 0, 0, 1, t, u, udot, measure};
+    abk_set_getp_ctx(&ctx);
+    int rc = abk_call_pvls(w, u, par);
+    abk_set_getp_ctx(NULL);
+    return rc;
+}
+
 /* The principal parameter's value, for messages. */
 static void param_note(const abk_work *w, const double *par, char *buf, size_t n)
 {
