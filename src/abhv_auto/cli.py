@@ -15,7 +15,7 @@ Every error ends in one line on stderr naming the cause and exit status 1
 from __future__ import annotations
 
 import argparse
-import json
+
 import os
 import sys
 from pathlib import Path
@@ -96,6 +96,7 @@ def _trim_from_args(a):
 def _cmd_trim(a) -> int:
     from .vehicle.trim import trim_report
     tr = _trim_from_args(a)
+    import json
     print(json.dumps(tr.to_dict(), indent=2) if a.json else trim_report(tr))
     return 0
 
@@ -103,6 +104,7 @@ def _cmd_trim(a) -> int:
 def _cmd_modal(a) -> int:
     from .vehicle.modal import modal, modal_report
     m = modal(_trim_from_args(a))
+    import json
     print(json.dumps(m.to_dict(), indent=2) if a.json else modal_report(m))
     return 0
 
@@ -122,6 +124,7 @@ def _cmd_simulate(a) -> int:
     x0[1] += np.radians(a.dalpha)
     sim = simulate(x0, de, a.phi, a.t_end, limits=None if a.no_limits else "validity")
     if a.json:
+        import json
         print(json.dumps(sim.to_dict()))
     else:
         last = sim.states[-1]

@@ -14,22 +14,20 @@ header stays the single source of the C interface.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
 import shutil
-import subprocess
 import tempfile
 import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-import numpy as np
+from .lazynp import np
 
 from .errors import AbhvAutoError, BuildError
-from .ffidecl import _cdef_source, atomic_write, cache_dir, csrc_dir, ffi, sha  # noqa: F401
+from .ffidecl import _sha256, _cdef_source, atomic_write, cache_dir, csrc_dir, ffi, sha  # noqa: F401
 from .constants import NPARX
 
 __all__ = ["ffi", "csrc_dir", "cache_dir", "build_library", "kernel_library",
@@ -122,6 +120,7 @@ def _gcc_version() -> str:
     exe_path = Path(os.path.realpath(exe))
 
     def ask() -> str:
+        import subprocess   # here: a warm run never starts a compiler
         try:
             r = subprocess.run([_CC, "--version"], capture_output=True, text=True, check=True)
             m = subprocess.run([_CC, "-dumpmachine"], capture_output=True, text=True, check=True)
@@ -145,7 +144,7 @@ def _kernel_files(kernel: bool) -> Tuple[List[Path], List[Path]]:
 
 def _content_hash(files: Sequence[Path]) -> str:
     root = csrc_dir()
-    h = hashlib.sha256()
+    h = _sha256()
     for f in files:
         h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
@@ -192,6 +191,7 @@ def _run_compiler(cmd: List[str], target: Path, what: str) -> None:
     os.close(fd)
     cmd = [tmp if a == "TMP" else a for a in cmd]
     try:
+        import subprocess
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             raise BuildError(f"{what} failed (gcc exit status {r.returncode}):\n"
@@ -505,6 +505,15 @@ class Equations:
             self._load_par(b, par)
         self._check(self.user.stpnt(n, float(t), b.pu, b.ppar), "stpnt", n)
         return b.u.copy(), b.par.copy()
+
+    def stpnt_values(self, t: float = 0.0, ndim: Optional[int] = None) -> tuple:
+        """stpnt as plain lists (u, par of 36), without numpy: the start of a run that
+        never needs an array (``abhv-auto run``) does not pay for importing it."""
+        n = self._ndim(ndim)
+        u = ffi.new("double[]", n)
+        par = ffi.new("double[]", NPARX)
+        self._check(self.user.stpnt(n, float(t), u, par), "stpnt", n)
+        return ffi.unpack(u, n), ffi.unpack(par, NPARX)
 
     def pvls(self, u, par) -> np.ndarray:
         """PAR (36 entries) after the user's pvls at state u."""

@@ -10,7 +10,6 @@ cache cannot be written.
 """
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import json
 import os
@@ -20,6 +19,14 @@ from pathlib import Path
 from typing import Dict, List, Union
 
 from .errors import BuildError
+
+try:   # the built-in SHA-256: 0.2 ms to import where hashlib loads OpenSSL (5 ms), every run
+    from _sha256 import sha256 as _sha256
+except ImportError:   # other Pythons (3.12+: _sha2)
+    try:
+        from _sha2 import sha256 as _sha256
+    except ImportError:
+        from hashlib import sha256 as _sha256
 
 __all__ = ["ffi", "csrc_dir", "cache_dir", "sha", "atomic_write"]
 
@@ -37,7 +44,7 @@ def cache_dir() -> Path:
 
 
 def sha(data: Union[bytes, str]) -> str:
-    return hashlib.sha256(data.encode() if isinstance(data, str) else data).hexdigest()
+    return _sha256(data.encode() if isinstance(data, str) else data).hexdigest()
 
 
 def atomic_write(path: Path, data: Union[str, bytes]) -> None:

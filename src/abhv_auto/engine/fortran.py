@@ -11,11 +11,9 @@ compiler output is kept next to the cache as NAME.err for reading.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import re
-import subprocess
 import tempfile
 from pathlib import Path
 from typing import Optional, Sequence
@@ -44,6 +42,7 @@ def _fc_version() -> str:
     global _FC_VERSION
     if _FC_VERSION is None:
         try:
+            import subprocess   # only when a Fortran file is built
             r = subprocess.run([_FC, "--version"], capture_output=True, text=True, check=True)
         except (OSError, subprocess.CalledProcessError) as exc:
             raise BuildError(f"cannot run the Fortran compiler {_FC!r} (needed for Fortran "
@@ -86,7 +85,8 @@ def build_fortran(source: Path, asan: bool, extra_cflags: Sequence[str], kernel:
     cflags = list(b._BASE_FLAGS) + list(b._ASAN_FLAGS if asan else b._OPT_FLAGS) \
         + list(extra_cflags)
     libs = list(b._KERNEL_LIBS if kernel else b._USER_LIBS) + ["-lgfortran"]
-    h = hashlib.sha256()
+    from .ffidecl import _sha256
+    h = _sha256()
     h.update(json.dumps([b._gcc_version(), _fc_version(), fflags, cflags, libs,
                          kernel]).encode())
     for f in sources + headers + [shim]:
@@ -98,6 +98,7 @@ def build_fortran(source: Path, asan: bool, extra_cflags: Sequence[str], kernel:
         b.BUILD_STATS["cache_hits"] += 1
         return so
     so.parent.mkdir(parents=True, exist_ok=True)
+    import subprocess
     with tempfile.TemporaryDirectory(dir=so.parent, prefix=".fbuild-") as tmp:
         obj = Path(tmp) / "user_f90.o"
         # -J: module files of the user's MODULEs stay in the temporary directory

@@ -17,7 +17,7 @@ import re
 import warnings
 from typing import Any, Dict, Iterable, List, Optional, Sequence, TextIO, Tuple, Union
 
-import numpy as np
+from .lazynp import np
 
 from .constants import decode_text
 from .constants import (AE_IPS, PERIODIC_IPS, Constants, effective as _effective,
@@ -316,7 +316,8 @@ def write_bifurcation(path_or_file: PathOrFile, branches: Iterable[Branch]) -> N
 # --------------------------------------------------------------------------
 # s. files
 
-def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -> SolutionFile:
+def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
+           _lists: bool = False) -> SolutionFile:
     """Read an s. file into a SolutionFile (a list of Solution records).
 
         sols = read_s("out/s.brusselator.2", constants=parse_constants("c.brusselator.2"))
@@ -380,8 +381,10 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -
             pos += nlines
             return vals
 
+        # _lists (the run's restart, engine/runner.py): plain lists, no numpy needed
+        arr = list if _lists else np.array
         per_point = ndim // 7 + 1
-        block = np.array([take(nar, per_point, "solution block") for _ in range(ntpl)])
+        block = [take(nar, per_point, "solution block") for _ in range(ntpl)]
         icp = rldot = udot = None
         if direction:
             icp = []
@@ -391,14 +394,19 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None) -
                 raise FormatError(f"expected {nfpr} ICP indices, found {len(icp)}",
                                   path=path, line=pos + 1)
             pos += (nfpr + 19) // 20
-            rldot = np.array(take(nfpr, (nfpr + 6) // 7, "RLDOT line"))
-            udot = np.array([take(ndim, (ndim + 6) // 7, "UDOT block") for _ in range(ntpl)])
-            udot = udot.reshape(ntpl, ndim)
-        par = np.array(take(npar, (npar + 6) // 7, "PAR block"))
+            rldot = arr(take(nfpr, (nfpr + 6) // 7, "RLDOT line"))
+            udot = [take(ndim, (ndim + 6) // 7, "UDOT block") for _ in range(ntpl)]
+            udot = udot if _lists else np.array(udot).reshape(ntpl, ndim)
+        par = arr(take(npar, (npar + 6) // 7, "PAR block"))
+        if _lists:
+            t, u = [row[0] for row in block], [row[1:] for row in block]
+        else:
+            block = np.array(block)
+            t, u = block[:, 0].copy(), block[:, 1:].copy()
         records.append(Solution(
             ibr=ibr, ntot=ntot, itp=itp, lab=lab, nfpr=nfpr, isw=isw, ntpl=ntpl, nar=nar,
             nrowpr=nrowpr, ntst=ntst, ncol=ncol, npar=npar, npari=npari, ndimu=ndimu,
-            ips=ips, ipriv=ipriv, t=block[:, 0].copy(), u=block[:, 1:].copy(),
+            ips=ips, ipriv=ipriv, t=t, u=u,
             icp=icp, rldot=rldot, udot=udot, par=par, unames=unames, parnames=parnames))
         i = pos
     return SolutionFile(records, path=path)
@@ -515,8 +523,12 @@ class _Columns:
                 self.titles.append(_measure_title(int(eff["IPLT"]), ndim, ae, unames))
 
     def values(self, p: Point) -> List[float]:
-        par = np.asarray(p.par, float)
-        umax = np.asarray(p.umax, float).ravel()
+        lite = getattr(p, "lite", None)
+        if lite is not None:    # a kernel record: its numbers without building arrays
+            par, umax = lite("par"), lite("umax")
+        else:
+            par = np.asarray(p.par, float)
+            umax = np.asarray(p.umax, float).ravel()
         out = []
         for kind, k in self.specs:
             if kind == "par":

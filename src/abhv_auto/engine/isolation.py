@@ -19,7 +19,6 @@ reloaded or pickled on the way in.  Linux/POSIX only; `isolate=False` in
 """
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import fcntl
 import gc
@@ -32,13 +31,13 @@ import signal
 import struct
 import threading
 import time
-import traceback
 from dataclasses import dataclass, field
 from typing import Callable, List, Optional
 
-import numpy as np
+from .lazynp import np
 
 from .build import ffi
+from .packed import PackedPoint
 
 #: abk_routine values (abk.h), as the messages name them
 ROUTINES = {0: "the kernel", 1: "func", 2: "stpnt", 3: "pvls"}
@@ -51,7 +50,7 @@ _HDR = struct.Struct("<I")
 _F_SETPIPE_SZ = 1031
 #: pipe capacity asked for, and how long the parent lets points accumulate per read
 PIPE_BYTES = 1 << 20
-BATCH_SECONDS = 0.005
+BATCH_SECONDS = 0.001
 _PR_SET_PDEATHSIG = 1
 
 
@@ -192,7 +191,12 @@ class Link:
         self.cancelled = False
 
     def point(self, p) -> None:
-        self._send(("P", p) if self._shared is None else ("p", pack_point(p)))
+        if self._shared is None:
+            self._send(("P", p))
+        elif getattr(p, "_record", None) is not None and p.__dict__.get("_a") is None:
+            self._send(("b", p._record))   # the kernel record as it came: no numpy here
+        else:
+            self._send(("p", pack_point(p)))
         if self._stop():
             self.cancelled = True
             raise Cancelled()
@@ -250,7 +254,7 @@ def _exc_record(exc: BaseException):
         except Exception:  # noqa: BLE001 - an attribute that cannot travel stays behind
             pass
     return (type(exc).__module__, type(exc).__qualname__, exc.args, state, str(exc),
-            "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+            "".join(__import__("traceback").format_exception(type(exc), exc, exc.__traceback__)))
 
 
 def _exc_from_record(rec) -> BaseException:
@@ -289,6 +293,7 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
         except Exception:  # noqa: BLE001
             pass
         try:   # die with the parent, even when stuck in user code
+            import ctypes
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
         except Exception:  # noqa: BLE001
             pass
@@ -375,7 +380,9 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                     break
                 msg = pickle.loads(bytes(buf[_HDR.size:_HDR.size + n]))
                 del buf[:_HDR.size + n]
-                if msg[0] == "p":
+                if msg[0] == "b":
+                    msg = ("P", PackedPoint(msg[1]))
+                elif msg[0] == "p":
                     msg = ("P", unpack_point(msg[1]))
                 if msg[0] in ("P", "M"):
                     if callback_error is not None:

@@ -11,10 +11,11 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
-import numpy as np
+from .lazynp import np
 
 from .build import ffi
 from .errors import KernelError
+from .packed import PackedPoint, pack_c_point
 from .results import Point
 
 # abk_status values (abk.h)
@@ -106,8 +107,36 @@ def settings_struct(eff: dict, *, ibr: int, ibr_next: int, lab0: int,
     return s
 
 
+def _doubles(x):
+    """A C double[] holding x (a numpy array or nested lists of numbers), flattened."""
+    if hasattr(x, "dtype"):
+        flat = np.ascontiguousarray(x, dtype=float).ravel()
+        c = ffi.new("double[]", max(flat.size, 1))
+        ffi.buffer(c, 8 * flat.size)[:] = flat.tobytes()
+        return c, flat.size
+    flat = []
+    stack = [x]
+    while stack:   # depth-first, in order
+        v = stack.pop()
+        if isinstance(v, (list, tuple)):
+            stack.extend(reversed(v))
+        else:
+            flat.append(float(v))
+    return ffi.new("double[]", flat or [0.0]), len(flat)
+
+
+def _rows(u) -> tuple:
+    """(rows, values per row) of a start's u: numpy (ntpl, ndim) / (ndim,) or lists."""
+    if hasattr(u, "shape"):
+        return (1, u.shape[0]) if len(u.shape) == 1 else (u.shape[0], u.shape[1])
+    if u and isinstance(u[0], (list, tuple)):
+        return len(u), len(u[0])
+    return 1, len(u)
+
+
 class _StartRecord:
-    """Keeps the numpy buffers of an abk_solution alive for the C side."""
+    """Keeps the C buffers of an abk_solution alive for the C side (numpy-free for
+    starts given as lists, such as stpnt's)."""
 
     def __init__(self, sol, ndim: int):
         self.keep = []
@@ -117,34 +146,28 @@ class _StartRecord:
         c.lab = int(sol.lab)
         c.ntst = int(sol.ntst)
         c.ncol = int(sol.ncol)
-        t = np.ascontiguousarray(sol.t, dtype=float)
-        u = np.ascontiguousarray(sol.u, dtype=float)
-        if u.ndim == 1:
-            u = u.reshape(1, -1)
-        c.ntpl = u.shape[0]
-        c.ndim = u.shape[1]
-        c.t = self._ptr(t, "double *")
-        c.u = self._ptr(u, "double *")
-        par = np.ascontiguousarray(sol.par, dtype=float)
-        c.npar = par.size
-        c.par = self._ptr(par, "double *")
+        c.ntpl, c.ndim = _rows(sol.u)
+        c.t = self._ptr(sol.t)
+        c.u = self._ptr(sol.u)
+        c.par, c.npar = self._ptr(sol.par, count=True)
         icp = getattr(sol, "icp", None)
         rldot = getattr(sol, "rldot", None)
         udot = getattr(sol, "udot", None)
         if icp is not None and rldot is not None and udot is not None and len(icp) > 0:
-            icp_a = np.ascontiguousarray(icp, dtype=np.int32)
-            c.nfpr = icp_a.size
-            c.icp = self._ptr(icp_a, "int *")
-            c.rldot = self._ptr(np.ascontiguousarray(rldot, dtype=float), "double *")
-            ud = np.ascontiguousarray(udot, dtype=float).reshape(c.ntpl, c.ndim)
-            c.udot = self._ptr(ud, "double *")
+            icp_c = ffi.new("int[]", [int(i) for i in icp])
+            self.keep.append(icp_c)
+            c.nfpr = len(icp_c)
+            c.icp = icp_c
+            c.rldot = self._ptr(rldot)
+            c.udot = self._ptr(udot)
         else:
             c.nfpr = 0
         self.c = c
 
-    def _ptr(self, arr, ctype):
-        self.keep.append(arr)
-        return ffi.cast(ctype, ffi.from_buffer(arr))
+    def _ptr(self, x, count: bool = False):
+        buf, n = _doubles(x)
+        self.keep.append(buf)
+        return (buf, n) if count else buf
 
 
 _NULL = ffi.NULL
@@ -238,7 +261,7 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
             return 1
         try:
             if on_point is not None:
-                on_point(point_from_c(p))
+                on_point(PackedPoint(pack_c_point(ffi, p)))
         except BaseException as exc:  # noqa: BLE001 - re-raised after solve
             pending.append(exc)
             return 1

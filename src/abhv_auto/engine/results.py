@@ -12,7 +12,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Tuple, Union
 
-import numpy as np
+from .lazynp import np
 
 from .constants import (AE_IPS, Constants, effective as _effective, fortran_mod,
                         parse_spec, ty_code, ty_name)

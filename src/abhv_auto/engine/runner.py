@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Union
 
-import numpy as np
+from .lazynp import np
 
 from . import io as aio
 from .constants import Constants, effective, parse_constants
@@ -269,7 +269,7 @@ def _restart_records(restart) -> tuple:
     path = Path(restart)
     if not path.exists():
         raise RestartError(f"restart file {str(path)!r} does not exist")
-    return list(aio.read_s(path)), str(path)
+    return list(aio.read_s(path, _lists=True)), str(path)
 
 
 def _select(records, irs, where: str):
@@ -312,16 +312,49 @@ class _Start:
     udot: Optional[np.ndarray] = None
 
 
+def _rows_of(x, ntpl: int) -> list:
+    """x (a numpy array or lists) as a list of ntpl rows of floats: a private copy."""
+    if hasattr(x, "tolist"):
+        return np.asarray(x, float).reshape(ntpl, -1).tolist()
+    if ntpl == 1 and x and not isinstance(x[0], (list, tuple)):
+        return [[float(v) for v in x]]
+    return [[float(v) for v in row] for row in x]
+
+
+def _flat_of(x) -> list:
+    return np.asarray(x, float).ravel().tolist() if hasattr(x, "tolist") else \
+        [float(v) for v in x]
+
+
+def _start_of(rec) -> _Start:
+    """A restart record (s.-file Solution, with numpy or list fields) as a _Start of
+    plain lists: the kernel takes them as they are, numpy is not needed for a restart."""
+    ntpl = len(rec.t)
+    return _Start(t=_flat_of(rec.t), u=_rows_of(rec.u, ntpl), par=_flat_of(rec.par),
+                  itp=int(rec.itp), ibr=abs(int(rec.ibr)), lab=int(rec.lab),
+                  ntst=int(rec.ntst), ncol=int(rec.ncol),
+                  icp=None if rec.icp is None else [int(i) for i in _flat_of(rec.icp)],
+                  rldot=None if rec.rldot is None else _flat_of(rec.rldot),
+                  udot=None if rec.udot is None else _rows_of(rec.udot, ntpl))
+
+
 def _apply_overrides(start: _Start, c: Constants):
     parov = c.resolved("PAR") if c.get("PAR") else {}
     uov = c.resolved("U") if c.get("U") else {}
     npar_needed = max([len(start.par)] + [int(i) for i in parov])
     if npar_needed > len(start.par):
-        start.par = np.concatenate([start.par, np.zeros(npar_needed - len(start.par))])
+        if isinstance(start.par, list):
+            start.par = start.par + [0.0] * (npar_needed - len(start.par))
+        else:
+            start.par = np.concatenate([start.par, np.zeros(npar_needed - len(start.par))])
     for i, v in parov.items():
         start.par[int(i) - 1] = float(v)
     for i, v in uov.items():
-        start.u[:, int(i) - 1] = float(v)
+        if isinstance(start.u, list):     # rows of lists (a stpnt start)
+            for row in start.u:
+                row[int(i) - 1] = float(v)
+        else:
+            start.u[:, int(i) - 1] = float(v)
 
 
 def _equations_from_e(c: Constants, constants, outdir) -> Optional[Path]:
@@ -459,14 +492,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     fresh_start = False
     if irs not in (0, "0", None):
         rec = _select(records, irs, where or "the restart file")
-        start = _Start(t=np.asarray(rec.t, float).copy(),
-                       u=np.asarray(rec.u, float).reshape(len(rec.t), -1).copy(),
-                       par=np.asarray(rec.par, float).copy(), itp=int(rec.itp),
-                       ibr=abs(int(rec.ibr)), lab=int(rec.lab), ntst=int(rec.ntst),
-                       ncol=int(rec.ncol),
-                       icp=None if rec.icp is None else np.asarray(rec.icp, int),
-                       rldot=None if rec.rldot is None else np.asarray(rec.rldot, float),
-                       udot=None if rec.udot is None else np.asarray(rec.udot, float))
+        start = _start_of(rec)
         ty_override = c.get("TY")
         if ty_override:
             start.itp = ty_code(str(ty_override))
@@ -532,9 +558,9 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                 if ips == 2:
                     start_ = _periodic_start(eq, c, constants, outdir, ndim)
                 else:
-                    u0, par0 = eq.stpnt(0.0, ndim=ndim)
-                    start_ = _Start(t=np.zeros(1), par=np.asarray(par0, float),
-                                    u=np.asarray(u0[:ndim], float).reshape(1, ndim))
+                    # plain lists: the kernel takes them without numpy
+                    u0, par0 = eq.stpnt_values(0.0, ndim=ndim)
+                    start_ = _Start(t=[0.0], par=list(par0), u=[list(u0[:ndim])])
             _apply_overrides(start_, c)
             _check_periodic_start(start_, ips)
         files = None

@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterable, List, Optional, Tuple
 
-import numpy as np
+from .lazynp import np
 
 from .constants import parse_number
 from .errors import ConstantsError, RestartError
