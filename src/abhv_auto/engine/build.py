@@ -75,9 +75,20 @@ _BASE_FLAGS = _CFLAGS + _SHARED
 def _stat_signature(files: Sequence[Path]) -> list:
     sig = []
     for f in files:
-        st = f.stat()
-        sig.append([str(f), st.st_size, st.st_mtime_ns])
+        name = os.fspath(f)
+        st = os.stat(name)
+        sig.append([name, st.st_size, st.st_mtime_ns])
     return sig
+
+
+def _listing(folder: Path, suffix: str) -> List[Path]:
+    """The files *suffix of folder, sorted (os.scandir: pathlib's glob costs ms per run)."""
+    try:
+        with os.scandir(folder) as it:
+            names = sorted(e.name for e in it if e.name.endswith(suffix) and e.is_file())
+    except FileNotFoundError:
+        return []
+    return [folder / n for n in names]
 
 
 _STAMPS: Dict[str, Tuple[list, str]] = {}
@@ -134,8 +145,8 @@ def _gcc_version() -> str:
 def _kernel_files(kernel: bool) -> Tuple[List[Path], List[Path]]:
     """(C sources, headers) of the kernel; sources empty without the kernel."""
     root = csrc_dir()
-    headers = sorted(root.glob("*.h")) + sorted((root / "include").glob("*.h"))
-    sources = sorted(root.glob("*.c")) if kernel else []
+    headers = _listing(root, ".h") + _listing(root / "include", ".h")
+    sources = _listing(root, ".c") if kernel else []
     if kernel and not sources:
         raise BuildError(f"no kernel sources (*.c) in {root}; set ABHV_AUTO_CSRC or build "
                          "with kernel=False")
@@ -277,9 +288,10 @@ def link_user_library(objects: Sequence[Path], target: Path, *, asan: bool,
 def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
            kernel: bool) -> Path:
     asan = _env_asan() if asan is None else bool(asan)
-    from . import fortran   # Fortran user files: their own recipe (fortran.py)
-    if fortran.is_fortran(source):
-        return fortran.build_fortran(source, asan, extra_cflags, kernel)
+    if source.suffix not in (".c", ".h"):   # a C file never loads the Fortran recipe
+        from . import fortran   # Fortran user files: their own recipe (fortran.py)
+        if fortran.is_fortran(source):
+            return fortran.build_fortran(source, asan, extra_cflags, kernel)
     obj_key = _user_object_key(source, asan, extra_cflags)
     kernel_key = _kernel_key(asan) if kernel else "no kernel"
     tag = ("-asan" if asan else "") + ("" if kernel else "-nokernel")

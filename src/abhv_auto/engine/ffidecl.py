@@ -112,7 +112,9 @@ def _cdef_source(include_dir: Path) -> str:
             text = re.sub(rf"\b{name}\b", value.strip("()"), text)
     # declared without const: cffi's ABI mode reads const globals as constants and
     # refuses non-integer ones; the table is only read through its address
-    return text + "\nextern user_function_list user;\n"
+    # prctl: the child of an isolated run asks to die with its parent (isolation.py), through
+    # this FFI instead of ctypes (3 ms of imports in every run's child)
+    return text + "\nextern user_function_list user;\nint prctl(int option, ...);\n"
 
 
 def _inline_ffi(cdef: str):
@@ -135,7 +137,7 @@ def _make_ffi():
     import _cffi_backend
     include = csrc_dir() / "include"
     headers = sorted(include.glob("*.h"))
-    key = sha(json.dumps([_cffi_backend.__version__, 1]).encode()
+    key = sha(json.dumps([_cffi_backend.__version__, 2]).encode()
               + b"".join(h.name.encode() + b"\0" + h.read_bytes() for h in headers))[:20]
     module = cache_dir() / "py" / f"_abk_ffi_{key}.py"
     if module.is_file():

@@ -293,8 +293,7 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
         except Exception:  # noqa: BLE001
             pass
         try:   # die with the parent, even when stuck in user code
-            import ctypes
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+            ffi.dlopen(None).prctl(_PR_SET_PDEATHSIG, ffi.cast("unsigned long", int(signal.SIGKILL)))
         except Exception:  # noqa: BLE001
             pass
 
