@@ -51,6 +51,8 @@ struct abk_work {
 
     /* appended for the kernel's file output (output.c) */
     struct abk_out *out;   /* open b./s./d. files, NULL when cb.output is NULL */
+
+    double setup_seconds;  /* abk_setup's wall time, counted in info.solve_seconds */
 };
 
 /* ---- messages and errors -------------------------------------------- */

@@ -179,14 +179,35 @@ static int copy_start(abk_work *w, const abk_solution *st)
     return ABK_OK;
 }
 
+static double now_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* abk_setup's part of the solve time (allocation, the start record's copy): its
+ * work is the solver's, as AUTO's own set-up is inside its Total Time */
+static int setup(abk_work *w, const abk_problem *prob, const abk_settings *settings,
+                 const abk_solution *start, const abk_callbacks *cb);
+
 int abk_setup(abk_work **work, const abk_problem *prob, const abk_settings *settings,
               const abk_solution *start, const abk_callbacks *cb)
 {
     if (!work) return ABK_ERR_SETTINGS;
+    double t0 = now_seconds();
     *work = NULL;
     abk_work *w = calloc(1, sizeof *w);
     if (!w) return ABK_ERR_NOMEM;
     *work = w;
+    int rc = setup(w, prob, settings, start, cb);
+    w->setup_seconds = now_seconds() - t0;
+    return rc;
+}
+
+static int setup(abk_work *w, const abk_problem *prob, const abk_settings *settings,
+                 const abk_solution *start, const abk_callbacks *cb)
+{
     if (!prob || !settings) return abk_fail(w, ABK_ERR_SETTINGS, "abk_setup needs a problem and settings");
     w->prob = *prob;
     w->s = *settings;
@@ -222,13 +243,6 @@ int abk_setup(abk_work **work, const abk_problem *prob, const abk_settings *sett
     return ABK_OK;
 }
 
-static double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 int abk_solve(abk_work *w)
 {
     if (!w) return ABK_ERR_SETTINGS;
@@ -261,7 +275,7 @@ int abk_solve(abk_work *w)
     } else {
         rc = abk_fail(w, ABK_ERR_UNSUPPORTED, "IPS = %d is not implemented", w->s.ips);
     }
-    w->info.solve_seconds = now_seconds() - t0;
+    w->info.solve_seconds = w->setup_seconds + (now_seconds() - t0);
     if (rc >= 0) w->info.status = rc;
     else if (w->info.status >= 0) w->info.status = rc;
     w->info.npoints = w->npoints_total;

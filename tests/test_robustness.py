@@ -165,6 +165,44 @@ def test_in_process_mode_gives_the_same_answers(ab, tmp_path):
         assert (tmp_path / "a" / f"{k}.ab").read_bytes() == (tmp_path / "b" / f"{k}.ab").read_bytes()
 
 
+def _same_points(a, b):
+    import dataclasses
+    import math
+    import numpy as np
+    assert len(a.points) == len(b.points)
+    for p, q in zip(a.points, b.points):
+        for f in dataclasses.fields(p):
+            x, y = getattr(p, f.name), getattr(q, f.name)
+            if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+                assert x.dtype == y.dtype and x.shape == y.shape, f.name
+                assert np.array_equal(x, y, equal_nan=True), f.name
+            elif isinstance(x, dict):
+                assert x.keys() == y.keys(), f.name
+                assert all(x[k] == y[k] or (math.isnan(x[k]) and math.isnan(y[k])) for k in x)
+            elif isinstance(x, float) and math.isnan(x):
+                assert math.isnan(y), f.name
+            else:
+                assert x == y and type(x) is type(y), f.name
+
+
+def test_isolated_points_are_the_in_process_points(ab, tmp_path):
+    """The isolated child ships each point as the kernel's flat record
+    (abk_point_record) and the parent rebuilds it: every field of every Point is the
+    one an in-process run builds from the live abk_point, periodic orbits included
+    (t, udot, Floquet multipliers with log|mu|)."""
+    data = REPO / "tests" / "data" / "auto07p" / "ab"
+    runs = {}
+    for isolate in (True, False):
+        out = tmp_path / str(isolate)
+        one = run(data / "c.ab.1", ab, outdir=out, name="ab.1", isolate=isolate)
+        two = run(data / "c.ab.2", ab, restart=out / "s.ab.1", outdir=out, name="ab.2",
+                  isolate=isolate, NMX=30)
+        runs[isolate] = (one, two)
+    for a, b in zip(runs[True], runs[False]):
+        _same_points(a, b)
+    assert any(p.ev.size for p in runs[True][1].points)
+
+
 def test_ab8_without_ndim_is_clean(tmp_path):
     """NDIM deleted from the ab8 file: the 8-dimensional func writes past NDIM = 2;
     the run ends cleanly (any project error or a finished run), the files stay

@@ -26,6 +26,7 @@
 
 #define ABK_KERNEL_SIDE
 #include "auto_f2c.h"
+#include <stddef.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -202,7 +203,7 @@ typedef struct {
     int npoints;         /* accepted points over all branches */
     int nlabels;
     int nbranches;
-    double solve_seconds;
+    double solve_seconds;   /* wall time of abk_setup + abk_solve (CLOCK_MONOTONIC), callbacks included */
     char message[512];   /* human-readable cause on error, or the end reason */
 } abk_info;
 
@@ -213,6 +214,12 @@ int abk_setup(abk_work **work, const abk_problem *prob, const abk_settings *sett
 int abk_solve(abk_work *work);
 const abk_info *abk_get_info(const abk_work *work);
 void abk_cleanup(abk_work *work);
+
+/* One point as a flat byte record (csrc/record.c: layout there), for a caller that
+ * moves points to another process.  Returns the record's size in bytes; writes it to
+ * buf only when it fits in cap (call with cap 0 to ask the size). */
+#define ABK_RECORD_NARRAYS 11
+size_t abk_point_record(const abk_point *p, void *buf, size_t cap);
 
 /* Version string of the kernel. */
 const char *abk_version(void);

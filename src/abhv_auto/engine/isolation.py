@@ -3,8 +3,12 @@
 A segfault, abort(), SIGFPE or exit() in a user's C file then ends the child
 only; the parent (the user's interpreter) keeps every point already accepted
 and turns the death into a `UserCodeCrash`.  The child streams each accepted
-point back over a pipe as it is accepted (length-prefixed pickles), so the
-parent's Result is never behind by more than the point being computed.
+point back over a pipe as it is accepted (length-prefixed frames: the kernel's
+own flat record of the point, abk_point_record, when the kernel writes the
+files; a pickled Point when Python writes them; pickles for notes and the
+result), so the parent's Result is never behind by more than the point being
+computed.  With records the child's per-point work, which is inside the
+kernel's clock, is one C call and one write: the Point is built in the parent.
 
 One anonymous shared page links the two processes without signals:
 int 0 is the stop request (the parent sets it on Ctrl-C/SIGTERM; the child's
@@ -39,6 +43,7 @@ from typing import Callable, List, Optional
 import numpy as np
 
 from .build import ffi
+from .kernel import RECORD_OFFSET, point_from_record
 
 #: abk_routine values (abk.h), as the messages name them
 ROUTINES = {0: "the kernel", 1: "func", 2: "stpnt", 3: "pvls"}
@@ -48,6 +53,7 @@ ROUTINE_STPNT = 2
 STOP_GRACE = 0.4
 
 _HDR = struct.Struct("<I")
+_HDR_TAG = struct.Struct("<IB")   # a frame header followed by a record frame's tag
 _F_SETPIPE_SZ = 1031
 #: pipe capacity asked for, and how long the parent lets points accumulate per read
 PIPE_BYTES = 1 << 20
@@ -111,6 +117,10 @@ def unpack_point(rec):
         kw[name] = np.frombuffer(buf, dtype=dtype, count=n, offset=off).reshape(shape)
         off += n * dtype.itemsize
     return Point(**kw)
+
+
+#: a point-record frame starts with this byte (a pickle frame starts with PROTO, 0x80)
+_RECORD_TAG = ord("Q")
 
 
 # ---------------------------------------------------------------- signals
@@ -188,11 +198,27 @@ class Link:
 
     def __init__(self, shared: Optional[_Shared], send: Callable, stop: Callable[[], bool]):
         self._shared, self._send, self._stop = shared, send, stop
+        self._send_raw: Callable[[bytes], None] = lambda data: None
         self.routine_ptr = shared.routine_ptr if shared is not None else None
         self.cancelled = False
 
     def point(self, p) -> None:
         self._send(("P", p) if self._shared is None else ("p", pack_point(p)))
+        if self._stop():
+            self.cancelled = True
+            raise Cancelled()
+
+    @property
+    def point_sink(self) -> Optional[Callable]:
+        """In the isolated child: kernel.solve's `point_sink`, which ships each point's
+        record (abk_point_record) to the parent as it is, without building a Point here.
+        None in-process, where the caller gets Points directly."""
+        return self._point_record if self._shared is not None else None
+
+    def _point_record(self, buf) -> None:
+        _HDR_TAG.pack_into(buf, RECORD_OFFSET - _HDR_TAG.size,
+                           len(buf) - RECORD_OFFSET + 1, _RECORD_TAG)
+        self._send_raw(memoryview(buf)[RECORD_OFFSET - _HDR_TAG.size:])
         if self._stop():
             self.cancelled = True
             raise Cancelled()
@@ -298,6 +324,7 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
             _write_all(wfd, _HDR.pack(len(data)) + data)
 
         link = Link(shared, send, lambda: shared.stop)
+        link._send_raw = lambda data: _write_all(wfd, data)
         try:
             value = compute(link)
             send(("I" if link.cancelled else "R", value))
@@ -373,8 +400,12 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                 (n,) = _HDR.unpack_from(buf, 0)
                 if len(buf) < _HDR.size + n:
                     break
-                msg = pickle.loads(bytes(buf[_HDR.size:_HDR.size + n]))
+                frame = bytes(buf[_HDR.size:_HDR.size + n])
                 del buf[:_HDR.size + n]
+                if frame[0] == _RECORD_TAG:
+                    msg = ("P", point_from_record(memoryview(frame)[1:]))
+                else:
+                    msg = pickle.loads(frame)
                 if msg[0] == "p":
                     msg = ("P", unpack_point(msg[1]))
                 if msg[0] in ("P", "M"):

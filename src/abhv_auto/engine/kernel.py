@@ -148,6 +148,34 @@ class _StartRecord:
 
 
 _NULL = ffi.NULL
+#: bytes left free before a point record in the buffer handed to a point sink
+RECORD_OFFSET = 8
+_RECORD_NARRAYS = 11   # ABK_RECORD_NARRAYS
+#: the arrays of a record in order (csrc/record.c), with their C types
+_RECORD_ARRAYS = (("t", "double *"), ("u", "double *"), ("par", "double *"), ("icp", "int *"),
+                  ("rldot", "double *"), ("udot", "double *"), ("umax", "double *"),
+                  ("umin", "double *"), ("ev_re", "double *"), ("ev_im", "double *"),
+                  ("ev_logabs", "double *"))
+
+
+def point_from_record(record) -> Point:
+    """The Point of a record made by abk_point_record (bytes-like): the struct is copied
+    back, its pointers set into a copy of the record's arrays, and point_from_c reads it
+    as it reads a live point, so both paths give the same Point."""
+    size = ffi.sizeof("abk_point")
+    q = ffi.new("abk_point *")
+    ffi.memmove(q, record, size)
+    counts = ffi.new("int32_t[]", _RECORD_NARRAYS)
+    ffi.memmove(counts, record[size:size + 4 * _RECORD_NARRAYS], 4 * _RECORD_NARRAYS)
+    data = ffi.new("char[]", bytes(record[size + 4 * _RECORD_NARRAYS:]) or b"\0")
+    off = 0
+    for (name, ctype), n in zip(_RECORD_ARRAYS, counts):
+        if n > 0:
+            setattr(q, name, ffi.cast(ctype, data + off))
+            off += (4 if name == "icp" else 8) * n
+        else:
+            setattr(q, name, _NULL)
+    return point_from_c(q)   # copies everything out of `data`
 
 
 def point_from_c(p) -> Point:
@@ -215,14 +243,19 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
           start_type: int = 0, start_labelled: bool = True,
           on_point: Optional[Callable[[Point], None]] = None,
           on_message: Optional[Callable[[int, int, int, str], None]] = None,
-          output=None, labelled_only: bool = False, user_routine=None) -> KernelRun:
+          output=None, labelled_only: bool = False, user_routine=None,
+          point_sink: Optional[Callable[[object], None]] = None) -> KernelRun:
     """Run the kernel once.  `on_point` gets every accepted point as a Point
     (only the labelled ones with `labelled_only`); an exception raised there
     aborts the run (status ABK_ERR_USER) and is re-raised here after the
     kernel has cleaned up.  `output`: a cwriter.COutput (or abk_output cdata)
     for the kernel's own b./s./d. writer; None writes no files.  `user_routine`:
     an ``int *`` cdata the kernel sets to the abk_routine running (isolation.py
-    reads it after a crash)."""
+    reads it after a crash).  `point_sink`, instead of `on_point`: gets every point as
+    the kernel's flat byte record (a cffi buffer, valid during the call only; bytes
+    RECORD_OFFSET.. of it, the head is left free for the caller's frame header), for a
+    caller that ships the bytes elsewhere rather than building a Point here:
+    `point_from_record` turns a record back into the same Point."""
     lib = equations.lib
     settings = settings_struct(eff, ibr=ibr, ibr_next=ibr_next, lab0=lab0,
                                start_type=start_type, start_labelled=start_labelled)
@@ -232,12 +265,19 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
 
     notes: list = []
     pending: list = []   # exception raised inside a callback
+    rec = [ffi.new("char[]", 1 << 14)] if point_sink is not None else None
 
     def _point_cb(ctx, p):
         if pending:
             return 1
         try:
-            if on_point is not None:
+            if point_sink is not None:
+                n = lib.abk_point_record(p, rec[0] + RECORD_OFFSET, len(rec[0]) - RECORD_OFFSET)
+                if n > len(rec[0]) - RECORD_OFFSET:   # grown once to the biggest point
+                    rec[0] = ffi.new("char[]", RECORD_OFFSET + 2 * n)
+                    lib.abk_point_record(p, rec[0] + RECORD_OFFSET, n)
+                point_sink(ffi.buffer(rec[0], RECORD_OFFSET + n))
+            elif on_point is not None:
                 on_point(point_from_c(p))
         except BaseException as exc:  # noqa: BLE001 - re-raised after solve
             pending.append(exc)

@@ -557,12 +557,15 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                 files.note(ibr_, ntot, text)
             link.message(level, ibr_, ntot, text)
 
+        # isolated, with no Python writer: the child only ships each point's record (the
+        # parent builds the Point), which keeps Python off the kernel's clock per point
+        sink = link.point_sink if files is None else None
         try:
             return solve(eq, kernel_eff, start=start_, ibr=ibr, ibr_next=max(max_br, ibr) + 1,
                          lab0=lab0, start_type=start_.itp if start_ is not None else 0,
                          start_labelled=start_labelled, on_point=on_point,
                          on_message=on_message, output=c_output,
-                         user_routine=link.routine_ptr)
+                         user_routine=link.routine_ptr, point_sink=sink)
         finally:
             if files is not None:
                 files.__exit__(None, None, None)

@@ -9,7 +9,26 @@ For every job of abhv_auto.compare (the shipped constants files and the examples
 engines run the same constants file with the same C equations file:
 
 * solver alone: ours = the kernel's own solve time (KernelRun.solve_seconds, printed as
-  'Total Time' by `abhv-auto run`), AUTO = its 'Total Time';
+  'Total Time' by `abhv-auto run`), AUTO = its 'Total Time'.  What the two clocks cover:
+
+  - AUTO's 'Total Time' is wall time: the Debian build is an OpenMP build, and its main
+    program reads omp_get_wtime() (main.o; without OpenMP AUTO's AUTIM, i.e. cpu_time)
+    before and after each run of a constants file.  The span is the run itself: set-up of
+    the problem, the start (stpnt or the restart record read from fort.3), the
+    continuation with everything it computes, and the writes of fort.7/8/9 as points are
+    accepted.  Process start and reading fort.2 are outside.
+  - ours is wall time (CLOCK_MONOTONIC) of abk_setup + abk_solve in the process that runs
+    the kernel (the forked child of engine/isolation.py): allocation and the copy of the
+    start record, the continuation with everything it computes, the kernel's own writes
+    of the b./s./d. files (csrc/output.c) as points are accepted, and the hand-over of
+    every accepted point: one C call that copies the point into a flat record
+    (abk_point_record) and one write to the pipe.  The Point objects are built in the
+    parent, concurrently, off this clock -- they are the caller's product, which AUTO
+    does not make at all.  Outside: process start, imports, the cached-build lookup,
+    parsing the constants and the restart file in Python, the fork.  So ours leaves
+    out the parsing of the restart record that AUTO's span has (a few kB of text, well
+    under a millisecond) and keeps in the point hand-over that AUTO's has not
+    (microseconds per point).
 * process vs bare executable (information only, 'e2e_over_bare_exe'): ours = the wall
   time of a fresh `python -m abhv_auto run CONSTANTS -e EQ [-s RESTART] -o DIR` process (interpreter start, imports, cached-build lookup, run,
   files); AUTO = the wall time of its executable (process start, run, files).
