@@ -31,6 +31,13 @@ int abk_lu_solve(int n, const double *lu, int lda, const int *ipiv, double *b, i
     return info;
 }
 
+int abk_lu_solve_t(int n, const double *lu, int lda, const int *ipiv, double *b, int nrhs)
+{
+    int info = 0;
+    dgetrs_("T", &n, &nrhs, lu, &lda, ipiv, b, &n, &info, 1);
+    return info;
+}
+
 void abk_lu_det(int n, const double *lu, int lda, const int *ipiv, int *sign, double *logabs)
 {
     int sg = 1;

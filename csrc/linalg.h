@@ -18,6 +18,9 @@ int abk_lu_factor(int n, double *a, int lda, int *ipiv);
  * b is n x nrhs, leading dimension n.  Returns the LAPACK info. */
 int abk_lu_solve(int n, const double *lu, int lda, const int *ipiv, double *b, int nrhs);
 
+/* The same with the transpose: A^T X = B (dgetrs "T"). */
+int abk_lu_solve_t(int n, const double *lu, int lda, const int *ipiv, double *b, int nrhs);
+
 /* Sign (+1, -1, or 0 if a pivot is zero) and log|det| of the factored matrix. */
 void abk_lu_det(int n, const double *lu, int lda, const int *ipiv, int *sign, double *logabs);
 

@@ -111,39 +111,78 @@ static int bilin(mlin *m, const double *x, const double *y, double *out, double 
     return ABK_OK;
 }
 
-/* A null vector (xr, xi) of the real 2n x 2n form of (A - i s omega) (s = +1)
- * or of (A^T + i omega) (transpose = 1). */
-static int complex_null(int n, const double *A, double omega, int transpose, double *xr, double *xi)
+/* The complex null vectors q of A - i omega and p of A^T + i omega, as real
+ * pairs (qr, qi), (pr, pi).  The real 2n x 2n form of A - i omega is
+ * M = [A  wI; -wI  A]; that of A^T + i omega is M^T.  At a Hopf point M has a
+ * two-dimensional null space (the real forms of c q for complex c), and every
+ * vector of it serves: l1 below does not depend on the phase of q.  So one LU
+ * of M and a few steps of inverse iteration (M x = x_prev, M^T y = y_prev)
+ * give both vectors, where full SVDs of M and M^T cost some 20 times more:
+ * with the next singular values O(1) and the null pair at the rounding level
+ * (or at the location error of the Hopf point), each step shrinks the
+ * components outside the null space by their ratio.  An exactly zero pivot
+ * is replaced by a rounding-size one, as inverse iteration allows. */
+static int complex_nulls(int n, const double *A, double omega, double *qr, double *qi,
+                         double *pr, double *pi)
 {
-    int n2 = 2 * n;
-    int lw = abk_svd_lwork(n2, n2);
-    double *M = calloc((size_t)n2 * n2, sizeof(double));
-    double *s = calloc((size_t)n2, sizeof(double));
-    double *vt = calloc((size_t)n2 * n2, sizeof(double));
-    double *wk = calloc((size_t)(lw > 1 ? lw : 1), sizeof(double));
-    if (!M || !s || !vt || !wk) {
-        free(M); free(s); free(vt); free(wk);
+    const int n2 = 2 * n;
+    double *M = malloc(((size_t)n2 * n2 + 2 * (size_t)n2) * sizeof(double));
+    int *ip = malloc((size_t)n2 * sizeof(int));
+    if (!M || !ip) {
+        free(M); free(ip);
         return ABK_ERR_NOMEM;
     }
-    /* (A - i w)(xr + i xi) = 0: [A  wI; -wI  A];  (A^T + i w): [A^T  -wI; wI  A^T] */
-    double sg = transpose ? -1.0 : 1.0;
+    double *x = M + (size_t)n2 * n2, *y = x + n2;
+    memset(M, 0, sizeof(double) * (size_t)n2 * n2);
+    double amax = fabs(omega);
     for (int j = 0; j < n; j++)
         for (int i = 0; i < n; i++) {
-            double a = transpose ? A[j + (size_t)i * n] : A[i + (size_t)j * n];
+            const double a = A[i + (size_t)j * n];
             M[i + (size_t)j * n2] = a;
             M[(i + n) + (size_t)(j + n) * n2] = a;
+            amax = fmax(amax, fabs(a));
         }
     for (int i = 0; i < n; i++) {
-        M[i + (size_t)(i + n) * n2] = sg * omega;
-        M[(i + n) + (size_t)i * n2] = -sg * omega;
+        M[i + (size_t)(i + n) * n2] = omega;
+        M[(i + n) + (size_t)i * n2] = -omega;
     }
-    int info = abk_svd_right(n2, n2, M, n2, s, vt, wk, lw);
+    int info = abk_lu_factor(n2, M, n2, ip);
+    if (info < 0) {
+        free(M); free(ip);
+        return ABK_ERR_LAPACK;
+    }
+    const double tiny = 1e-16 * (amax > 0 ? amax : 1.0);
+    for (int k = 0; k < n2; k++) {
+        double *d = &M[k + (size_t)k * n2];
+        if (fabs(*d) < tiny) *d = *d < 0 ? -tiny : tiny;
+    }
+    /* a start with components along everything (deterministic) */
+    for (int k = 0; k < n2; k++) x[k] = y[k] = 1.0 + 0.5 * sin(1.7 * k + 0.3);
+    int rc = ABK_OK;
+    for (int it = 0; it < 3 && rc == ABK_OK; it++) {
+        if (abk_lu_solve(n2, M, n2, ip, x, 1) != 0 || abk_lu_solve_t(n2, M, n2, ip, y, 1) != 0) {
+            rc = ABK_ERR_LAPACK;
+            break;
+        }
+        double sx = nrm(n2, x), sy = nrm(n2, y);
+        if (!(sx > 0) || !(sy > 0) || !isfinite(sx) || !isfinite(sy)) {
+            rc = ABK_ERR_LAPACK;
+            break;
+        }
+        for (int k = 0; k < n2; k++) {
+            x[k] /= sx;
+            y[k] /= sy;
+        }
+    }
     for (int j = 0; j < n; j++) {
-        xr[j] = vt[(n2 - 1) + (size_t)j * n2];
-        xi[j] = vt[(n2 - 1) + (size_t)(j + n) * n2];
+        qr[j] = x[j];
+        qi[j] = x[j + n];
+        pr[j] = y[j];
+        pi[j] = y[j + n];
     }
-    free(M); free(s); free(vt); free(wk);
-    return info == 0 ? ABK_OK : ABK_ERR_LAPACK;
+    free(M);
+    free(ip);
+    return rc;
 }
 
 int abk_lyapunov1(abk_work *w, const double *u, const double *par, double omega, double *l1)
@@ -168,8 +207,7 @@ int abk_lyapunov1(abk_work *w, const double *u, const double *par, double omega,
     int rc = abk_call_func(w, u, par, 1, m.f0, A, NULL);
     (void)dfdp;
     if (rc != ABK_OK) goto out;
-    rc = complex_null(n, A, omega, 0, a, b);
-    if (rc == ABK_OK) rc = complex_null(n, A, omega, 1, pr, pi);
+    rc = complex_nulls(n, A, omega, a, b, pr, pi);
     if (rc != ABK_OK) {
         rc = abk_fail(w, rc, "eigenvectors for the Lyapunov coefficient failed");
         goto out;
