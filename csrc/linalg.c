@@ -67,13 +67,11 @@ int abk_eig(int n, double *a, int lda, double *wr, double *wi, double *work, int
 
 int abk_eig_lwork(int n)
 {
-    int info = 0, one = 1, lw = -1;
-    double q = 0.0, dummy = 0.0, a = 0.0, wr = 0.0, wi = 0.0;
-    int lda = n > 0 ? n : 1;
-    dgeev_("N", "N", &n, &a, &lda, &wr, &wi, &dummy, &one, &dummy, &one, &q, &lw, &info, 1, 1);
-    int need = (int)q;
-    if (info != 0 || need < 3 * n) need = 3 * n;   /* dgeev's documented minimum */
-    return need > 1 ? need : 1;
+    /* dgeev's minimum, 3n, not its optimal size: with more workspace the Hessenberg
+     * reduction runs blocked (dgemm-rich), which with the reference BLAS that the
+     * kernel links is slower than the unblocked one (NDIM 400: 17 % more CPU per
+     * call); below the blocking cross-over (n < 128) both are the same code */
+    return 3 * (n > 1 ? n : 1);
 }
 
 int abk_svd_right(int m, int n, double *a, int lda, double *s, double *vt,

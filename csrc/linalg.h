@@ -27,7 +27,7 @@ void abk_lu_det(int n, const double *lu, int lda, const int *ipiv, int *sign, do
 /* Eigenvalues of the n x n matrix a (destroyed) into wr, wi (dgeev, no
  * vectors).  Complex pairs come out with wi != 0 exactly.  Returns info. */
 int abk_eig(int n, double *a, int lda, double *wr, double *wi, double *work, int lwork);
-int abk_eig_lwork(int n);   /* optimal workspace size for abk_eig */
+int abk_eig_lwork(int n);   /* the workspace size abk_eig is given (dgeev's minimum) */
 
 /* Singular values s (min(m,n)) and all right singular vectors as rows of
  * vt (n x n, leading dimension n) of the m x n matrix a (destroyed), via
