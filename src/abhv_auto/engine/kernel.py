@@ -15,7 +15,7 @@ from .lazynp import np
 
 from .build import ffi
 from .errors import KernelError
-from .packed import PackedPoint, pack_c_point
+from .packed import PackedPoint
 from .results import Point
 
 # abk_status values (abk.h)
@@ -170,82 +170,26 @@ class _StartRecord:
         return (buf, n) if count else buf
 
 
-_NULL = ffi.NULL
-
-
-def point_from_c(p) -> Point:
-    """A Point holding copies of the kernel's arrays (which live only during the callback).
-
-    Called once per accepted point, so it is kept cheap: all arrays are copied in one go
-    into a single block per point, and the Point's arrays are disjoint views of that
-    block (one numpy allocation instead of one per field)."""
-    ndim, ntpl, npar, nfpr, nev = p.ndim, p.ntpl, p.npar, p.nfpr, p.nev
-    nu = ntpl * ndim
-    ev_p = p.ev_re if nev > 0 else _NULL
-    # (source, length) in block order; a NULL source or a length <= 0 gives None
-    parts = [(p.t, ntpl), (p.u, nu), (p.par, npar), (p.rldot, nfpr), (p.udot, nu),
-             (p.umax, ndim), (p.umin, ndim), (ev_p, nev), (p.ev_im if ev_p != _NULL else _NULL, nev),
-             (p.ev_logabs, nev)]
-    chunks = []
-    views = []
-    off = 0
-    for ptr, n in parts:
-        if n > 0 and ptr != _NULL:
-            chunks.append(ffi.buffer(ptr, 8 * n))
-            views.append((off, off + n))
-            off += n
-        else:
-            views.append(None)
-    # one copy of everything (a writable block), then disjoint views of it
-    block = np.frombuffer(bytearray().join(chunks), dtype=np.float64)
-    views = [block[v[0]:v[1]] if v else None for v in views]
-    t, u, par, rldot, udot, umax, umin, re, im, logabs = views
-    if u is not None:
-        u = u.reshape(ntpl, ndim)
-    if udot is not None:
-        udot = udot.reshape(ntpl, ndim)
-    if re is None:
-        ev = np.zeros(0, dtype=complex)
-    elif math.isfinite(sum(ffi.unpack(p.ev_im, nev))):
-        ev = np.empty(nev, dtype=complex)
-        ev.real = re
-        ev.imag = im
-    else:
-        ev = re + 1j * im   # an infinite imaginary part makes the real part nan, as always
-    icp = np.array(ffi.unpack(p.icp, nfpr), dtype=int) if nfpr > 0 and p.icp != _NULL \
-        else np.zeros(0, dtype=int)
-    stable = p.stable
-    return Point(
-        ibr=p.ibr, ntot=p.ntot,
-        stable=None if stable < 0 else bool(stable),
-        itp=p.itp, lab=p.lab, new_branch=bool(p.new_branch), ips=p.ips,
-        ndim=ndim, ntst=p.ntst, ncol=p.ncol,
-        t=t if t is not None else np.zeros(ntpl),
-        u=u, par=par, icp=icp,
-        rldot=rldot if nfpr > 0 else None,
-        udot=udot,
-        measure=p.measure,
-        umax=umax, umin=umin,
-        ev=ev, ev_logabs=logabs,
-        nins=p.nins, niter=p.niter, ds_next=p.ds_next,
-        fn={"LP": p.fn_lp, "BP": p.fn_bp, "HB": p.fn_hb, "PD": p.fn_pd, "TR": p.fn_tr,
-            "BT": p.fn_bt, "CP": p.fn_cp, "ZH": p.fn_zh, "HH": p.fn_hh, "L1": p.l1},
-        locus=p.locus,
-    )
-
+#: bytes left free before a point record in the buffer handed to a point sink
+RECORD_OFFSET = 8
 
 def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, lab0: int = 0,
           start_type: int = 0, start_labelled: bool = True,
           on_point: Optional[Callable[[Point], None]] = None,
           on_message: Optional[Callable[[int, int, int, str], None]] = None,
-          output=None, labelled_only: bool = False, user_routine=None) -> KernelRun:
+          output=None, labelled_only: bool = False, user_routine=None,
+          point_sink: Optional[Callable[[object], None]] = None) -> KernelRun:
     """Run the kernel once.  `on_point` gets every accepted point as a Point
     (only the labelled ones with `labelled_only`); an exception raised there
     aborts the run (status ABK_ERR_USER) and is re-raised here after the
     kernel has cleaned up.  `output`: a cwriter.COutput (or abk_output cdata)
     for the kernel's own b./s./d. writer; None writes no files.  `user_routine`:
     an ``int *`` cdata the kernel sets to the abk_routine running (isolation.py
-    reads it after a crash)."""
+    reads it after a crash).  `point_sink`, instead of `on_point`: gets every point as
+    the kernel's flat byte record (a cffi buffer, valid during the call only; bytes
+    RECORD_OFFSET.. of it, the head is left free for the caller's frame header), for a
+    caller that ships the bytes elsewhere rather than building a Point here:
+    `packed.PackedPoint(record)` is the same Point as on_point's."""
     lib = equations.lib
     settings = settings_struct(eff, ibr=ibr, ibr_next=ibr_next, lab0=lab0,
                                start_type=start_type, start_labelled=start_labelled)
@@ -255,13 +199,21 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
 
     notes: list = []
     pending: list = []   # exception raised inside a callback
+    rec = [ffi.new("char[]", 1 << 14)] if (point_sink or on_point) is not None else None
 
     def _point_cb(ctx, p):
         if pending:
             return 1
         try:
-            if on_point is not None:
-                on_point(PackedPoint(pack_c_point(ffi, p)))
+            if point_sink is not None or on_point is not None:
+                n = lib.abk_point_record(p, rec[0] + RECORD_OFFSET, len(rec[0]) - RECORD_OFFSET)
+                if n > len(rec[0]) - RECORD_OFFSET:   # grown once to the biggest point
+                    rec[0] = ffi.new("char[]", RECORD_OFFSET + 2 * n)
+                    lib.abk_point_record(p, rec[0] + RECORD_OFFSET, n)
+                if point_sink is not None:
+                    point_sink(ffi.buffer(rec[0], RECORD_OFFSET + n))
+                else:   # the record kept as bytes; the Point's arrays are built when read
+                    on_point(PackedPoint(ffi.buffer(rec[0] + RECORD_OFFSET, n)[:]))
         except BaseException as exc:  # noqa: BLE001 - re-raised after solve
             pending.append(exc)
             return 1

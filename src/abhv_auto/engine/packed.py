@@ -1,10 +1,10 @@
 """Points as one bytes record: how an accepted point travels from the kernel to a `Result`.
 
 The kernel hands over each point in a callback (an ``abk_point *`` valid only during
-the call).  We copy it at once into one bytes record - a fixed header of the scalars
-and one block of every array - and keep that record.  It pickles as plain bytes
-(the forked child of an isolated run sends it down a pipe unchanged) and it needs no
-numpy: `PackedPoint` is a `Point` whose arrays are made from the record the first
+the call).  One kernel call, abk_point_record (csrc/record.c), copies it into one flat
+record - the struct, then every array - and we keep that record as bytes.  The forked
+child of an isolated run sends it down the pipe unchanged, it pickles as bytes, and it
+needs no numpy: `PackedPoint` is a `Point` whose arrays are made from the record the first
 time one of them is read.  A run that only writes files and prints the screen table
 (``abhv-auto run``) never builds an array, so it never imports numpy.
 """
@@ -14,49 +14,20 @@ import math
 import struct
 from typing import Optional
 
+from .ffidecl import ffi
 from .lazynp import np
 from .results import Point
 
-# ints: ibr ntot stable itp lab new_branch ips ndim ntst ncol ntpl npar nfpr nev
-#       nins niter locus, the presence flags of the 9 _ARRAYS, then the ICP count
-_INTS = 27
-# doubles: measure ds_next and the test functions in _FN order
+# The record is abk_point_record's (csrc/record.c): the abk_point struct itself, then
+# _NARRAYS int32 element counts, then the arrays in _ARRAYS order (icp int32, the
+# rest doubles).  Same process image on both ends of the pipe: native layout.
 _FN = ("LP", "BP", "HB", "PD", "TR", "BT", "CP", "ZH", "HH", "L1")
 _C_FN = ("fn_lp", "fn_bp", "fn_hb", "fn_pd", "fn_tr", "fn_bt", "fn_cp", "fn_zh", "fn_hh", "l1")
-_HDR = struct.Struct(f"<{_INTS}i{2 + len(_FN)}d")
-_ARRAYS = ("t", "u", "rldot", "udot", "umax", "umin", "ev_re", "ev_im", "ev_logabs")
-
-
-def pack_c_point(ffi, p) -> bytes:
-    """The record of a kernel ``abk_point *`` (call inside the point callback)."""
-    null = ffi.NULL
-    ndim, ntpl, npar, nfpr, nev = p.ndim, p.ntpl, p.npar, p.nfpr, p.nev
-    nu = ntpl * ndim
-    has_ev = nev > 0 and p.ev_re != null and p.ev_im != null
-    parts = ((p.t, ntpl), (p.u, nu), (p.rldot, nfpr), (p.udot, nu), (p.umax, ndim),
-             (p.umin, ndim), (p.ev_re if has_ev else null, nev),
-             (p.ev_im if has_ev else null, nev), (p.ev_logabs if has_ev else null, nev))
-    flags = []
-    chunks = [b""]
-    for ptr, n in parts:
-        ok = n > 0 and ptr != null
-        flags.append(1 if ok else 0)
-        if ok:
-            chunks.append(ffi.buffer(ptr, 8 * n))
-    if npar > 0 and p.par != null:
-        chunks.append(ffi.buffer(p.par, 8 * npar))
-    else:
-        npar = 0
-    if nfpr > 0 and p.icp != null:
-        chunks.append(ffi.buffer(p.icp, 4 * nfpr))
-        nicp = nfpr
-    else:
-        nicp = 0
-    chunks[0] = _HDR.pack(p.ibr, p.ntot, p.stable, p.itp, p.lab, p.new_branch, p.ips, ndim,
-                          p.ntst, p.ncol, ntpl, npar, nfpr, nev, p.nins, p.niter, p.locus,
-                          *flags, nicp, p.measure, p.ds_next,
-                          *(getattr(p, f) for f in _C_FN))
-    return b"".join(chunks)
+_ARRAYS = ("t", "u", "par", "icp", "rldot", "udot", "umax", "umin", "ev_re", "ev_im",
+           "ev_logabs")
+_NARRAYS = len(_ARRAYS)
+_STRUCT = ffi.sizeof("abk_point")
+_COUNTS = struct.Struct(f"={_NARRAYS}i")
 
 
 class PackedPoint(Point):
@@ -77,48 +48,43 @@ class PackedPoint(Point):
             return
         record = bytes(record)
         d["_record"] = record
-        h = _HDR.unpack_from(record, 0)
-        (ibr, ntot, stable, itp, lab, new_branch, ips, ndim, ntst, ncol, ntpl, npar, nfpr, nev,
-         nins, niter, locus) = h[:17]
-        d.update(ibr=ibr, ntot=ntot, stable=None if stable < 0 else bool(stable), itp=itp,
-                 lab=lab, new_branch=bool(new_branch), ips=ips, ndim=ndim, ntst=ntst,
-                 ncol=ncol, nins=nins, niter=niter, locus=locus, measure=h[_INTS],
-                 ds_next=h[_INTS + 1], fn=dict(zip(_FN, h[_INTS + 2:])))
+        q = ffi.cast("abk_point *", ffi.from_buffer(record))
+        stable = q.stable
+        d.update(ibr=q.ibr, ntot=q.ntot, stable=None if stable < 0 else bool(stable),
+                 itp=q.itp, lab=q.lab, new_branch=bool(q.new_branch), ips=q.ips,
+                 ndim=q.ndim, ntst=q.ntst, ncol=q.ncol, nins=q.nins, niter=q.niter,
+                 locus=q.locus, measure=q.measure, ds_next=q.ds_next,
+                 fn={k: getattr(q, c) for k, c in zip(_FN, _C_FN)})
+        d["_shape"] = (q.ntpl, q.ndim, q.nfpr)
 
     # --- the record's layout
     def _layout(self):
-        h = _HDR.unpack_from(self._record, 0)
-        ndim, ntpl, npar, nfpr, nev = h[7], h[10], h[11], h[12], h[13]
-        flags = h[17:26]
-        nicp = h[26]
-        nu = ntpl * ndim
-        sizes = (ntpl, nu, nfpr, nu, ndim, ndim, nev, nev, nev)
-        off = _HDR.size
+        """{array name: (byte offset, element count)} of the record's non-empty arrays."""
+        counts = _COUNTS.unpack_from(self._record, _STRUCT)
+        off = _STRUCT + _COUNTS.size
         where = {}
-        for name, n, ok in zip(_ARRAYS, sizes, flags):
-            if ok:
+        for name, n in zip(_ARRAYS, counts):
+            if n > 0:
                 where[name] = (off, n)
-                off += 8 * n
-        where["par"] = (off, npar)
-        off += 8 * npar
-        where["icp"] = (off, nicp)
-        return where, ntpl, ndim, nfpr
+                off += (4 if name == "icp" else 8) * n
+        return where
 
     def lite(self, name: str) -> tuple:
         """'par' or 'umax' (or any array of the record) as a tuple of floats, no numpy."""
         if self._record is None or self._a:
             return tuple(float(v) for v in getattr(self, name))
-        where = self._layout()[0]
+        where = self._layout()
         if name not in where:
             return ()
         off, n = where[name]
-        return struct.unpack_from(f"<{n}d", self._record, off)
+        return struct.unpack_from(f"={n}{'i' if name == 'icp' else 'd'}", self._record, off)
 
     def _arrays(self) -> dict:
         a = self.__dict__["_a"]
         if a is not None:
             return a
-        where, ntpl, ndim, nfpr = self._layout()
+        where = self._layout()
+        ntpl, ndim, nfpr = self._shape
         buf = bytearray(self._record)    # one writable copy; the arrays are views of it
 
         def view(name, dtype=np.float64):
@@ -129,7 +95,7 @@ class PackedPoint(Point):
 
         t, u, udot = view("t"), view("u"), view("udot")
         re, im = view("ev_re"), view("ev_im")
-        if re is None:
+        if re is None or im is None:
             ev = np.zeros(0, dtype=complex)
         elif math.isfinite(float(np.sum(im))):
             ev = np.empty(re.size, dtype=complex)
@@ -152,8 +118,9 @@ class PackedPoint(Point):
     def __reduce__(self):
         # pickles as its record (and any array assigned since): small and numpy-free
         a = self.__dict__["_a"]
-        return (_rebuild, (self._record, None if self._record is not None and a is None else
-                           {k: getattr(self, k) for k in self._ARRAY_FIELDS},
+        arrays = None if self._record is not None and a is None else \
+            {k: getattr(self, k) for k in self._ARRAY_FIELDS}
+        return (_rebuild, (self._record, arrays,
                            {k: v for k, v in self.__dict__.items() if k not in ("_a", "_record")}))
 
 
