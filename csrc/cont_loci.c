@@ -877,6 +877,8 @@ int abk_loci_solve(abk_work *w)
     if (s->icp[0] == s->icp[1])
         return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2: ICP lists PAR(%d) twice", s->icp[0]);
     int base = s->start_type % 10, tens = abs(s->start_type) / 10;
+    /* a BP, or a point of a BP curve (types 11..19, -14, -19): cont_bploci.c */
+    if (base == ABK_TY_BP || tens == 1 || s->isw == 3) return abk_bploci_solve(w);
     int kind = 0;
     if (base == ABK_TY_LP || (s->start_type < 0 && tens == 2) || s->start_type == 29 || s->start_type == -29)
         kind = LOC_FOLD;
@@ -886,10 +888,6 @@ int abk_loci_solve(abk_work *w)
     /* a plain point of an earlier curve: its extended state tells the kind */
     if (!kind && w->start->ndim == 2 * s->ndim + 1) kind = LOC_FOLD;
     if (!kind && w->start->ndim == 2 * s->ndim + 2) kind = LOC_HOPF;
-    if (base == ABK_TY_BP)
-        return abk_fail(w, ABK_ERR_UNSUPPORTED,
-                        "ISW = 2 at a branch point (BP continuation in three parameters) is not "
-                        "supported by this kernel; restart at an LP or HB label");
     if (!kind)
         return abk_fail(w, ABK_ERR_START,
                         "ISW = 2 with IPS = %d starts from an LP (fold curve) or HB (Hopf curve) label; "

@@ -77,6 +77,9 @@ int abk_lyapunov1(abk_work *w, const double *u, const double *par, double omega,
 int abk_quadform(abk_work *w, const double *u, const double *par, const double *x, double *out);
 
 /* cont_loci.c ---------------------------------------------------------------- */
-int abk_loci_solve(abk_work *w);   /* IPS = 0/1, ISW = 2 */
+int abk_loci_solve(abk_work *w);   /* IPS = 0/1, ISW = 2 (and 3: BP curves) */
+
+/* cont_bploci.c -------------------------------------------------------------- */
+int abk_bploci_solve(abk_work *w);   /* BP curves: ISW = 2 / 3 from a BP (or a BP-curve point) */
 
 #endif

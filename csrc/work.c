@@ -114,7 +114,7 @@ static int validate(abk_work *w)
     if (!w->prob.user || !w->prob.user->func)
         return abk_fail(w, ABK_ERR_SETTINGS, "the problem has no func routine");
     if (s->ips == 0 || s->ips == 1) {
-        if (s->isw != 1 && s->isw != -1 && s->isw != 2)
+        if (s->isw != 1 && s->isw != -1 && s->isw != 2 && s->isw != 3)
             return abk_fail(w, ABK_ERR_UNSUPPORTED,
                             "ISW = %d with IPS = %d (fold/Hopf/BP loci) is not implemented in this kernel",
                             s->isw, s->ips);
@@ -133,7 +133,7 @@ static int copy_start(abk_work *w, const abk_solution *st)
     int nf = st->nfpr > 0 && st->icp && st->rldot ? st->nfpr : 0;
     if (nd < 1 || !st->u)
         return abk_fail(w, ABK_ERR_SETTINGS, "the start record has no solution values");
-    if ((w->s.ips == 0 || w->s.ips == 1) && nd != w->s.ndim && w->s.isw != 2)
+    if ((w->s.ips == 0 || w->s.ips == 1) && nd != w->s.ndim && w->s.isw != 2 && w->s.isw != 3)
         return abk_fail(w, ABK_ERR_SETTINGS,
                         "the start record (label %d) has %d values per point but NDIM = %d", st->lab, nd,
                         w->s.ndim);
@@ -247,8 +247,8 @@ int abk_solve(abk_work *w)
 
     double t0 = now_seconds();
     int rc;
-    if ((w->s.ips == 0 || w->s.ips == 1) && w->s.isw == 2) {
-        rc = abk_loci_solve(w);   /* fold / Hopf curves (cont_loci.c) */
+    if ((w->s.ips == 0 || w->s.ips == 1) && (w->s.isw == 2 || w->s.isw == 3)) {
+        rc = abk_loci_solve(w);   /* fold / Hopf / BP curves (cont_loci.c, cont_bploci.c) */
     } else if (w->s.ips == 0 || w->s.ips == 1) {
         rc = abk_ae_solve(w);
     } else if (w->s.ips == 2) {

@@ -134,7 +134,7 @@ typedef struct {
     double fn_lp, fn_bp, fn_hb;   /* test-function values (NAN when not evaluated) */
     double fn_pd, fn_tr;
     /* two-parameter loci (ISW = 2) and Hopf points: NAN when not evaluated */
-    int locus;          /* 0 one-parameter branch, 2 fold curve, 3 Hopf curve */
+    int locus;          /* 0 one-parameter branch, 1 BP curve, 2 fold curve, 3 Hopf curve */
     double fn_bt, fn_cp, fn_zh, fn_hh;  /* codimension-2 test functions */
     double l1;          /* first Lyapunov coefficient (Kuznetsov's normalisation) */
 } abk_point;

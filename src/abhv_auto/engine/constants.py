@@ -574,8 +574,9 @@ def _py_text(v: Any) -> str:
 # effective values
 
 def _ae_extended_ndim(ndim: int, itpst: int) -> int:
-    """NDIM of AUTO's extended AE systems for ISW=2: folds 2n+1, Hopf 2n+2."""
-    return {2: 2 * ndim + 1, 3: 2 * ndim + 2}.get(itpst, ndim)
+    """NDIM of AUTO's extended AE systems for ISW=2/3: folds 2n+1, Hopf 2n+2, branch
+    points 2n+2 (u, psi, PAR(ICP(2)), b or PAR(ICP(3)); cont_bploci.c)."""
+    return {1: 2 * ndim + 2, 2: 2 * ndim + 1, 3: 2 * ndim + 2}.get(itpst, ndim)
 
 
 def effective(c: Constants, *, restart_npar: Optional[int] = None,
@@ -591,8 +592,8 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
     * NPAR = max(NPAR, max ICP, restart_npar), at least 11 for IPS=+-1, 2 or
       >= 7, at least 12 for IPS=2 with ISP in (2, 4) (torus angle PAR(12));
     * IPS=2: NBC=NDIM, NINT=1; THL={11: 0} for IPS=2/12 when THL is unset;
-    * |ISW|=2 from a fold/Hopf point of an AE problem (``restart_itp`` or the
-      TY constant): NDIM 2n+1 / 2n+2, ITPST = the point's type;
+    * |ISW|=2 (or ISW=3) from a fold/Hopf/BP point of an AE problem (``restart_itp`` or the
+      TY constant): NDIM 2n+1 / 2n+2 / 2n+2, ITPST = the point's type;
     * UZR/UZSTOP -> lists of (index, value) (UZR's negative index = stop);
       SP/STOP -> lists of (type, count) (``parse_spec``).
 
@@ -641,7 +642,7 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
     if e["TY"]:
         start_itp = ty_code(re.sub(r"\d+$", "", e["TY"]))
     itpst = 0
-    if abs(isw) == 2 and start_itp:
+    if (abs(isw) == 2 or isw == 3) and start_itp:
         base = fortran_mod(start_itp, 10)
         itpst = abs(base) if base in (1, 2, 3, 5, 6, 7, 8) else abs(start_itp) // 10
         if ips in AE_IPS:

@@ -217,8 +217,10 @@ def active_icp(eff: dict) -> list:
     equilibria (further ICP entries are only printed), principal + period for
     periodic orbits."""
     icp = list(eff["ICP"])
+    if int(eff["ISW"]) == 3 and int(eff["IPS"]) in (0, 1):
+        return icp[:3]   # BP curves of a generic problem: three free parameters
     if abs(int(eff["ISW"])) == 2 and int(eff["IPS"]) in (0, 1):
-        return icp[:2]   # fold / Hopf curves: two free parameters
+        return icp[:2]   # fold / Hopf / (non-generic) BP curves: two free parameters
     return icp[:2] if int(eff["IPS"]) == 2 else icp[:1]
 
 
@@ -502,8 +504,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         lab0 = int(c.get("LAB")) - 1
     eff = _effective_for(c, restart_npar)
     kernel_eff = eff
-    if abs(isw) == 2 and start is not None and ips in (0, 1):
-        # fold / Hopf curves: the files show AUTO's extended NDIM (2n+1, 2n+2),
+    if (abs(isw) == 2 or isw == 3) and start is not None and ips in (0, 1):
+        # fold / Hopf / BP curves: the files show AUTO's extended NDIM (2n+1, 2n+2),
         # the kernel is told the user's NDIM and extends the system itself
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp)
         kernel_eff = dict(eff, NDIM=ndim)

@@ -136,9 +136,14 @@ _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
 # files (c.NAME) both in examples/.  bp2: MXBF at a transcritical and a pitchfork in a row
 # (and the pitchfork again on a switched branch); pf2: two pitchforks of a symmetric system
 # and a secondary one on a switched branch; bpc.*: equilibria to a Hopf point, the
-# cycles from it to a BP of cycles, and branch switching there (ISW = -1).
+# cycles from it to a BP of cycles, and branch switching there (ISW = -1); bpsym.*: a BP
+# curve of a symmetric problem in two parameters (ISW = 2, with its fold LP); bpgen.*: a BP
+# curve of a generic problem in three parameters (ISW = 3), and in two with b != 0 (ISW = 2).
 _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c", None),
-                ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2")]
+                ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2"),
+                ("bpsym.1", "bpsym.c", None), ("bpsym.2", "bpsym.c", "bpsym.1"),
+                ("bpgen.1", "bpgen.c", None), ("bpgen.2", "bpgen.c", "bpgen.1"),
+                ("bpgen.3", "bpgen.c", "bpgen.1")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
