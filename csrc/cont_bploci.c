@@ -701,6 +701,12 @@ int abk_bploci_solve(abk_work *w)
         return abk_fail(w, ABK_ERR_SETTINGS,
                         "ISW = %d at a branch point needs %d continuation parameters in ICP (got %d)", s->isw,
                         need, s->nicp);
+    /* a BP of a one-parameter branch (1) or any labelled point of a BP curve (1x, -1x) */
+    int t = s->start_type;
+    if (!(t % 10 == ABK_TY_BP || abs(t) / 10 == 1))
+        return abk_fail(w, ABK_ERR_START,
+                        "ISW = %d with IPS = %d continues branch points: start from a BP label (or a point "
+                        "of a BP curve); label %d has type %d", s->isw, s->ips, w->start->lab, t);
     for (int i = 0; i < need; i++)
         for (int j = i + 1; j < need; j++)
             if (s->icp[i] == s->icp[j])
