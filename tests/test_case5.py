@@ -13,7 +13,10 @@ import pytest
 
 from abhv_auto.oracle import auto07p
 from abhv_auto.study.cases import constants_dir
+from abhv_auto.study import stability_map as sm
 from abhv_auto.study.stability_map import findings, stability_map_figure
+from abhv_auto.study.trim_sheets import trims_at
+from abhv_auto.vehicle import reference
 from abhv_auto.vehicle import codegen
 from abhv_auto.engine.runner import run
 
@@ -22,8 +25,10 @@ from abhv_auto.engine.runner import run
 def ours(tmp_path_factory):
     out = tmp_path_factory.mktemp("case5")
     res = {"case1a": run(constants_dir() / "c.case1a", outdir=out)}
+    res["case4a"] = run(constants_dir() / "c.case4a", outdir=out)
     for n, r in (("case2a", "case1a"), ("case3a", "case1a"), ("case5a", "case1a"), ("case5b", "case1a"),
-                 ("case5c", "case2a"), ("case5d", "case2a")):
+                 ("case5c", "case2a"), ("case5d", "case2a"), ("case5s", "case1a"), ("case5g", "case5s"),
+                 ("case5h", "case5s")):
         res[n] = run(constants_dir() / f"c.{n}", restart=res[r], outdir=out)
     res["_out"] = out
     return res
@@ -77,3 +82,80 @@ def test_l1_sign_agrees_with_stock_auto(ours, tmp_path):
     ours_pt = ours["case5c"].points[int(pt) - 1]
     assert np.sign(float(value)) == np.sign(ours_pt.l1) == 1 and word == "subcritical"
     assert ours_pt.l1 == pytest.approx(float(value), rel=5e-3)
+
+
+# ----------------------------------------------------------------------------- shading data
+
+def _match(trims, u):
+    """index of the trim with state u (theta modulo 2 pi), and the distance"""
+    d = np.abs(trims.states[:, :2] - u[:2]).max(axis=1)
+    d = d + np.abs((trims.states[:, 2] - u[2] + np.pi) % (2 * np.pi) - np.pi)
+    k = int(np.argmin(d))
+    return k, float(d[k])
+
+
+def test_trims_and_their_stability_agree_with_the_case_1_3_branches(ours):
+    """Every sampled equilibrium of the Case 1-3 cuts is one of the trims found at its (de, phi),
+    with the kernel's stability and eigenvalues; at the nominal point the level trim is
+    unstable (numpy eigenvalues of the independent reference model) and a stable trim of the
+    Case 1 branch (gamma -169 deg) lies above the same point."""
+    n = 0
+    for name in ("case1a", "case2a", "case3a"):
+        for p in ours[name].points[::23]:
+            tr = trims_at(p.par[0], p.par[1])
+            k, dist = _match(tr, p.u[0])
+            assert dist < 1e-7, (name, p.par[:2])
+            assert bool(tr.stable[k]) == bool(p.stable), (name, p.par[:2])
+            assert sorted(tr.eigenvalues[k].real) == pytest.approx(sorted(p.ev.real), rel=1e-6, abs=1e-9)
+            n += 1
+    assert n >= 15
+    de, phi = reference.REFERENCE_TRIM_DE_DEG, reference.REFERENCE_TRIM_PHI
+    tr = trims_at(de, phi)
+    k, dist = _match(tr, reference.REFERENCE_TRIM_STATE)
+    assert dist < 1e-8 and not tr.stable[k]
+    lam = np.linalg.eigvals(reference.jacobian(reference.REFERENCE_TRIM_STATE, np.radians(de), phi))
+    assert tr.eigenvalues[k][0].real == pytest.approx(lam.real.max(), rel=1e-6)   # +1.693 1/s
+    assert lam.real.max() > 1.6
+    stable = [j for j in range(len(tr.stable)) if tr.stable[j]]
+    assert len(stable) == 1 and tr.gamma_deg[stable[0]] == pytest.approx(-168.7, abs=0.1)
+
+
+def test_shading_grid_regions(ours):
+    g = sm.trim_grid()
+    assert g.max_residual < 1e-10
+    # Case 3 cut at phi ~ 2: the kernel's trim there is unstable, and so is every other trim
+    p3 = min(ours["case3a"].points, key=lambda p: abs(p.par[1] - 2.0))
+    assert not p3.stable and g.at(8.79, 2.0) == 1
+    # the nominal point: the level trim is unstable but the Case 1 branch has a stable trim there
+    st1 = [p for p in ours["case1a"].points if p.stable and abs(p.par[0] - 12.5) < 0.3]
+    assert st1 and g.at(12.5, 0.268) == 2
+    # left of the fold curve every trim is unstable
+    assert g.at(-5.0, 0.6) == 1
+    lines = sm.shading_findings()
+    assert len(lines) == 1 and "have a stable trim" in lines[0]
+
+
+def test_closest_approach_of_two_polylines():
+    line = np.array([[0.0, 0.0], [10.0, 2.0]])
+    poly = np.array([[5.0, 3.0], [5.0, 1.5]])
+    d, ps, pc, i, t = sm.closest_approach(line, poly)
+    # perpendicular distance of (5, 1.5) from phi = 0.2 de: |1.5 - 1| / sqrt(1.04)
+    assert d == pytest.approx(0.5 / np.sqrt(1.04), rel=1e-12)
+    assert ps == pytest.approx([5.0, 1.5]) and i == 0
+
+
+def test_level_flight_findings_in_numbers(ours):
+    """Level flight is unstable on the whole schedule (a real eigenvalue > 0), its complex
+    pair stays left of the axis, and the near approach to the HB2 Hopf curve at the
+    schedule's end is stated as a number, with the two trims told apart."""
+    lines = sm.level_flight_findings(ours)
+    head = [ln for ln in lines if "is unstable everywhere" in ln]
+    assert len(head) == 1 and "no Hopf point on the schedule" in head[0]
+    m = re.search(r"(\d+) of (\d+) trims unstable", head[0])
+    assert m and m.group(1) == m.group(2)
+    near = [ln for ln in lines if "closest approach" in ln and "HB2" in ln]
+    assert len(near) == 1
+    d = float(re.search(r"curve: ([0-9.]+)", near[0]).group(1))
+    assert 0.0 < d < 0.05
+    end = [ln for ln in lines if "schedule ends" in ln]
+    assert len(end) == 1 and "not a Hopf point of level flight" in end[0]

@@ -91,7 +91,7 @@ class Point:
     niter: int = 0
     ds_next: float = math.nan
     fn: Dict[str, float] = field(default_factory=_nan_fn)
-    locus: int = 0   # 0 one-parameter branch, 2 fold curve, 3 Hopf curve (ISW = 2)
+    locus: int = 0   # 0 one-parameter branch, 1 BP curve, 2 fold curve, 3 Hopf curve (ISW = 2)
 
     @property
     def l1(self) -> float:

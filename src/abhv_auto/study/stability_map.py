@@ -10,13 +10,17 @@ points of the paper's one-parameter cuts.
 The map draws the curves (Hopf curves split into their supercritical, l1 < 0,
 and subcritical, l1 > 0, parts), their codimension-2 points, the cuts of
 Cases 1-3 with their special points, the level-flight schedule phi(delta_e)
-of Case 4, and the model's validity envelope.  `findings` states what the
+of Case 4, and the model's validity envelope, over shading that tells where
+every trim at (delta_e, phi) is unstable and where a stable one exists (all
+trims of the model found on a grid, trim_sheets.py: the equilibrium surface
+has several sheets, so one continued branch does not settle a region).  `findings` states what the
 map shows, each with the number behind it; the same lines go to summary.txt.
 """
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from functools import lru_cache
 from typing import Dict, List, Optional
 
 import numpy as np
@@ -77,6 +81,131 @@ def _crossings(curve: np.ndarray, poly: np.ndarray) -> list:
     return out
 
 
+#: the shading grid: 0.25 deg in de and 0.025 in phi over the drawn area
+GRID_DE = np.linspace(-16.0, 16.0, 129)
+GRID_PHI = np.linspace(0.0, 2.7, 109)
+REGION_COLORS = {1: "#f6d5d5", 2: "#d9eed9"}   # every trim unstable / a stable trim exists
+
+
+@lru_cache(maxsize=1)
+def trim_grid():
+    """All trims of the model and their stability on the map's grid (trim_sheets.py);
+    the same for every call, so computed once per process (about 5 s)."""
+    from .trim_sheets import trim_grid as _grid
+    return _grid(GRID_DE, GRID_PHI)
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """The point of segment ab nearest p, and its distance."""
+    d = b - a
+    t = float(np.clip(np.dot(p - a, d) / np.dot(d, d), 0.0, 1.0)) if np.dot(d, d) > 0 else 0.0
+    q = a + t * d
+    return q, float(np.hypot(*(p - q))), t
+
+
+def closest_approach(curve: np.ndarray, poly: np.ndarray):
+    """(distance, point of poly, point of curve, curve segment index, t) of the closest
+    approach of two polylines in the (de [deg], phi) plane as drawn."""
+    best = (math.inf, None, None, -1, 0.0)
+    for i in range(len(curve) - 1):
+        for p in poly:
+            q, dist, t = _point_segment(p, curve[i], curve[i + 1])
+            if dist < best[0]:
+                best = (dist, p, q, i, t)
+    for j in range(len(poly) - 1):
+        for i, c in enumerate(curve):
+            q, dist, _ = _point_segment(c, poly[j], poly[j + 1])
+            if dist < best[0]:
+                best = (dist, q, c, i, 0.0)
+    return best
+
+
+def _curve_phi_at(xy: np.ndarray, de: float) -> Optional[float]:
+    """phi of the polyline `xy` where it passes de (the crossing nearest to none: first)."""
+    for i in range(len(xy) - 1):
+        a, b = xy[i], xy[i + 1]
+        if (a[0] - de) * (b[0] - de) <= 0 and a[0] != b[0]:
+            return float(a[1] + (de - a[0]) / (b[0] - a[0]) * (b[1] - a[1]))
+    return None
+
+
+def _gamma_deg(u) -> float:
+    """gamma = theta - alpha in (-360, 360) deg, as the continuation carries it."""
+    return math.degrees(u[2] - u[1])
+
+
+def level_flight_findings(results: dict) -> List[str]:
+    """Where level flight (Case 4) meets or nears the fold / Hopf curves, and why a near
+    approach is not a bifurcation of level flight (its own eigenvalues), in numbers."""
+    from .trim_sheets import level_flight_stability
+    lines = []
+    pts = sorted((p for n in ("case4a", "case4b") if n in results for p in results[n].points),
+                 key=lambda p: p.par[0])
+    if not pts:
+        return lines
+    sched = np.array([[p.par[0], p.par[6]] for p in pts])
+    st = level_flight_stability(pts)
+    pr = st["pair_re"]
+    lines.append(f"Case 5: level flight (Case 4, {st['n']} trims, de {sched[:, 0].min():.3f}.."
+                 f"{sched[:, 0].max():.3f} deg, phi {sched[:, 1].min():.4f}..{sched[:, 1].max():.4f}) "
+                 f"is unstable everywhere: {st['n'] - st['n_stable']} of {st['n']} trims unstable, the "
+                 f"largest eigenvalue is real, {st['min_of_max_re']:+.3f}..{st['max_re']:+.3f} 1/s; "
+                 + (f"the complex (phugoid) pair keeps Re in [{pr[0]:.2e}, {pr[1]:.2e}] < 0, so level "
+                    f"flight has no Hopf point on the schedule" if pr and pr[1] < 0 else
+                    "a complex pair reaches Re >= 0" if pr else "no complex pair"))
+    inside = sched[:, 1] <= ENVELOPE["phi"][1] + 1e-12
+    for name, names in (("fold", FOLD_RUNS), ("Case 2 Hopf", HOPF_CASE2),
+                        ("Case 1 Hopf (HB1)", ("case5e", "case5f")),
+                        ("Case 1 Hopf (HB2)", ("case5g", "case5h"))):
+        cpts = _curve(results, names)
+        if not cpts:
+            continue
+        xy = _de_phi(cpts)
+        d_all, ps, pc, i, t = closest_approach(xy, sched)
+        d_in = closest_approach(xy, sched[inside])[0] if inside.sum() > 1 else math.nan
+        txt = (f"Case 5: closest approach of level flight to the {name} curve: {d_all:.4f} (in the "
+               f"plane, de [deg] and phi as drawn) between schedule point (de {ps[0]:.4f}, phi "
+               f"{ps[1]:.4f}) and curve point (de {pc[0]:.4f}, phi {pc[1]:.4f}); {d_in:.4f} within "
+               f"phi <= {ENVELOPE['phi'][1]}")
+        lines.append(txt)
+        end = sched[np.argmax(sched[:, 1])]
+        if d_all < 0.05 and np.allclose(ps, end):
+            # the schedule stops (Case 4's UZSTOP phi = 1.5) just short of the curve: where
+            # would it meet it, and is the curve's trim there the level-flight trim?
+            phi_c = _curve_phi_at(xy, end[0])
+            k = int(np.argmax([p.par[6] for p in pts]))
+            prev = sched[np.argsort(-sched[:, 1])[1]]
+            hit = _crossings(xy, np.array([prev, end + 20.0 * (end - prev)]))
+            u_c = cpts[min(i + (1 if t > 0.5 else 0), len(cpts) - 1)].u[0]
+            u_l = pts[k].u[0]
+            lines.append(
+                f"Case 5: the schedule ends (phi {end[1]:.4f}, de {end[0]:.4f}, outside phi <= "
+                f"{ENVELOPE['phi'][1]}) {phi_c - end[1]:.4f} below the {name} curve (phi {phi_c:.4f} "
+                f"at that de)" + (f"; continued along its last step it would meet the curve at (de "
+                                  f"{hit[0][0]:.4f}, phi {hit[0][1]:.4f})" if hit else "")
+                + f", but the curve's trim there (Ma {u_c[0]:.3f}, gamma {_gamma_deg(u_c):.1f} deg) is "
+                f"another equilibrium than the level-flight trim (Ma {u_l[0]:.3f}, gamma "
+                f"{_gamma_deg(u_l):.1f} deg): not a Hopf point of level flight")
+    return lines
+
+
+def shading_findings() -> List[str]:
+    """How much of the envelope has a stable trim, from the shading grid."""
+    g = trim_grid()
+    lo, hi = ENVELOPE["de"], ENVELOPE["phi"]
+    jj = (g.de >= lo[0] - 1e-9) & (g.de <= lo[1] + 1e-9)
+    ii = (g.phi >= hi[0] - 1e-9) & (g.phi <= hi[1] + 1e-9)
+    reg = g.region()[np.ix_(ii, jj)]
+    n = reg.size
+    return [f"Case 5: shading: of the {n} grid nodes inside the envelope (de step "
+            f"{g.de[1] - g.de[0]:.2f} deg, phi step {g.phi[1] - g.phi[0]:.3f}), {int((reg == 2).sum())} "
+            f"have a stable trim and {int((reg == 1).sum())} only unstable trims "
+            f"({int((reg == 0).sum())} none); every trim with |alpha| <= 45 deg, up to "
+            f"{int(g.n_trims.max())} per point, from the roots of the trim equation, stability from "
+            f"the eigenvalues of the model's Jacobian (numpy; largest trim residual "
+            f"{g.max_residual:.1e})"]
+
+
 def findings(results: dict) -> List[str]:
     """The map's statements, one line each, with their numbers."""
     lines = []
@@ -125,9 +254,10 @@ def findings(results: dict) -> List[str]:
                      f"the phi envelope)")
     sched = _schedule(results)
     if len(sched):
+        # each curve on its own: joining two curves into one polyline would add a segment
         for name, pts in (("fold", fold), ("Case 2 Hopf", hopf2),
-                          ("Case 1 Hopf", _curve(results, ("case5e", "case5f")) +
-                           _curve(results, ("case5g", "case5h")))):
+                          ("Case 1 Hopf (HB1)", _curve(results, ("case5e", "case5f"))),
+                          ("Case 1 Hopf (HB2)", _curve(results, ("case5g", "case5h")))):
             xs = _crossings(_de_phi(pts), sched) if pts else []
             if xs:
                 txt = ", ".join(f"(de {a:.3f}, phi {b:.4f})" for a, b in xs[:4])
@@ -136,6 +266,8 @@ def findings(results: dict) -> List[str]:
             elif pts:
                 lines.append(f"Case 5: the level-flight schedule of Case 4 does not cross the {name} "
                              f"curve")
+    lines.extend(level_flight_findings(results))
+    lines.extend(shading_findings())
     return lines
 
 
@@ -148,8 +280,12 @@ def stability_map_figure(results: dict, path: Path) -> Path:
 
     fig, ax = plt.subplots(figsize=(9.0, 6.4))
     lo, hi = ENVELOPE["de"], ENVELOPE["phi"]
-    ax.add_patch(Rectangle((lo[0], hi[0]), lo[1] - lo[0], hi[1] - hi[0], facecolor="0.93",
-                           edgecolor="0.5", linestyle="--", linewidth=0.8, zorder=0))
+    # stability of the trims under the curves: every trim unstable / a stable trim exists
+    g = trim_grid()
+    ax.contourf(g.de, g.phi, g.region(), levels=[0.5, 1.5, 2.5],
+                colors=[REGION_COLORS[1], REGION_COLORS[2]], zorder=0)
+    ax.add_patch(Rectangle((lo[0], hi[0]), lo[1] - lo[0], hi[1] - hi[0], facecolor="none",
+                           edgecolor="0.35", linestyle="--", linewidth=0.9, zorder=0.5))
     # one-parameter cuts of Cases 1-3: solid where the trim is stable, dotted where unstable
     cuts = (("Case 1", ("case1a", "case1b"), "phi"), ("Case 2", ("case2a", "case2b"), "de"),
             ("Case 3", ("case3a", "case3b"), "de"))
@@ -206,7 +342,11 @@ def stability_map_figure(results: dict, path: Path) -> Path:
                Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4)"),
                Line2D([], [], marker="s", color="black", mfc="white", ls="", label="LP / HB (cuts: square / diamond)"),
                Line2D([], [], marker="*", color="gold", mec="black", ms=11, ls="", label="codim-2 points"),
-               Rectangle((0, 0), 1, 1, facecolor="0.93", edgecolor="0.5", ls="--", label="validity envelope")]
+               Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[1], edgecolor="none",
+                         label="every trim unstable (shaded)"),
+               Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[2], edgecolor="none",
+                         label="a stable trim exists (shaded)"),
+               Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.35", ls="--", label="validity envelope")]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8.5,
               frameon=False)
     ax.set_title(r"Case 5: stability map of the trims in ($\delta_e$, $\phi$)")
