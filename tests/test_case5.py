@@ -133,6 +133,12 @@ def test_shading_grid_regions(ours):
     assert g.at(-5.0, 0.6) == 1
     lines = sm.shading_findings()
     assert len(lines) == 1 and "have a stable trim" in lines[0]
+    # with the HB2 Hopf curve: the stable region's left edge follows it to one grid step
+    lines = sm.shading_findings(ours)
+    edge = [ln for ln in lines if "leftmost node" in ln]
+    assert len(edge) == 1
+    worst = float(re.search(r"within ([0-9.]+) deg", edge[0]).group(1))
+    assert worst <= g.de[1] - g.de[0] + 1e-9
 
 
 def test_closest_approach_of_two_polylines():

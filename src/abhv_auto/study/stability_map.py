@@ -189,8 +189,23 @@ def level_flight_findings(results: dict) -> List[str]:
     return lines
 
 
-def shading_findings() -> List[str]:
-    """How much of the envelope has a stable trim, from the shading grid."""
+def _left_edge_vs_curve(g, xy: np.ndarray):
+    """Per grid row crossed by the curve `xy` (monotone in phi): the de of the leftmost node
+    with a stable trim against the curve's de at that phi; (rows, max |difference|)."""
+    order = np.argsort(xy[:, 1])
+    phis, des = xy[order, 1], xy[order, 0]
+    reg = g.region()
+    diffs = []
+    for i, phi in enumerate(g.phi):
+        if not (phis[0] <= phi <= phis[-1]) or not np.any(reg[i] == 2):
+            continue
+        diffs.append(abs(g.de[np.argmax(reg[i] == 2)] - float(np.interp(phi, phis, des))))
+    return len(diffs), (max(diffs) if diffs else math.nan)
+
+
+def shading_findings(results: Optional[dict] = None) -> List[str]:
+    """How much of the envelope has a stable trim, from the shading grid; with `results`,
+    how closely the left edge of the stable region follows the HB2 Hopf curve."""
     g = trim_grid()
     lo, hi = ENVELOPE["de"], ENVELOPE["phi"]
     jj = (g.de >= lo[0] - 1e-9) & (g.de <= lo[1] + 1e-9)
@@ -203,7 +218,21 @@ def shading_findings() -> List[str]:
             f"({int((reg == 0).sum())} none); every trim with |alpha| <= 45 deg, up to "
             f"{int(g.n_trims.max())} per point, from the roots of the trim equation, stability from "
             f"the eigenvalues of the model's Jacobian (numpy; largest trim residual "
-            f"{g.max_residual:.1e})"]
+            f"{g.max_residual:.1e})"] + _edge_line(g, results)
+
+
+def _edge_line(g, results: Optional[dict]) -> List[str]:
+    pts = _curve(results, ("case5g", "case5h")) if results else []
+    if not pts:
+        return []
+    xy = _de_phi(pts)
+    if not np.all(np.diff(xy[np.argsort(xy[:, 0]), 1]) >= 0):
+        return []
+    rows, worst = _left_edge_vs_curve(g, xy)
+    return [f"Case 5: shading: in {rows} grid rows (phi {xy[:, 1].min():.2f}..{xy[:, 1].max():.2f}) the "
+            f"leftmost node with a stable trim lies within {worst:.3f} deg of the Case 1 Hopf (HB2) "
+            f"curve (grid step {g.de[1] - g.de[0]:.2f} deg): the supercritical Hopf curve bounds the "
+            f"stable region on its left"]
 
 
 def findings(results: dict) -> List[str]:
@@ -267,7 +296,7 @@ def findings(results: dict) -> List[str]:
                 lines.append(f"Case 5: the level-flight schedule of Case 4 does not cross the {name} "
                              f"curve")
     lines.extend(level_flight_findings(results))
-    lines.extend(shading_findings())
+    lines.extend(shading_findings(results))
     return lines
 
 
@@ -339,7 +368,7 @@ def stability_map_figure(results: dict, path: Path) -> Path:
                Line2D([], [], color="0.6", lw=2, label=r"neutral saddle ($\omega^2 < 0$, past a BT)"),
                Line2D([], [], color="tab:green", lw=1.6, label="Cases 1-3 cuts, stable trim"),
                Line2D([], [], color="tab:green", lw=1.0, ls=":", label="Cases 1-3 cuts, unstable trim"),
-               Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4)"),
+               Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4), unstable throughout"),
                Line2D([], [], marker="s", color="black", mfc="white", ls="", label="LP / HB (cuts: square / diamond)"),
                Line2D([], [], marker="*", color="gold", mec="black", ms=11, ls="", label="codim-2 points"),
                Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[1], edgecolor="none",
