@@ -17,7 +17,7 @@ done
 
 asan_rt=$(gcc -print-file-name=libasan.so)
 ubsan_rt=$(gcc -print-file-name=libubsan.so)
-tests=$(ls tests/test_runner.py tests/test_cases.py tests/test_periodic.py tests/test_bifurcation.py 2>/dev/null || true)
+tests=$(ls tests/test_runner.py tests/test_cases.py tests/test_periodic.py tests/test_bifurcation.py tests/test_bp_loci.py 2>/dev/null || true)
 if [ -n "$tests" ]; then
   echo "asan: pytest $tests"
   # Leak checking is off: the interpreter itself keeps allocations alive at exit.
