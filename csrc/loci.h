@@ -79,7 +79,7 @@ int abk_quadform(abk_work *w, const double *u, const double *par, const double *
 /* cont_loci.c ---------------------------------------------------------------- */
 int abk_loci_solve(abk_work *w);   /* IPS = 0/1, ISW = 2 (and 3: BP curves) */
 
-/* cont_bploci.c -------------------------------------------------------------- */
+/* cont_bploci.c, bploci_system.c (bploci.h) ------------------------------------ */
 int abk_bploci_solve(abk_work *w);   /* BP curves: ISW = 2 / 3 from a BP (or a BP-curve point) */
 
 #endif
