@@ -368,7 +368,7 @@ def stability_map_figure(results: dict, path: Path) -> Path:
                Line2D([], [], color="0.6", lw=2, label=r"neutral saddle ($\omega^2 < 0$, past a BT)"),
                Line2D([], [], color="tab:green", lw=1.6, label="Cases 1-3 cuts, stable trim"),
                Line2D([], [], color="tab:green", lw=1.0, ls=":", label="Cases 1-3 cuts, unstable trim"),
-               Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4), unstable throughout"),
+               Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4, unstable)"),
                Line2D([], [], marker="s", color="black", mfc="white", ls="", label="LP / HB (cuts: square / diamond)"),
                Line2D([], [], marker="*", color="gold", mec="black", ms=11, ls="", label="codim-2 points"),
                Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[1], edgecolor="none",
