@@ -166,23 +166,22 @@ def test_in_process_mode_gives_the_same_answers(ab, tmp_path):
 
 
 def _same_points(a, b):
-    import dataclasses
     import math
     import numpy as np
     assert len(a.points) == len(b.points)
     for p, q in zip(a.points, b.points):
-        for f in dataclasses.fields(p):
-            x, y = getattr(p, f.name), getattr(q, f.name)
+        for name in p.FIELDS:
+            x, y = getattr(p, name), getattr(q, name)
             if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
-                assert x.dtype == y.dtype and x.shape == y.shape, f.name
-                assert np.array_equal(x, y, equal_nan=True), f.name
+                assert x.dtype == y.dtype and x.shape == y.shape, name
+                assert np.array_equal(x, y, equal_nan=True), name
             elif isinstance(x, dict):
-                assert x.keys() == y.keys(), f.name
+                assert x.keys() == y.keys(), name
                 assert all(x[k] == y[k] or (math.isnan(x[k]) and math.isnan(y[k])) for k in x)
             elif isinstance(x, float) and math.isnan(x):
-                assert math.isnan(y), f.name
+                assert math.isnan(y), name
             else:
-                assert x == y and type(x) is type(y), f.name
+                assert x == y and type(x) is type(y), name
 
 
 def test_isolated_points_are_the_in_process_points(ab, tmp_path):

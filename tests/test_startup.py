@@ -7,7 +7,6 @@ restart from an s. file): both must give byte-identical b. files."""
 from __future__ import annotations
 
 import copy
-import dataclasses
 import os
 import pickle
 import subprocess
@@ -77,22 +76,22 @@ def test_packed_point_behaves_as_a_point(tmp_path):
     p = res["LP1"]
     assert isinstance(p, Point)
     for q in (pickle.loads(pickle.dumps(p)), copy.deepcopy(p)):
-        for f in dataclasses.fields(Point):
-            a, b = getattr(p, f.name), getattr(q, f.name)
+        for name in Point.FIELDS:
+            a, b = getattr(p, name), getattr(q, name)
             if isinstance(a, np.ndarray):
                 np.testing.assert_array_equal(a, b)
             elif isinstance(a, dict):   # the test functions: NaN where not evaluated
                 assert a.keys() == b.keys()
                 np.testing.assert_array_equal(list(a.values()), list(b.values()))
             else:
-                assert a == b or (a != a and b != b), f.name
-    r = dataclasses.replace(p, lab=99)
+                assert a == b or (a != a and b != b), name
+    r = p.replace(lab=99)
     assert r.lab == 99 and np.array_equal(r.u, p.u) and r.type_name == "LP"
     p2 = pickle.loads(pickle.dumps(p))
     p2.par = p2.par * 2.0                         # a changed array travels too
     p3 = pickle.loads(pickle.dumps(p2))
     np.testing.assert_array_equal(p3.par, 2.0 * p.par)
-    assert dataclasses.asdict(p)["lab"] == p.lab
+    assert Point(**{n: getattr(p, n) for n in Point.FIELDS}).lab == p.lab
 
 
 def test_list_restart_equals_numpy_restart(tmp_path):

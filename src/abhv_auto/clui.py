@@ -33,7 +33,6 @@ its b./s./d. data, written by `save`.
 from __future__ import annotations
 
 import copy as _copy
-import dataclasses
 import glob
 import os
 import shutil
@@ -268,7 +267,7 @@ class DiagramResult(Result):
                             d_text=self.d_text + other.d_text,
                             record_constants=self.record_constants + other.record_constants)
         first = other.points[:1]
-        out.points = self.points + [dataclasses.replace(p, new_branch=True) for p in first] \
+        out.points = self.points + [p.replace(new_branch=True) for p in first] \
             + other.points[1:]
         out.notes = self.notes + other.notes
         out.constants = other.constants
@@ -287,13 +286,13 @@ class DiagramResult(Result):
             branches.append(Branch(br.br, br.header, br.columns, br.data, br.pt, br.ty, lab,
                                    parnames=br.parnames, unames=br.unames, icp=br.icp))
         out.bif = Bifurcation(branches)
-        out.sols = SolutionFile([dataclasses.replace(r, lab=k + 1) for k, r in enumerate(self.sols)])
+        out.sols = SolutionFile([r.replace(lab=k + 1) for k, r in enumerate(self.sols)])
         k = 0
         points = []
         for p in self.points:
             if p.lab > 0:
                 k += 1
-                p = dataclasses.replace(p, lab=k)
+                p = p.replace(lab=k)
             points.append(p)
         out.points = points
         return out
@@ -518,7 +517,7 @@ def relabel(data=None, name2=None):
     if isinstance(data, (DiagramResult,)):
         return data.relabel()
     if isinstance(data, SolutionList):
-        return SolutionList(Sol(dataclasses.replace(s.record, lab=k + 1), s.c, s.diagram)
+        return SolutionList(Sol(s.record.replace(lab=k + 1), s.c, s.diagram)
                             for k, s in enumerate(data))
     _file_op(DiagramResult.relabel, data, name2)
     return None

@@ -10,16 +10,14 @@ is whatever its constants call 'alpha'.  On a periodic branch a state gives its 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable, Dict, Optional, Sequence
+from typing import Callable, Dict, NamedTuple, Optional, Sequence
 
 
 __all__ = ["Quantity", "register_quantity", "quantity", "values", "label", "split_branches",
            "QUANTITIES"]
 
 
-@dataclass(frozen=True)
-class Quantity:
+class Quantity(NamedTuple):
     """kind: 'par' | 'u' | 'measure' | 'fn'; index 0-based; value = raw * scale;
     fn(point, which) -> raw value for kind 'fn'."""
     kind: str

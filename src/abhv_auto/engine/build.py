@@ -20,13 +20,13 @@ import re
 import shutil
 import tempfile
 import threading
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from .lazynp import np
 
 from .errors import AbhvAutoError, BuildError
+from .record import Record
 from .ffidecl import _sha256, _cdef_source, atomic_write, cache_dir, csrc_dir, ffi, sha  # noqa: F401
 from .constants import NPARX
 
@@ -394,8 +394,7 @@ def _dlopen(so: Path):
     return lib
 
 
-@dataclass
-class _Buffers:
+class _Buffers(Record):
     """Per-NDIM C buffers backing Equations' calls (reused: one call costs microseconds)."""
 
     u: np.ndarray
@@ -410,6 +409,7 @@ class _Buffers:
     pdfdu: object
     pdfdp: object
     picp: object
+    FIELDS = ('u', 'par', 'f', 'dfdu', 'dfdp', 'icp', 'pu', 'ppar', 'pf', 'pdfdu', 'pdfdp', 'picp')
 
     @classmethod
     def make(cls, ndim: int) -> "_Buffers":

@@ -23,7 +23,6 @@ reloaded or pickled on the way in.  Linux/POSIX only; `isolate=False` in
 """
 from __future__ import annotations
 
-import dataclasses
 import fcntl
 import gc
 import math
@@ -35,12 +34,12 @@ import signal
 import struct
 import threading
 import time
-from dataclasses import dataclass, field
 from typing import Callable, List, Optional
 
 from .lazynp import np
 
 from .build import ffi
+from .record import Factory, Record
 from .kernel import RECORD_OFFSET
 from .packed import PackedPoint
 
@@ -80,7 +79,7 @@ def _warm_cffi() -> None:
 # ---------------------------------------------------------------- point records
 def _point_fields():
     from .results import Point
-    return [f.name for f in dataclasses.fields(Point)]
+    return list(Point.FIELDS)
 
 
 _FIELDS: Optional[List[str]] = None
@@ -88,7 +87,7 @@ _FIELDS: Optional[List[str]] = None
 
 def pack_point(p) -> tuple:
     """A Point as (scalars, array layout, one bytes block): pickles ~10x faster
-    than the dataclass with its numpy arrays."""
+    than the Point with its numpy arrays."""
     global _FIELDS
     if _FIELDS is None:
         _FIELDS = _point_fields()
@@ -246,20 +245,22 @@ class Link:
 
 
 # ---------------------------------------------------------------- outcome
-@dataclass
-class Outcome:
+class Outcome(Record):
     """How an isolated computation ended.  kind: 'done' (value set), 'error'
     (a Python exception in the child, re-created in `error`), 'crash' (signal
     or exit status), 'interrupted' (a stop request), 'timeout'."""
     kind: str
-    value: object = None
-    error: Optional[BaseException] = None
-    signal: Optional[int] = None
-    exitcode: Optional[int] = None
-    routine: Optional[str] = None
-    files_closed: bool = False
-    fork_seconds: float = 0.0
-    child_traceback: str = ""
+    value: object
+    error: Optional[BaseException]
+    signal: Optional[int]
+    exitcode: Optional[int]
+    routine: Optional[str]
+    files_closed: bool
+    fork_seconds: float
+    child_traceback: str
+    FIELDS = ('kind', 'value', 'error', 'signal', 'exitcode', 'routine', 'files_closed', 'fork_seconds', 'child_traceback')
+    DEFAULTS = {"value": None, "error": None, "signal": None, "exitcode": None, "routine": None,
+                "files_closed": False, "fork_seconds": 0.0, "child_traceback": ""}
 
     @property
     def signal_name(self) -> Optional[str]:
@@ -466,13 +467,14 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     return out
 
 
-@dataclass
-class InProcess:
+class InProcess(Record):
     """The same Link protocol without a child (isolate=False): events go to
     `on_event` directly; a stop request is honoured at the next point."""
     on_event: Callable[[tuple], None]
-    stop: Optional[StopSignals] = None
-    events: List[tuple] = field(default_factory=list)
+    stop: Optional[StopSignals]
+    events: List[tuple]
+    FIELDS = ('on_event', 'stop', 'events')
+    DEFAULTS = {"stop": None, "events": Factory(list)}
 
     def run(self, compute: Callable[[Link], object]) -> Outcome:
         link = Link(None, self.on_event,

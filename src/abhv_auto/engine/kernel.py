@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
 from .lazynp import np
 
 from .build import ffi
 from .errors import KernelError
+from .record import Factory, Record
 from .packed import PackedPoint
 from .results import Point
 
@@ -29,8 +29,7 @@ ABK_OK, ABK_MX = 0, 1
 MAXLIST = 64
 
 
-@dataclass
-class KernelRun:
+class KernelRun(Record):
     """What one abk_solve returned."""
     status: int
     message: str
@@ -39,7 +38,9 @@ class KernelRun:
     nbranches: int
     solve_seconds: float
     wall_seconds: float
-    notes: list = field(default_factory=list)   # (level, ibr, ntot, text)
+    notes: list   # (level, ibr, ntot, text)
+    FIELDS = ('status', 'message', 'npoints', 'nlabels', 'nbranches', 'solve_seconds', 'wall_seconds', 'notes')
+    DEFAULTS = {'notes': Factory(list)}
 
     @property
     def ok(self) -> bool:

@@ -33,7 +33,7 @@ _COUNTS = struct.Struct(f"={_NARRAYS}i")
 class PackedPoint(Point):
     """A `Point` kept as its kernel record; the arrays are built on first access.
 
-    Behaves as a `Point` in every way (fields, properties, pickling, dataclass
+    Behaves as a `Point` in every way (fields, properties, pickling, replace
     helpers).  ``lite(name)`` gives 'par' or 'umax' as a tuple without numpy."""
 
     _ARRAY_FIELDS = ("t", "u", "par", "icp", "rldot", "udot", "umax", "umin", "ev", "ev_logabs")
@@ -41,7 +41,7 @@ class PackedPoint(Point):
     def __init__(self, record=None, **fields):
         d = self.__dict__
         d["_a"] = None
-        if record is None:              # dataclasses.replace & co: a plain Point's fields
+        if record is None:              # Point.replace & co: a plain Point's fields
             d["_record"] = None
             d["_a"] = {}
             Point.__init__(self, **fields)

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Tuple, Union
 
 from .lazynp import np
 
+from .record import Factory, Record
 from .constants import (AE_IPS, Constants, effective as _effective, fortran_mod,
                         parse_spec, ty_code, ty_name)
 
@@ -31,8 +31,7 @@ def _nan_fn() -> Dict[str, float]:
     return {k: math.nan for k in ("LP", "BP", "HB", "PD", "TR")}
 
 
-@dataclass
-class Point:
+class Point(Record):
     """One accepted continuation point, as handed over by the kernel.
 
     Fields (indices into arrays are 0-based: ``par[1]`` is AUTO's PAR(2)):
@@ -85,13 +84,16 @@ class Point:
     measure: float
     umax: np.ndarray
     umin: np.ndarray
-    ev: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
-    ev_logabs: Optional[np.ndarray] = None
-    nins: int = 0
-    niter: int = 0
-    ds_next: float = math.nan
-    fn: Dict[str, float] = field(default_factory=_nan_fn)
-    locus: int = 0   # 0 one-parameter branch, 1 BP curve, 2 fold curve, 3 Hopf curve (ISW = 2)
+    ev: np.ndarray
+    ev_logabs: Optional[np.ndarray]
+    nins: int
+    niter: int
+    ds_next: float
+    fn: Dict[str, float]
+    locus: int   # 0 one-parameter branch, 1 BP curve, 2 fold curve, 3 Hopf curve (ISW = 2)
+    FIELDS = ('ibr', 'ntot', 'stable', 'itp', 'lab', 'new_branch', 'ips', 'ndim', 'ntst', 'ncol', 't', 'u', 'par', 'icp', 'rldot', 'udot', 'measure', 'umax', 'umin', 'ev', 'ev_logabs', 'nins', 'niter', 'ds_next', 'fn', 'locus')
+    DEFAULTS = {"ev": Factory(lambda: np.zeros(0, complex)), "ev_logabs": None, "nins": 0,
+                "niter": 0, "ds_next": math.nan, "fn": Factory(_nan_fn), "locus": 0}
 
     @property
     def l1(self) -> float:
@@ -142,8 +144,7 @@ def wants_direction(itp: int, iis: int) -> bool:
     return True
 
 
-@dataclass
-class Solution:
+class Solution(Record):
     """One record of an s. file.
 
     ``u`` and ``udot`` are (ntpl, nar-1); ``icp``/``rldot``/``udot`` are None
@@ -172,8 +173,10 @@ class Solution:
     rldot: Optional[np.ndarray]
     udot: Optional[np.ndarray]
     par: np.ndarray
-    unames: Dict[int, str] = field(default_factory=dict)
-    parnames: Dict[int, str] = field(default_factory=dict)
+    unames: Dict[int, str]
+    parnames: Dict[int, str]
+    FIELDS = ('ibr', 'ntot', 'itp', 'lab', 'nfpr', 'isw', 'ntpl', 'nar', 'nrowpr', 'ntst', 'ncol', 'npar', 'npari', 'ndimu', 'ips', 'ipriv', 't', 'u', 'icp', 'rldot', 'udot', 'par', 'unames', 'parnames')
+    DEFAULTS = {"unames": Factory(dict), "parnames": Factory(dict)}
 
     @property
     def type_name(self) -> str:

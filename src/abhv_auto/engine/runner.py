@@ -15,7 +15,6 @@ import contextlib
 import os
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Union
 
@@ -27,6 +26,7 @@ from .errors import ConstantsError, KernelError, RestartError
 from . import isolation
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
 from .outlock import OutputLock
+from .record import Factory, Record
 from .results import Point, Solution, ty_code
 
 PathLike = Union[str, os.PathLike]
@@ -36,8 +36,7 @@ USER_FILE_EXTENSIONS = (".f90", ".f", ".c")
 
 
 # ---------------------------------------------------------------- the result
-@dataclass(repr=False)
-class Result:
+class Result(Record):
     """One run of a constants file: every accepted point, the labelled solutions, the files.
 
     Attributes:
@@ -58,12 +57,15 @@ class Result:
     """
     name: str
     constants: Constants
-    points: list = field(default_factory=list)
-    notes: list = field(default_factory=list)
-    kernel: Optional[KernelRun] = None
-    files: dict = field(default_factory=dict)
-    equations: object = None
-    build_seconds: float = 0.0
+    points: list
+    notes: list
+    kernel: Optional[KernelRun]
+    files: dict
+    equations: object
+    build_seconds: float
+    FIELDS = ('name', 'constants', 'points', 'notes', 'kernel', 'files', 'equations', 'build_seconds')
+    DEFAULTS = {"points": Factory(list), "notes": Factory(list), "kernel": None,
+                "files": Factory(dict), "equations": None, "build_seconds": 0.0}
 
     # --- views
     @property
@@ -299,19 +301,20 @@ def _select(records, irs, where: str):
     return hits[n - 1]
 
 
-@dataclass
-class _Start:
+class _Start(Record):
     t: np.ndarray
     u: np.ndarray
     par: np.ndarray
-    itp: int = 0
-    ibr: int = 1
-    lab: int = 0
-    ntst: int = 0
-    ncol: int = 0
-    icp: Optional[np.ndarray] = None
-    rldot: Optional[np.ndarray] = None
-    udot: Optional[np.ndarray] = None
+    itp: int
+    ibr: int
+    lab: int
+    ntst: int
+    ncol: int
+    icp: Optional[np.ndarray]
+    rldot: Optional[np.ndarray]
+    udot: Optional[np.ndarray]
+    FIELDS = ('t', 'u', 'par', 'itp', 'ibr', 'lab', 'ntst', 'ncol', 'icp', 'rldot', 'udot')
+    DEFAULTS = {'itp': 0, 'ibr': 1, 'lab': 0, 'ntst': 0, 'ncol': 0, 'icp': None, 'rldot': None, 'udot': None}
 
 
 def _rows_of(x, ntpl: int) -> list:

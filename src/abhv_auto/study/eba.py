@@ -23,7 +23,6 @@ the constraint stops being achievable.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from dataclasses import dataclass, field
@@ -452,9 +451,9 @@ def step2(schedule: PhiSchedule, *, params: Optional[Parameters] = None,
                   UZR={"de": [float(x) for x in inner]}, UZSTOP={"de": [end]})
         restart = None
         if start is not None:
-            p4 = dataclasses.replace(start, u=start.u[:, :4].copy(), ndim=4, udot=None,
-                                     rldot=None, umax=start.umax[:4], umin=start.umin[:4],
-                                     icp=np.array([1]), itp=-4, lab=1, ibr=1)
+            p4 = start.replace(u=start.u[:, :4].copy(), ndim=4, udot=None,
+                               rldot=None, umax=start.umax[:4], umin=start.umin[:4],
+                               icp=np.array([1]), itp=-4, lab=1, ibr=1)
             restart = [Solution.from_point(p4, c)]
             ov["IRS"] = 1
         res = _run(c, eq, f"{name}{d}", outdir, restart=restart, **ov)
