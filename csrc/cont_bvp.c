@@ -73,7 +73,7 @@ static void bvp_free(bvp *B)
     free(B->res); free(B->dx); free(B->cscr); free(B->f); free(B->dfdu); free(B->dfdp);
     free(B->zero_rc);
     free(B->tm2); free(B->mscr); free(B->ubuf); free(B->tbuf);
-    free(B->pout); free(B->umax); free(B->umin);
+    free(B->pout); free(B->umax); free(B->umin); free(B->cyw);
     if (B->rbc != B->rbc_) free(B->rbc);
     pt_free(&B->cur); pt_free(&B->nxt); pt_free(&B->trial); pt_free(&B->keep);
     pt_free(&B->la); pt_free(&B->lb);
@@ -160,6 +160,7 @@ int bvp_user_error(bvp *B, int rc)
 static int rhs_fn(void *ctx, const double *u, double *g, double *dgdu, double *dgdp)
 {
     bvp *B = ctx;
+    if (B->lk) return bvp_cyl_rhs(B, u, g, dgdu, dgdp);
     const int n = B->n;
     const double *par = B->cur_par;
     const double T = par[10];
@@ -218,6 +219,7 @@ int bvp_build(bvp *B, const double *u, const double *par, const double *ph_u,
         trace += h * tr;
     }
     B->trace_int = trace;
+    if (B->lk) return bvp_cyl_rows(B, u, par, ph_u, ph_up, arc, jac);
     for (int c = 0; c < n; c++) B->rbc[c] = u[c] - u[(size_t)N * m * n + c];
     /* phase */
     double ph = 0.0;
@@ -365,7 +367,8 @@ int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
     rc = abk_bsys_factor(B->S, 1);
     if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
     if (rc > 0) return 1;
-    double rb[BVP_NP] = {0.0, 1.0};
+    double rb[BVP_NP] = {0.0};
+    rb[B->np - 1] = 1.0;   /* the arclength row is the last border row */
     memset(B->rbc, 0, sizeof(double) * n);
     if (abk_bsys_solve(B->S, B->zero_rc, B->rbc, rb, X->tau) != 0)
         return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK failure in the BVP solver");
@@ -394,7 +397,7 @@ int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
 
 static double measure_of(const bvp *B, const double *u)
 {
-    const int n = B->n, iplt = B->s->iplt;
+    const int n = B->lk ? B->nu : B->n, ld = B->n, iplt = B->s->iplt;
     int mode = 0, i = 0;
     if (iplt >= 1 && iplt <= n) { mode = 1; i = iplt - 1; }
     else if (iplt <= -1 && iplt >= -n) { mode = 2; i = -iplt - 1; }
@@ -402,7 +405,7 @@ static double measure_of(const bvp *B, const double *u)
     else if (iplt > 2 * n && iplt <= 3 * n) { mode = 4; i = iplt - 2 * n - 1; }
     double v = (mode == 1) ? -INFINITY : (mode == 2) ? INFINITY : 0.0;
     for (int q = 0; q < B->ntpl; q++) {
-        const double *uq = u + (size_t)q * n;
+        const double *uq = u + (size_t)q * ld;
         switch (mode) {
         case 0: {
             double s = 0.0;
@@ -484,6 +487,11 @@ static int emit(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, doubl
     return abk_emit(w, &p);
 }
 
+int bvp_emit_point(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, double ds_next)
+{
+    return emit(B, X, itp, lab, new_branch, ds_next, 0);
+}
+
 /* ---------------------------------------------------------------- events */
 
 static int sp_mentions(const abk_settings *s, int type)
@@ -498,6 +506,7 @@ static int sp_mentions(const abk_settings *s, int type)
 static int event_enabled(const bvp *B, int ev)
 {
     const int isp = B->isp;
+    if (B->lk && ev < EV_UZ0) return 0;   /* on a locus: UZ only (no codimension-2 tests yet) */
     switch (ev) {
     case EV_LP: return abk_detect_enabled(B->w, ABK_TY_LPC);
     case EV_BP:
@@ -652,7 +661,7 @@ int bvp_record_direction(bvp *B, const abk_solution *st, int rn, int rm, const d
 }
 
 /* Record mesh of a periodic record: rtm[0..rn] (allocated). */
-static int record_mesh(bvp *B, const abk_solution *st, int *rn, int *rm, double **rtm)
+int bvp_record_mesh(bvp *B, const abk_solution *st, int *rn, int *rm, double **rtm)
 {
     int ntst = st->ntst, ncol = st->ncol;
     if (ncol < ABK_NCOL_MIN || ncol > ABK_NCOL_MAX || ntst < 1 || st->ntpl != ntst * ncol + 1) {
@@ -897,8 +906,6 @@ static int setup(bvp *B, abk_work *w)
     B->n = s->ndim;
     B->m = s->ncol;
     B->N = s->ntst;
-    B->np = BVP_NP;
-    B->rhs_np = BVP_NP;
     B->npa = w->npar_alloc;
     B->isp = s->isp;
     B->far_ev = -1;
@@ -907,23 +914,31 @@ static int setup(bvp *B, abk_work *w)
     if (abk_colloc_init(&B->col, s->ncol) != 0)
         return abk_fail(w, ABK_ERR_SETTINGS, "NCOL = %d: must be 2..7", s->ncol);
     if (s->ntst < 1) return abk_fail(w, ABK_ERR_SETTINGS, "NTST = %d: must be at least 1", s->ntst);
-    if (s->isw == 2 || s->isw == -2 || s->isw == 3)
+    if (s->isw == -2 || s->isw == 3)
         return abk_fail(w, ABK_ERR_UNSUPPORTED,
-                        "ISW = %d with IPS = 2 (loci of periodic-orbit bifurcations) is not implemented",
-                        s->isw);
-    /* free parameters: ICP(1) and the next listed one (PAR(11) unless the
-     * constants say otherwise) */
-    B->ifree[0] = s->icp[0] - 1;
-    if (s->nicp >= 2) B->ifree[1] = s->icp[1] - 1;
-    else B->ifree[1] = 10;
-    if (B->ifree[0] == B->ifree[1])
-        return abk_fail(w, ABK_ERR_SETTINGS, "IPS = 2 needs two different free parameters (ICP = [%d, %d])",
-                        B->ifree[0] + 1, B->ifree[1] + 1);
+                        "ISW = %d with IPS = 2 is not supported (ISW = 2 continues LPC / PD / TR "
+                        "curves; ISW = 3, loci of branch points of cycles, is not implemented)", s->isw);
+    B->np = B->rhs_np = 2;
+    if (s->isw == 2) {
+        int crc = bvp_cyl_setup(B);   /* B->n, B->np, B->ifree of the extended system */
+        if (crc != ABK_OK) return crc;
+    } else {
+        /* free parameters: ICP(1) and the next listed one (PAR(11) unless the
+         * constants say otherwise) */
+        B->ifree[0] = s->icp[0] - 1;
+        if (s->nicp >= 2) B->ifree[1] = s->icp[1] - 1;
+        else B->ifree[1] = 10;
+        if (B->ifree[0] == B->ifree[1])
+            return abk_fail(w, ABK_ERR_SETTINGS, "IPS = 2 needs two different free parameters (ICP = [%d, %d])",
+                            B->ifree[0] + 1, B->ifree[1] + 1);
+    }
     for (int l = 0; l < B->np; l++) {
         if (B->ifree[l] < 0 || B->ifree[l] >= B->npa)
             return abk_fail(w, ABK_ERR_SETTINGS, "bad ICP entry %d", B->ifree[l] + 1);
         B->icp_out[l] = B->ifree[l] + 1;
-        if (B->ifree[l] != 10) B->fdcols[B->nfdc++] = B->ifree[l];
+        if (B->ifree[l] != 10 && (!B->lk || (B->ifree[l] != B->ip_th && B->ifree[l] != B->ip_nrm &&
+                                             B->ifree[l] != B->ip_ang)))
+            B->fdcols[B->nfdc++] = B->ifree[l];
     }
     B->ntpl = B->N * B->m + 1;
     B->nr = B->m * B->n;
@@ -954,6 +969,10 @@ static int make_start(bvp *B, int *stab_known)
     const abk_solution *st = w->start;
     const int n = B->n;
     *stab_known = 1;
+    if (B->lk && B->stage == 1) {
+        *stab_known = 0;
+        return bvp_cyl_start1(B);
+    }
     if (st && st->ndim != n)
         return abk_fail(w, ABK_ERR_SETTINGS, "the start record (label %d) has %d components but NDIM = %d",
                         st->lab, st->ndim, n);
@@ -980,7 +999,7 @@ static int make_start(bvp *B, int *stab_known)
     }
     int rn = 0, rm = 0;
     double *rtm = NULL;
-    int rc = record_mesh(B, st, &rn, &rm, &rtm);
+    int rc = bvp_record_mesh(B, st, &rn, &rm, &rtm);
     if (rc != ABK_OK) return rc;
     const int nold = st->npar < B->npa ? st->npar : B->npa;
     memcpy(B->cur.par, st->par, sizeof(double) * nold);
@@ -1030,6 +1049,7 @@ static int run(bvp *B)
     int stab_known = 1;
     int rc = make_start(B, &stab_known);
     if (rc != ABK_OK) return rc;
+    if (B->lk && B->stage == 1) return bvp_cyl_stage1(B);
 
     w->ntot = 0;
     w->nbranches++;

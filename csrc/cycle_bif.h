@@ -11,7 +11,7 @@
 #include "condense.h"
 #include "floquet.h"
 
-#define BVP_NP 2                 /* free parameters of a periodic orbit */
+#define BVP_NP 4                 /* room for free parameters: 2 on a periodic orbit, 3-4 on a locus */
 #define BVP_SAFETY_STEPS 200000  /* NMX = 0 means unlimited: keep the loop bounded anyway */
 #define BVP_EV_TOL 5e-2          /* |mu_1 - 1| beyond this: multipliers inaccurate (AUTO) */
 
@@ -67,6 +67,12 @@ typedef struct {
     /* saved non-finite diagnosis */
     int nonfinite;
     char nf_msg[512];
+    /* ISW = 2: a locus of LPC / PD / TR (cont_cycloci.c); lk = 0 on a plain periodic branch */
+    int lk;             /* ABK_TY_LPC, ABK_TY_PD or ABK_TY_TR */
+    int nu;             /* the user's NDIM; n = 2 nu (LPC, PD) or 3 nu (TR) */
+    int stage;          /* 1: generating the starting data (ISW = -2 in the files), 2: the curve */
+    int ip_th, ip_nrm, ip_ang;   /* 0-based PAR slots of theta (LPC), the norm, the angle (TR) */
+    double *cyw;        /* scratch of the extended right-hand side */
 } bvp;
 
 typedef struct {
@@ -91,6 +97,18 @@ int bvp_record_direction(bvp *B, const abk_solution *st, int rn, int rm, const d
                          double *tau);
 int bvp_build(bvp *B, const double *u, const double *par, const double *ph_u,
               const double *ph_up, const arc_t *arc, int jac);
+
+int bvp_record_mesh(bvp *B, const abk_solution *st, int *rn, int *rm, double **rtm);
+/* emit X as an accepted point without stability data */
+int bvp_emit_point(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, double ds_next);
+
+/* cont_cycloci.c: ISW = 2, loci of folds (LPC), period doublings (PD) and tori (TR) of cycles */
+int bvp_cyl_setup(bvp *B);
+int bvp_cyl_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp);
+int bvp_cyl_rows(bvp *B, const double *u, const double *par, const double *ph_u,
+                 const double *ph_up, const arc_t *arc, int jac);
+int bvp_cyl_start1(bvp *B);
+int bvp_cyl_stage1(bvp *B);
 
 /* cycle_bif.c */
 /* Locate event ev between A (s = 0) and E (s = ds); *found = 1: B->trial, at B->loc_s. */

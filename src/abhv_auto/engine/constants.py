@@ -579,7 +579,8 @@ def _ae_extended_ndim(ndim: int, itpst: int) -> int:
 
 
 def effective(c: Constants, *, restart_npar: Optional[int] = None,
-              restart_itp: Optional[int] = None, **overrides: Any) -> Dict[str, Any]:
+              restart_itp: Optional[int] = None, restart_ndim: Optional[int] = None,
+              **overrides: Any) -> Dict[str, Any]:
     """The values the kernel runs with (AUTO's INIT adjustments applied).
 
     Every key of ``KEYS`` is present, with integer indices, plus ``NUZR``
@@ -646,9 +647,33 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         itpst = abs(base) if base in (1, 2, 3, 5, 6, 7, 8) else abs(start_itp) // 10
         if ips in AE_IPS:
             e["NDIM"] = _ae_extended_ndim(ndim, itpst)
+        elif ips == 2 and itpst in (5, 7, 8):
+            _cycle_locus(e, ndim, itpst, icp, restart_ndim)
     e["ITPST"] = itpst
     e.update(overrides)
     return e
+
+
+def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
+                 restart_ndim: Optional[int]) -> None:
+    """IPS = 2, |ISW| = 2 at an LPC (5), PD (7) or TR (8): AUTO-07p's extended BVP
+    (u, v) or (u, vr, vi), NDIM 2n / 3n, NBC = NDIM, NINT 3 / 2 / 3, NPAR at least 14 / 13
+    (theta in PAR(13) and the norm in PAR(14) for LPC, the norm in PAR(13) for PD and TR,
+    the torus angle in PAR(12)).  From a record of the user's NDIM (a point of a periodic
+    branch) the run generates the starting data: ISW = -2, NMX = 5, ILP = ISP = 0."""
+    k = 3 if itpst == 8 else 2
+    e["NDIM"] = e["NBC"] = k * ndim
+    e["NINT"] = 2 if itpst == 7 else 3
+    e["NPAR"] = max(int(e["NPAR"]), 14 if itpst == 5 else 13)
+    stage1 = restart_ndim is not None and int(restart_ndim) == ndim
+    p1 = icp[0]
+    p2 = next((i for i in icp[1:] if i not in (11, p1)), None)
+    if stage1:
+        e.update(ISW=-2, NMX=5, ILP=0, ISP=0)
+        active = {5: [p1, 11, 14, 13], 7: [p1, 11, 13], 8: [p1, 11, 12, 13]}[itpst]
+    else:
+        active = {5: [p1, 11, p2, 13], 7: [p1, 11, p2], 8: [p1, 11, p2, 12]}[itpst]
+    e["LOCUS_ICP"] = [i for i in active if i is not None]
 
 
 def decode_text(data: bytes, name: Optional[str], error=ConstantsError) -> str:

@@ -64,6 +64,8 @@ class Result:
     files: dict = field(default_factory=dict)
     equations: object = None
     build_seconds: float = 0.0
+    # the run's effective constants (extended NDIM, NPAR, ISW of loci): the s. records
+    effective: Optional[dict] = None
 
     # --- views
     @property
@@ -76,7 +78,8 @@ class Result:
     def solutions(self) -> list:
         """The labelled points as s.-file records (`Solution`, what ``s.NAME`` holds):
         ``sol['t']``, ``sol['x']`` (a ``unames`` name or 'U(1)'), ``sol['PAR(2)']``."""
-        return [Solution.from_point(p, self.constants) for p in self.labelled]
+        return [Solution.from_point(p, self.constants, effective=self.effective)
+                for p in self.labelled]
 
     @property
     def sections(self) -> list:
@@ -217,6 +220,8 @@ def active_icp(eff: dict) -> list:
     equilibria (further ICP entries are only printed), principal + period for
     periodic orbits."""
     icp = list(eff["ICP"])
+    if eff.get("LOCUS_ICP"):
+        return list(eff["LOCUS_ICP"])   # LPC / PD / TR curves of cycles (IPS = 2, ISW = 2)
     if abs(int(eff["ISW"])) == 2 and int(eff["IPS"]) in (0, 1):
         return icp[:2]   # fold / Hopf curves: two free parameters
     return icp[:2] if int(eff["IPS"]) == 2 else icp[:1]
@@ -475,6 +480,10 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         # AUTO's NEWLAB rules for the branch number
         if isw < 0:
             ibr = max_br + 1
+        elif abs(isw) == 2 and ips == 2:
+            # loci of cycles: a new branch from a periodic orbit, the same branch from a
+            # point of the curve (AUTO-07p's numbering)
+            ibr = max_br + 1 if start.u.shape[1] == ndim else start.ibr
         elif abs(isw) == 2 or (ips == 2 and start.itp % 10 == 3):
             ibr = start.lab
         else:
@@ -507,9 +516,16 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         # the kernel is told the user's NDIM and extends the system itself
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp)
         kernel_eff = dict(eff, NDIM=ndim)
+    elif abs(isw) == 2 and start is not None and ips == 2:
+        # LPC / PD / TR curves of cycles: the files show the extended system, the kernel is
+        # told the user's NDIM and ISW = 2 (it generates the starting data itself)
+        eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp,
+                        restart_ndim=start.u.shape[1])
+        kernel_eff = dict(eff, NDIM=ndim, ISW=2 if eff.get("LOCUS_ICP") else isw)
     limits.check_run(c, eff, lab0=lab0, start=start)
 
-    result = Result(name=run_name, constants=c, equations=eq, build_seconds=build_seconds)
+    result = Result(name=run_name, constants=c, equations=eq, build_seconds=build_seconds,
+                    effective=eff)
     # Who writes the files: the kernel itself (csrc/output.c) or io.py; byte-identical either way.
     from . import cwriter
     if writer is None:
