@@ -138,7 +138,14 @@ _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
 # and a secondary one on a switched branch; bpc.*: equilibria to a Hopf point, the
 # cycles from it to a BP of cycles, and branch switching there (ISW = -1).
 _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c", None),
-                ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2")]
+                ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2"),
+                # cyl.*: cycles from a Hopf point with an LPC, a PD and a TR (closed-form loci,
+                # examples/cyl.c); each locus in AUTO-07p's two runs: the starting data
+                # (ISW = -2 in the files), then the curve from its EP
+                ("cyl.1", "cyl.c", None), ("cyl.2", "cyl.c", "cyl.1"),
+                ("cyl.3", "cyl.c", "cyl.2"), ("cyl.4", "cyl.c", "cyl.3"),
+                ("cyl.5", "cyl.c", "cyl.2"), ("cyl.6", "cyl.c", "cyl.5"),
+                ("cyl.7", "cyl.c", "cyl.2"), ("cyl.8", "cyl.c", "cyl.7")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
@@ -452,7 +459,12 @@ def load_points(b_path: Path, s_path: Optional[Path] = None) -> List[LabelledPoi
             for name in [c for c in values if c.startswith(("MAX ", "MIN "))]:
                 del values[name]
             hi, lo = orbit_extremes(rec.t, rec.u, int(rec.ncol))
-            for i in range(len(hi)):
+            nu = len(hi)
+            # LPC / PD / TR curves (ISW = 2) store (u, v) or (u, vr, vi): v's scale, sign
+            # (and, for TR, complex phase) are each engine's normalisation, u is the orbit
+            if getattr(rec, "ndimu", 0) and 0 < int(rec.ndimu) < nu:
+                nu = int(rec.ndimu)
+            for i in range(nu):
                 values[f"s:max U({i + 1})"] = float(hi[i])
                 values[f"s:min U({i + 1})"] = float(lo[i])
         points.append(LabelledPoint(code, type_label(code), int(row["lab"]), int(row["br"]),
