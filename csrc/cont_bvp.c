@@ -1042,6 +1042,14 @@ static void ev_notes(bvp *B, const bvp_pt *prev, const bvp_pt *X)
         abk_msg(B->w, 1, "Multiplier accurate again");
 }
 
+/* On an LPC / PD / TR curve a point's type carries the curve's: 10 * ITPST (AUTO's -54 is
+ * a UZ on a fold curve of cycles) */
+static int locus_type(const bvp *B, int itp)
+{
+    if (!B->lk || itp == 0) return itp;
+    return itp < 0 ? itp - 10 * B->lk : itp + 10 * B->lk;
+}
+
 static int run(bvp *B)
 {
     abk_work *w = B->w;
@@ -1095,8 +1103,8 @@ static int run(bvp *B)
                 abk_msg(w, 1, "No convergence using minimum step size");
                 if (B->nonfinite) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
                 w->any_mx = 1;
-                const int lab = abk_new_label(w, ABK_TY_MX);
-                rc = emit(B, cur, ABK_TY_MX, lab, 0, ds, 1);
+                const int lab = abk_new_label(w, locus_type(B, ABK_TY_MX));
+                rc = emit(B, cur, locus_type(B, ABK_TY_MX), lab, 0, ds, 1);
                 if (rc != ABK_OK) return rc;
                 snprintf(w->info.message, sizeof w->info.message,
                          "MX: no convergence at the minimum step size DSMIN = %g", s->dsmin);
@@ -1172,6 +1180,7 @@ static int run(bvp *B)
         if (end && (itp == 0)) itp = ABK_TY_EP;
         if (itp == 0 && s->npr > 0 && (w->ntot + 1) % s->npr == 0) itp = ABK_TY_RG;
         if (uzi >= 0 && abk_uz_stops(w, uzi)) end = 1;
+        itp = locus_type(B, itp);
         const int lab = itp ? abk_new_label(w, itp) : 0;
         rc = emit(B, nxt, itp, lab, 0, ds_next, 1);
         if (rc != ABK_OK) return rc;

@@ -2,7 +2,7 @@
  * cont_cycloci.c -- IPS = 2, ISW = 2: two-parameter curves of folds (LPC),
  * period doublings (PD) and tori (TR) of cycles, as extended periodic BVPs
  * (Doedel, Govaerts & Kuznetsov, SIAM J. Numer. Anal. 41 (2003); the AUTO-07p
- * manual, sec. 10.7.5).  With U = (u, v) (TR: (u, vr, vi)) on t in [0, 1]:
+ * manual, sec. 10.7.5 and 10.7.9).  With U = (u, v) (TR: (u, vr, vi)) on t in [0, 1]:
  *   u' = T f(u, p)                                   u(1) = u(0)
  *   LPC  v' = T f_u v + theta f,  v(1) = v(0),  int <v, u_old'> = 0,
  *        int <v, v> + theta^2 = N
@@ -10,8 +10,8 @@
  *   TR   vr' = T f_u vr, vi' = T f_u vi,  vr(1) + i vi(1) = e^{i phi} (vr(0) + i vi(0)),
  *        int <vr, vr> + <vi, vi> = N,  int <vr, vi_ref> - <vi, vr_ref> = 0
  * plus the phase condition of u and the pseudo-arclength row.  As AUTO-07p,
- * the auxiliary unknowns live in PAR slots: theta PAR(13) and N PAR(14) (LPC),
- * N PAR(13) (PD, TR), phi PAR(12) (TR).  A restart at a labelled LPC / PD / TR
+ * the auxiliary unknowns live in PAR slots after the user's NPAR: theta PAR(NPAR+1) and
+ * N PAR(NPAR+2) (LPC), N PAR(NPAR+1) (PD, TR); phi is PAR(12) (TR).  A restart at a labelled LPC / PD / TR
  * of a periodic branch (an s. record of the user's NDIM) first generates the
  * starting data (stage 1, written with ISW = -2): the null function (v, theta)
  * of the linearised problem at fixed u, p is found by inverse iteration and the
@@ -76,24 +76,30 @@ int bvp_cyl_setup(bvp *B)
     if (p1 == 10)
         return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2: ICP(1) must be a problem parameter, "
                         "not the period PAR(11)");
+    /* AUTO-07p's internal parameters follow the user's NPAR, which the caller passes
+     * grown by them (2 for LPC: theta, then the norm; 1 for PD / TR: the norm) */
+    const int base = s->npar - (kind == ABK_TY_LPC ? 2 : 1);
+    if (base < 11 || s->npar > B->npa)
+        return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2: NPAR = %d leaves no room for the "
+                        "curve's internal parameters", s->npar);
     /* AUTO-07p's orders of the active parameters */
     int nf = 0;
     B->ifree[nf++] = p1;
-    B->ifree[nf++] = 10;
     if (kind == ABK_TY_LPC) {
-        B->ip_th = 12;
-        B->ip_nrm = 13;
-        if (B->stage == 1) B->ifree[nf++] = 13;
-        else B->ifree[nf++] = ip2;
-        B->ifree[nf++] = 12;
+        B->ip_th = base;
+        B->ip_nrm = base + 1;
+        B->ifree[nf++] = 10;
+        B->ifree[nf++] = B->stage == 1 ? B->ip_nrm : ip2;
+        B->ifree[nf++] = B->ip_th;
     } else if (kind == ABK_TY_PD) {
-        B->ip_nrm = 12;
-        B->ifree[nf++] = B->stage == 1 ? 12 : ip2;
+        B->ip_nrm = base;
+        if (B->stage == 1) { B->ifree[nf++] = 10; B->ifree[nf++] = B->ip_nrm; }
+        else { B->ifree[nf++] = ip2; B->ifree[nf++] = 10; }
     } else {
         B->ip_ang = 11;
-        B->ip_nrm = 12;
-        if (B->stage == 1) { B->ifree[nf++] = 11; B->ifree[nf++] = 12; }
-        else { B->ifree[nf++] = ip2; B->ifree[nf++] = 11; }
+        B->ip_nrm = base;
+        if (B->stage == 1) { B->ifree[nf++] = 10; B->ifree[nf++] = 11; B->ifree[nf++] = B->ip_nrm; }
+        else { B->ifree[nf++] = ip2; B->ifree[nf++] = 10; B->ifree[nf++] = 11; }
     }
     B->np = B->rhs_np = nf;
     if (ip2 >= 0 && (ip2 == B->ip_th || ip2 == B->ip_nrm || ip2 == B->ip_ang))

@@ -284,7 +284,7 @@ static void write_s_record(struct abk_out *out, const abk_point *p)
     if (direction) nrowpr += (nfpr + 19) / 20 + (nfpr + 6) / 7 + ((ndim + 6) / 7) * ntpl;
     fprintf(f, "%6d%6d%6d%6d%6d%6d%8d%6d%8d%5d%5d%5d%5d%5d%5d%5d\n", abs(p->ibr),
             point_number(p->ntot), p->itp, p->lab, nfpr, o->isw, ntpl, ndim + 1, nrowpr, ntst, ncol,
-            npar, 0, o->ndimu, p->ips, 0);
+            npar, o->npari, o->ndimu, p->ips, 0);
     for (int j = 0; j < ntpl; j++) {
         /* one line group per mesh point: t then the ndim values, 7 per line */
         int n = ndim + 1, k = 0;

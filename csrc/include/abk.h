@@ -175,6 +175,8 @@ typedef struct {
     int isw;                /* ISW written in s. headers */
     int npar;               /* effective NPAR: PAR values per s. record */
     int ndimu;              /* the user's NDIM (s. header field NDIMU) */
+    int npari;              /* internal parameters after the user's NPAR (s. header NPARI):
+                               2 / 1 on LPC / PD, TR curves of cycles, else 0 */
     char ty_names[199][4];  /* d. row TY letters of ITP -99..99 (index itp + 99), "" = blank */
 } abk_output;
 

@@ -631,6 +631,7 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         npar = max(npar, 11)
     if ips == 2 and isp in (2, 4):
         npar = max(npar, 12)
+    npar_user = npar   # AUTO numbers the internal parameters of loci of cycles from here
     if restart_npar:
         npar = max(npar, int(restart_npar))
     e["NPAR"] = npar
@@ -648,31 +649,34 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         if ips in AE_IPS:
             e["NDIM"] = _ae_extended_ndim(ndim, itpst)
         elif ips == 2 and itpst in (5, 7, 8):
-            _cycle_locus(e, ndim, itpst, icp, restart_ndim)
+            _cycle_locus(e, ndim, itpst, icp, restart_ndim, npar_user)
     e["ITPST"] = itpst
     e.update(overrides)
     return e
 
 
 def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
-                 restart_ndim: Optional[int]) -> None:
+                 restart_ndim: Optional[int], npar: int) -> None:
     """IPS = 2, |ISW| = 2 at an LPC (5), PD (7) or TR (8): AUTO-07p's extended BVP
-    (u, v) or (u, vr, vi), NDIM 2n / 3n, NBC = NDIM, NINT 3 / 2 / 3, NPAR at least 14 / 13
-    (theta in PAR(13) and the norm in PAR(14) for LPC, the norm in PAR(13) for PD and TR,
-    the torus angle in PAR(12)).  From a record of the user's NDIM (a point of a periodic
-    branch) the run generates the starting data: ISW = -2, NMX = 5, ILP = ISP = 0."""
+    (u, v) or (u, vr, vi), NDIM 2n / 3n, NBC = NDIM, NINT 3 / 2 / 3, and its internal
+    parameters after the user's NPAR: theta PAR(NPAR+1) and the norm PAR(NPAR+2) for LPC,
+    the norm PAR(NPAR+1) for PD and TR (NPAR grows by 2 / 1); the torus angle is PAR(12).
+    From a record of the user's NDIM (a point of a periodic branch) the run generates the
+    starting data: ISW = -2, NMX = 5, ILP = ISP = 0.  The kernel reads the slots back from
+    the effective NPAR."""
     k = 3 if itpst == 8 else 2
     e["NDIM"] = e["NBC"] = k * ndim
     e["NINT"] = 2 if itpst == 7 else 3
-    e["NPAR"] = max(int(e["NPAR"]), 14 if itpst == 5 else 13)
+    e["NPARI"] = 2 if itpst == 5 else 1   # s. header: AUTO reads the slots back from it
+    e["NPAR"] = npar + e["NPARI"]
     stage1 = restart_ndim is not None and int(restart_ndim) == ndim
-    p1 = icp[0]
+    p1, a, b = icp[0], npar + 1, npar + 2
     p2 = next((i for i in icp[1:] if i not in (11, p1)), None)
     if stage1:
         e.update(ISW=-2, NMX=5, ILP=0, ISP=0)
-        active = {5: [p1, 11, 14, 13], 7: [p1, 11, 13], 8: [p1, 11, 12, 13]}[itpst]
+        active = {5: [p1, 11, b, a], 7: [p1, 11, a], 8: [p1, 11, 12, a]}[itpst]
     else:
-        active = {5: [p1, 11, p2, 13], 7: [p1, 11, p2], 8: [p1, 11, p2, 12]}[itpst]
+        active = {5: [p1, 11, p2, a], 7: [p1, p2, 11], 8: [p1, p2, 11, 12]}[itpst]
     e["LOCUS_ICP"] = [i for i in active if i is not None]
 
 

@@ -52,6 +52,7 @@ class COutput:
         o.isw = isw
         o.npar = int(eff["NPAR"])
         o.ndimu = int(constants.get("NDIM"))
+        o.npari = int(eff.get("NPARI", 0))
         for itp in range(-99, 100):
             o.ty_names[itp + 99] = ty_name(itp).encode()[:3]
         self.c = o

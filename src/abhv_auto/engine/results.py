@@ -252,7 +252,7 @@ class Solution:
             ibr=abs(int(point.ibr)), ntot=point_number(point.ntot), itp=int(point.itp),
             lab=int(point.lab), nfpr=len(icp), isw=int(eff["ISW"]), ntpl=ntpl,
             nar=ndim + 1, nrowpr=record_rows(ndim, ntpl, npar, len(icp), direction),
-            ntst=ntst, ncol=ncol, npar=npar, npari=0, ndimu=int(constants.get("NDIM")),
+            ntst=ntst, ncol=ncol, npar=npar, npari=int(eff.get("NPARI", 0)), ndimu=int(constants.get("NDIM")),
             ips=int(point.ips), ipriv=0, t=t, u=u,
             icp=icp if direction else None,
             rldot=np.asarray(point.rldot, float).ravel() if direction else None,
