@@ -182,3 +182,37 @@ def test_auto07p_continues_our_starting_data(periodic, auto_runs, tmp_path):
     assert [round(p["PAR(3)"], 6) for p in theirs] == [0.95, 1.0, 1.05]
     for p in theirs:
         assert p["PAR(1)"] == pytest.approx(p["PAR(3)"] ** 4 - p["PAR(3)"] ** 2, abs=1e-6)
+
+
+def test_c_and_python_writers_agree_on_cycle_loci(tmp_path):
+    """The kernel's writer (csrc/output.c) and io.py's write the same b./s./d. bytes for
+    the starting data and the curve (extended NDIM, NPARI, the locus type codes)."""
+    files = {}
+    for writer in ("c", "python"):
+        out = tmp_path / writer
+        one = run(EX / "c.cyl.1", CYL, outdir=out, writer=writer)
+        two = run(EX / "c.cyl.2", CYL, restart=one, outdir=out, writer=writer)
+        three = run(EX / "c.cyl.3", CYL, restart=two, outdir=out, writer=writer)
+        run(EX / "c.cyl.4", CYL, restart=three, outdir=out, writer=writer, NMX=12)
+        files[writer] = {f.name: f.read_bytes() for f in sorted(out.glob("[bsd].cyl.*"))}
+    assert files["c"].keys() == files["python"].keys() and len(files["c"]) == 12
+    for name in files["c"]:
+        assert files["c"][name] == files["python"][name], name
+    head = files["c"]["s.cyl.4"].decode().splitlines()[0].split()
+    assert head[2] == "-54" and head[11:13] == ["16", "2"]   # UZ on an LPC curve; NPAR, NPARI
+
+
+def test_cli_runs_both_stages(periodic, tmp_path):
+    import subprocess
+    import sys
+    out, _ = periodic
+    env = dict(__import__("os").environ)
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env["PYTHONPATH"] = src + (":" + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    for k, restart in ((5, out / "s.cyl.2"), (6, tmp_path / "s.cyl.5")):
+        p = subprocess.run([sys.executable, "-m", "abhv_auto", "run", str(EX / f"c.cyl.{k}"),
+                            "-e", str(CYL), "-s", str(restart), "-o", str(tmp_path)],
+                           capture_output=True, text=True, env=env, timeout=300)
+        assert p.returncode == 0, p.stderr
+    rows = [r for r in aio.read_s(tmp_path / "s.cyl.6") if r.itp == -74]
+    assert [round(r.par[2], 9) for r in rows] == [0.95, 1.0, 1.05]
