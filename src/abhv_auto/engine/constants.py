@@ -580,7 +580,7 @@ def _ae_extended_ndim(ndim: int, itpst: int) -> int:
 
 def effective(c: Constants, *, restart_npar: Optional[int] = None,
               restart_itp: Optional[int] = None, restart_ndim: Optional[int] = None,
-              **overrides: Any) -> Dict[str, Any]:
+              restart_npari: int = 0, **overrides: Any) -> Dict[str, Any]:
     """The values the kernel runs with (AUTO's INIT adjustments applied).
 
     Every key of ``KEYS`` is present, with integer indices, plus ``NUZR``
@@ -594,6 +594,11 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
     * IPS=2: NBC=NDIM, NINT=1; THL={11: 0} for IPS=2/12 when THL is unset;
     * |ISW|=2 from a fold/Hopf point of an AE problem (``restart_itp`` or the
       TY constant): NDIM 2n+1 / 2n+2, ITPST = the point's type;
+    * |ISW|=2 from an LPC / PD / TR of cycles or a point of such a curve (IPS=2): the
+      extended NDIM, NBC, NINT, NPAR (+ NPARI internal parameters) and the active
+      parameters LOCUS_ICP (``_cycle_locus``); ``restart_ndim`` tells the starting-data
+      run (a record of the user's NDIM) from the curve, ``restart_npari`` where a
+      record's internal parameters are;
     * UZR/UZSTOP -> lists of (index, value) (UZR's negative index = stop);
       SP/STOP -> lists of (type, count) (``parse_spec``).
 
@@ -631,7 +636,11 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         npar = max(npar, 11)
     if ips == 2 and isp in (2, 4):
         npar = max(npar, 12)
-    npar_user = npar   # AUTO numbers the internal parameters of loci of cycles from here
+    # AUTO numbers the internal parameters of loci of cycles after this NPAR; a restart
+    # record that has them (NPARI > 0) says where they are
+    npar_user = npar
+    if restart_npar and restart_npari:
+        npar_user = int(restart_npar) - int(restart_npari)
     if restart_npar:
         npar = max(npar, int(restart_npar))
     e["NPAR"] = npar

@@ -490,6 +490,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             ibr = start.ibr
         start_labelled = False
         restart_npar = len(start.par)
+        restart_npari = int(getattr(rec, "npari", 0) or 0)
         _apply_overrides(start, c)
     else:
         if ips != 2 and c.get("dat"):
@@ -502,6 +503,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         max_br, max_lab, ibr = 0, 0, 1
         start_labelled = True
         restart_npar = None
+        restart_npari = 0
     if start is not None:
         _check_periodic_start(start, ips)
     if int(c.get("IBR") or 0) > 0:
@@ -520,7 +522,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         # LPC / PD / TR curves of cycles: the files show the extended system, the kernel is
         # told the user's NDIM and ISW = 2 (it generates the starting data itself)
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp,
-                        restart_ndim=start.u.shape[1])
+                        restart_ndim=start.u.shape[1], restart_npari=restart_npari)
         kernel_eff = dict(eff, NDIM=ndim, ISW=2 if eff.get("LOCUS_ICP") else isw)
     limits.check_run(c, eff, lab0=lab0, start=start)
 
