@@ -216,3 +216,50 @@ def test_cli_runs_both_stages(periodic, tmp_path):
         assert p.returncode == 0, p.stderr
     rows = [r for r in aio.read_s(tmp_path / "s.cyl.6") if r.itp == -74]
     assert [round(r.par[2], 9) for r in rows] == [0.95, 1.0, 1.05]
+
+
+# ------------------------------------------------- a generic problem: the Rossler system
+
+ROS = EX / "ros.c"
+
+
+def test_rossler_pd_curve_points_are_period_doublings(tmp_path):
+    """Every UZ of the PD curve in (a, c) is where the one-parameter branch at that c has
+    its period doubling (a Floquet multiplier through -1), found independently."""
+    one = run(EX / "c.ros.1", ROS, outdir=tmp_path)
+    two = run(EX / "c.ros.2", ROS, restart=one, outdir=tmp_path)
+    start = run(EX / "c.ros.3", ROS, restart=two, outdir=tmp_path)
+    curve = run(EX / "c.ros.4", ROS, restart=start, outdir=tmp_path)
+    uzs = curve.special("UZ")
+    assert [round(p.par[2], 9) for p in uzs] == [3.8, 3.5, 3.0]
+    for p in uzs[:2]:
+        c = p.par[2]
+        e1 = run(EX / "c.ros.1", ROS, outdir=tmp_path, name="r1", PAR={3: c})
+        e2 = run(EX / "c.ros.2", ROS, restart=e1, outdir=tmp_path, name="r2", PAR={3: c},
+                 RL1=0.6, NMX=400)
+        pd = e2.special("PD")
+        assert pd, c
+        assert pd[0].par[0] == pytest.approx(p.par[0], abs=1e-7)
+        assert pd[0].par[10] == pytest.approx(p.par[10], rel=1e-7)
+
+
+@pytest.mark.auto07p
+def test_rossler_pd_curve_agrees_with_the_stock_auto07p(tmp_path):
+    if not auto07p.ensure_installed():
+        pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
+    ours, theirs, prev_ours, prev_auto = {}, {}, None, None
+    for k in (1, 2, 3, 4):
+        ours[k] = run(EX / f"c.ros.{k}", ROS, restart=prev_ours, outdir=tmp_path)
+        r = auto07p.run(EX / f"c.ros.{k}", ROS, name=f"ros.{k}", restart=prev_auto)
+        dst = tmp_path / f"auto.{k}"
+        shutil.copytree(r.rundir, dst)
+        shutil.rmtree(r.rundir, ignore_errors=True)
+        theirs[k] = auto07p.labelled_points(dst / f"b.ros.{k}")
+        prev_ours, prev_auto = ours[k], dst / f"s.ros.{k}"
+    a = [p for p in theirs[4] if p["type_name"] == "UZ"]
+    b = ours[4].special("UZ")
+    assert len(a) == len(b) == 3
+    for x, y in zip(a, b):
+        assert x["PAR(3)"] == pytest.approx(y.par[2], abs=1e-6)
+        assert x["PAR(1)"] == pytest.approx(y.par[0], rel=1e-6)
+        assert x["PERIOD"] == pytest.approx(y.par[10], rel=1e-6)

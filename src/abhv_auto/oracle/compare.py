@@ -145,7 +145,11 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 ("cyl.1", "cyl.c", None), ("cyl.2", "cyl.c", "cyl.1"),
                 ("cyl.3", "cyl.c", "cyl.2"), ("cyl.4", "cyl.c", "cyl.3"),
                 ("cyl.5", "cyl.c", "cyl.2"), ("cyl.6", "cyl.c", "cyl.5"),
-                ("cyl.7", "cyl.c", "cyl.2"), ("cyl.8", "cyl.c", "cyl.7")]
+                ("cyl.7", "cyl.c", "cyl.2"), ("cyl.8", "cyl.c", "cyl.7"),
+                # ros.*: the Rossler system, its first period doubling and the PD curve in
+                # (a, c): non-circular cycles, no closed form
+                ("ros.1", "ros.c", None), ("ros.2", "ros.c", "ros.1"),
+                ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
