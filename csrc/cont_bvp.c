@@ -478,7 +478,7 @@ static int emit(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, doubl
     }
     p.niter = X->niter;
     p.ds_next = ds_next;
-    p.fn_lp = stability_known ? X->fn[EV_LP] : NAN;
+    p.fn_lp = stability_known && !B->lk ? X->fn[EV_LP] : NAN;   /* no fold test on a locus */
     p.fn_bp = stability_known ? X->fn[EV_BP] : NAN;
     p.fn_hb = NAN;
     p.fn_pd = stability_known ? X->fn[EV_PD] : NAN;
