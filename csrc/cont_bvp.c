@@ -73,7 +73,8 @@ static void bvp_free(bvp *B)
     free(B->res); free(B->dx); free(B->cscr); free(B->f); free(B->dfdu); free(B->dfdp);
     free(B->zero_rc);
     free(B->tm2); free(B->mscr); free(B->ubuf); free(B->tbuf);
-    free(B->pout); free(B->umax); free(B->umin); free(B->cyw);
+    free(B->pout); free(B->umax); free(B->umin); free(B->cyw); free(B->cfs);
+    abk_floquet_free(B->cfw);
     if (B->rbc != B->rbc_) free(B->rbc);
     pt_free(&B->cur); pt_free(&B->nxt); pt_free(&B->trial); pt_free(&B->keep);
     pt_free(&B->la); pt_free(&B->lb);
@@ -343,6 +344,10 @@ static int liouville_ok(const bvp *B, const bvp_pt *X)
 void bvp_multipliers(bvp *B, bvp_pt *X)
 {
     const int n = B->n;
+    if (B->lk) {
+        bvp_cyl_multipliers(B, X);   /* those of u alone */
+        return;
+    }
     if (abk_floquet_bsys(B->fw, B->S, X->ev_re, X->ev_im, X->ev_log) != 0) return;
     abk_floquet_sort(n, X->ev_re, X->ev_im, X->ev_log);
     X->have_ev = 1;
@@ -470,7 +475,7 @@ static int emit(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, doubl
     p.umax = B->umax;
     p.umin = B->umin;
     if (stability_known && X->have_ev) {
-        p.nev = n;
+        p.nev = B->lk ? B->nu : n;
         p.ev_re = X->ev_re;
         p.ev_im = X->ev_im;
         p.ev_logabs = X->ev_log;

@@ -64,7 +64,7 @@ int bvp_cyl_setup(bvp *B)
                         "NDIM = %d needs %d (a periodic orbit) or %d (a point of the curve)",
                         st->lab, st->ndim, B->nu, B->nu, k * B->nu);
     B->n = k * B->nu;
-    B->isp = 0;
+    B->isp = B->stage == 2 && s->isp != 0;   /* ISP only decides whether multipliers are computed */
     /* the second problem parameter: the first ICP entry after ICP(1) that is not the period */
     int ip2 = -1;
     for (int i = 1; i < s->nicp; i++)
@@ -513,4 +513,52 @@ int bvp_cyl_stage1(bvp *B)
         sa += ds;
     }
     return ABK_OK;
+}
+
+/* ---------------------------------------------------------------- multipliers */
+
+/* The extended collocation system is block lower triangular (the u equations do not
+ * involve v), so its interval transfer matrices are too, and their u-u blocks are the
+ * transfer matrices of u alone: Y = [Phi_j]_uu Q, from A_j, B_j of the extended factors. */
+static int uu_factor(void *ctx, int j, const double *Q, double *Y)
+{
+    bvp *B = ctx;
+    const abk_bsys *S = B->S;
+    const int n = B->n, nu = B->nu;
+    int ld = 0;
+    const double *A = abk_bsys_A(S, j, &ld);
+    double *X = B->cfs;   /* n x nu */
+    for (int c = 0; c < nu; c++)
+        for (int r = 0; r < n; r++) {
+            double s = 0.0;
+            for (int k = 0; k < nu; k++) s += A[r + (size_t)k * ld] * Q[k + (size_t)c * nu];
+            X[r + (size_t)c * n] = -s;
+        }
+    abk_dk_lu_solve(n, S->blu + (size_t)j * n * n, n, S->ipb + (size_t)j * n, X, n, nu);
+    for (int c = 0; c < nu; c++)
+        for (int r = 0; r < nu; r++) Y[r + (size_t)c * nu] = X[r + (size_t)c * n];
+    return 0;
+}
+
+/* Floquet multipliers of the orbit u of a locus point, from the factorisation of its
+ * own Jacobian (with want_b); the PD / TR test functions are not used on a locus. */
+void bvp_cyl_multipliers(bvp *B, bvp_pt *X)
+{
+    const abk_bsys *S = B->S;
+    const int n = B->n, nu = B->nu;
+    if (!S->have_b) return;
+    if (!B->cfw) B->cfw = abk_floquet_new(nu, B->N);
+    if (!B->cfs) B->cfs = calloc((size_t)n * nu, sizeof(double));
+    if (!B->cfw || !B->cfs) return;
+    for (int j = 0; j < S->N; j++) {
+        const double *bl = S->blu + (size_t)j * n * n;
+        for (int k = 0; k < n; k++)
+            if (bl[k + k * n] == 0.0) return;
+    }
+    if (abk_floquet_product(B->cfw, B->N, uu_factor, B, X->ev_re, X->ev_im, X->ev_log) != 0) return;
+    abk_floquet_sort(nu, X->ev_re, X->ev_im, X->ev_log);
+    X->have_ev = 1;
+    X->nins = abk_floquet_nins(nu, X->ev_log);
+    X->stable = X->nins == nu;
+    X->ev_bad = 0;
 }

@@ -73,6 +73,8 @@ typedef struct {
     int stage;          /* 1: generating the starting data (ISW = -2 in the files), 2: the curve */
     int ip_th, ip_nrm, ip_ang;   /* 0-based PAR slots of theta (LPC), the norm, the angle (TR) */
     double *cyw;        /* scratch of the extended right-hand side */
+    abk_floquet_ws *cfw;  /* the multipliers of u on a locus (n = nu), and their scratch */
+    double *cfs;
 } bvp;
 
 typedef struct {
@@ -109,6 +111,7 @@ int bvp_cyl_rows(bvp *B, const double *u, const double *par, const double *ph_u,
                  const double *ph_up, const arc_t *arc, int jac);
 int bvp_cyl_start1(bvp *B);
 int bvp_cyl_stage1(bvp *B);
+void bvp_cyl_multipliers(bvp *B, bvp_pt *X);
 
 /* cycle_bif.c */
 /* Locate event ev between A (s = 0) and E (s = ds); *found = 1: B->trial, at B->loc_s. */

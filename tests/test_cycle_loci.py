@@ -88,6 +88,18 @@ def test_starting_data_then_the_curve_match_the_closed_form(periodic, kind):
         assert p.par[0] == pytest.approx(exact(v)[0], abs=1e-9)
     rec = list(aio.read_s(out / f"s.cyl.{s2}"))[0]
     assert rec.isw == 2 and np.asarray(rec.u).shape[1] == 6 * k
+    # the Floquet multipliers of u along the curve show the bifurcation: a second +1 (LPC),
+    # a -1 (PD), a pair e^{+-i phi} with phi = PAR(12) (TR)
+    for p in uzs:
+        mu = np.asarray(p.ev)
+        assert len(mu) == 6
+        if kind == "LPC":   # a Jordan block: the discrete pair splits by sqrt(error), 2e-5
+            assert np.sort(np.abs(mu - 1))[1] < 1e-4
+        elif kind == "PD":
+            assert abs(mu[0] - 1) < 1e-8 and np.min(np.abs(mu + 1)) < 1e-7
+        else:
+            z = np.exp(1j * p.par[11])
+            assert np.min(np.abs(mu - z)) < 1e-7 and np.min(np.abs(mu - z.conjugate())) < 1e-7
 
 
 def test_a_point_of_the_curve_restarts_the_curve(periodic, tmp_path):
