@@ -275,3 +275,16 @@ def test_rossler_pd_curve_agrees_with_the_stock_auto07p(tmp_path):
         assert x["PAR(3)"] == pytest.approx(y.par[2], abs=1e-6)
         assert x["PAR(1)"] == pytest.approx(y.par[0], rel=1e-6)
         assert x["PERIOD"] == pytest.approx(y.par[10], rel=1e-6)
+
+
+@pytest.mark.auto07p
+@pytest.mark.parametrize("kind", sorted(LOCI))
+def test_our_starting_data_from_auto07p_periodic_records(auto_runs, tmp_path, kind):
+    """AUTO's own LP / PD / TR records of the periodic branch start our two runs."""
+    s1, s2, ip, uz, exact = LOCI[kind]
+    start = run(EX / f"c.cyl.{s1}", CYL, restart=auto_runs[2].s, outdir=tmp_path)
+    curve = run(EX / f"c.cyl.{s2}", CYL, restart=start, outdir=tmp_path)
+    uzs = curve.special("UZ")
+    assert [round(p.par[ip - 1], 9) for p in uzs] == uz
+    for p, v in zip(uzs, uz):
+        assert p.par[0] == pytest.approx(exact(v)[0], abs=1e-9)
