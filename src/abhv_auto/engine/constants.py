@@ -580,7 +580,8 @@ def _ae_extended_ndim(ndim: int, itpst: int) -> int:
 
 
 def effective(c: Constants, *, restart_npar: Optional[int] = None,
-              restart_itp: Optional[int] = None, **overrides: Any) -> Dict[str, Any]:
+              restart_itp: Optional[int] = None, restart_ndim: Optional[int] = None,
+              restart_npari: int = 0, **overrides: Any) -> Dict[str, Any]:
     """The values the kernel runs with (AUTO's INIT adjustments applied).
 
     Every key of ``KEYS`` is present, with integer indices, plus ``NUZR``
@@ -594,6 +595,11 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
     * IPS=2: NBC=NDIM, NINT=1; THL={11: 0} for IPS=2/12 when THL is unset;
     * |ISW|=2 (or ISW=3) from a fold/Hopf/BP point of an AE problem (``restart_itp`` or the
       TY constant): NDIM 2n+1 / 2n+2 / 2n+2, ITPST = the point's type;
+    * |ISW|=2 from an LPC / PD / TR of cycles or a point of such a curve (IPS=2): the
+      extended NDIM, NBC, NINT, NPAR (+ NPARI internal parameters) and the active
+      parameters LOCUS_ICP (``_cycle_locus``); ``restart_ndim`` tells the starting-data
+      run (a record of the user's NDIM) from the curve, ``restart_npari`` where a
+      record's internal parameters are;
     * UZR/UZSTOP -> lists of (index, value) (UZR's negative index = stop);
       SP/STOP -> lists of (type, count) (``parse_spec``).
 
@@ -631,6 +637,11 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         npar = max(npar, 11)
     if ips == 2 and isp in (2, 4):
         npar = max(npar, 12)
+    # AUTO numbers the internal parameters of loci of cycles after this NPAR; a restart
+    # record that has them (NPARI > 0) says where they are
+    npar_user = npar
+    if restart_npar and restart_npari:
+        npar_user = int(restart_npar) - int(restart_npari)
     if restart_npar:
         npar = max(npar, int(restart_npar))
     e["NPAR"] = npar
@@ -647,9 +658,36 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         itpst = abs(base) if base in (1, 2, 3, 5, 6, 7, 8) else abs(start_itp) // 10
         if ips in AE_IPS:
             e["NDIM"] = _ae_extended_ndim(ndim, itpst)
+        elif ips == 2 and itpst in (5, 7, 8):
+            _cycle_locus(e, ndim, itpst, icp, restart_ndim, npar_user)
     e["ITPST"] = itpst
     e.update(overrides)
     return e
+
+
+def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
+                 restart_ndim: Optional[int], npar: int) -> None:
+    """IPS = 2, |ISW| = 2 at an LPC (5), PD (7) or TR (8): AUTO-07p's extended BVP
+    (u, v) or (u, vr, vi), NDIM 2n / 3n, NBC = NDIM, NINT 3 / 2 / 3, and its internal
+    parameters after the user's NPAR: theta PAR(NPAR+1) and the norm PAR(NPAR+2) for LPC,
+    the norm PAR(NPAR+1) for PD and TR (NPAR grows by 2 / 1); the torus angle is PAR(12).
+    From a record of the user's NDIM (a point of a periodic branch) the run generates the
+    starting data: ISW = -2, NMX = 5, ILP = ISP = 0.  The kernel reads the slots back from
+    the effective NPAR."""
+    k = 3 if itpst == 8 else 2
+    e["NDIM"] = e["NBC"] = k * ndim
+    e["NINT"] = 2 if itpst == 7 else 3
+    e["NPARI"] = 2 if itpst == 5 else 1   # s. header: AUTO reads the slots back from it
+    e["NPAR"] = npar + e["NPARI"]
+    stage1 = restart_ndim is not None and int(restart_ndim) == ndim
+    p1, a, b = icp[0], npar + 1, npar + 2
+    p2 = next((i for i in icp[1:] if i not in (11, p1)), None)
+    if stage1:
+        e.update(ISW=-2, NMX=5, ILP=0, ISP=0)
+        active = {5: [p1, 11, b, a], 7: [p1, 11, a], 8: [p1, 11, 12, a]}[itpst]
+    else:
+        active = {5: [p1, 11, p2, a], 7: [p1, p2, 11], 8: [p1, p2, 11, 12]}[itpst]
+    e["LOCUS_ICP"] = [i for i in active if i is not None]
 
 
 def decode_text(data: bytes, name: Optional[str], error=ConstantsError) -> str:
