@@ -323,6 +323,12 @@ class _Start(Record):
     FIELDS = ('t', 'u', 'par', 'itp', 'ibr', 'lab', 'ntst', 'ncol', 'icp', 'rldot', 'udot')
     DEFAULTS = {'itp': 0, 'ibr': 1, 'lab': 0, 'ntst': 0, 'ncol': 0, 'icp': None, 'rldot': None, 'udot': None}
 
+    @property
+    def width(self) -> int:
+        """Values per t point of the start record (the user's NDIM, or an extended one)."""
+        u = self.u
+        return u.shape[1] if hasattr(u, "shape") else len(u[0])
+
 
 def _rows_of(x, ntpl: int) -> list:
     """x (a numpy array or lists) as a list of ntpl rows of floats: a private copy."""
@@ -516,7 +522,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         elif abs(isw) == 2 and ips == 2:
             # loci of cycles: a new branch from a periodic orbit, the same branch from a
             # point of the curve (AUTO-07p's numbering)
-            ibr = max_br + 1 if start.u.shape[1] == ndim else start.ibr
+            ibr = max_br + 1 if start.width == ndim else start.ibr
         elif abs(isw) == 2 or (ips == 2 and start.itp % 10 == 3):
             ibr = start.lab
         else:
@@ -555,7 +561,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         # LPC / PD / TR curves of cycles: the files show the extended system, the kernel is
         # told the user's NDIM and ISW = 2 (it generates the starting data itself)
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp,
-                        restart_ndim=start.u.shape[1], restart_npari=restart_npari)
+                        restart_ndim=start.width, restart_npari=restart_npari)
         kernel_eff = dict(eff, NDIM=ndim, ISW=2 if eff.get("LOCUS_ICP") else isw)
     limits.check_run(c, eff, lab0=lab0, start=start)
 
