@@ -11,7 +11,33 @@
 
 /* ---------------------------------------------------------------- kernels */
 
-int abk_dk_lu(int m, int n, double *a, int lda, int *ipiv)
+/* The kernels below are cache-blocked over columns, and each element still
+ * receives exactly the same floating-point operations in the same order as in
+ * the plain column loops (a_ij -= l_ik u_kj for k = 0, 1, ..., skipped where
+ * u_kj == 0): the results are bitwise those of the unblocked loops, only the
+ * memory traffic is smaller (a column of L is read once per block of columns
+ * instead of once per column; the interior block of an NDIM 100 interval is
+ * 400 x 300, far beyond the caches). */
+#define DK_LU_NB 8     /* columns per block of the LU */
+#define DK_RHS_NB 4    /* right-hand sides per block of the triangular solves */
+#define DK_BLOCKED_MIN 48  /* below this many rows the plain loops are cheaper (loop overhead) */
+
+/* col_c(k+1:m) -= col_c(k) L(k+1:m, k) for the columns c of [c0, c1), k in [k0, k1) */
+static void lu_update(double *a, int lda, int m, int k0, int k1, int c0, int c1)
+{
+    for (int k = k0; k < k1; k++) {
+        const double *ck = a + (size_t)k * lda;
+        for (int c = c0; c < c1; c++) {
+            double *col = a + (size_t)c * lda;
+            const double f = col[k];
+            if (f != 0.0)
+                for (int i = k + 1; i < m; i++) col[i] -= f * ck[i];
+        }
+    }
+}
+
+/* the plain right-looking loop, for blocks that fit in the caches anyway */
+static int dk_lu_plain(int m, int n, double *a, int lda, int *ipiv)
 {
     for (int k = 0; k < n; k++) {
         double *ck = a + (size_t)k * lda;
@@ -38,6 +64,37 @@ int abk_dk_lu(int m, int n, double *a, int lda, int *ipiv)
     return 0;
 }
 
+int abk_dk_lu(int m, int n, double *a, int lda, int *ipiv)
+{
+    if (m < DK_BLOCKED_MIN) return dk_lu_plain(m, n, a, lda, ipiv);
+    /* left-looking by blocks of columns: a block receives the updates of all
+     * earlier columns (in their order), then is factored right-looking inside;
+     * row interchanges are applied to whole rows at once, as the unblocked
+     * right-looking loop does (the updates commute with them row by row) */
+    for (int j0 = 0; j0 < n; j0 += DK_LU_NB) {
+        const int j1 = j0 + DK_LU_NB < n ? j0 + DK_LU_NB : n;
+        lu_update(a, lda, m, 0, j0, j0, j1);
+        for (int k = j0; k < j1; k++) {
+            double *ck = a + (size_t)k * lda;
+            int p = k;
+            double amax = fabs(ck[k]);
+            for (int i = k + 1; i < m; i++)
+                if (fabs(ck[i]) > amax) { amax = fabs(ck[i]); p = i; }
+            ipiv[k] = p + 1;
+            if (amax == 0.0) return k + 1;
+            if (p != k)
+                for (int c = 0; c < n; c++) {
+                    double *col = a + (size_t)c * lda;
+                    const double t = col[k]; col[k] = col[p]; col[p] = t;
+                }
+            const double inv = 1.0 / ck[k];
+            for (int i = k + 1; i < m; i++) ck[i] *= inv;
+            lu_update(a, lda, m, k, k + 1, k + 1, j1);
+        }
+    }
+    return 0;
+}
+
 /* rows k <-> ipiv[k]-1 for k < kk, on ncols columns */
 static void swap_rows(int ncols, double *a, int lda, int kk, const int *ipiv)
 {
@@ -54,13 +111,28 @@ static void swap_rows(int ncols, double *a, int lda, int kk, const int *ipiv)
 /* B(0:k, :) := L^-1 B(0:k, :), L unit lower k x k */
 static void lower_solve(int k, int ncols, const double *L, int ldl, double *B, int ldb)
 {
-    for (int c = 0; c < ncols; c++) {
-        double *b = B + (size_t)c * ldb;
+    if (k < DK_BLOCKED_MIN || ncols == 1) {
+        for (int c = 0; c < ncols; c++) {
+            double *b = B + (size_t)c * ldb;
+            for (int j = 0; j < k; j++) {
+                const double bj = b[j];
+                if (bj == 0.0) continue;
+                const double *lj = L + (size_t)j * ldl;
+                for (int i = j + 1; i < k; i++) b[i] -= lj[i] * bj;
+            }
+        }
+        return;
+    }
+    for (int c0 = 0; c0 < ncols; c0 += DK_RHS_NB) {
+        const int c1 = c0 + DK_RHS_NB < ncols ? c0 + DK_RHS_NB : ncols;
         for (int j = 0; j < k; j++) {
-            const double bj = b[j];
-            if (bj == 0.0) continue;
             const double *lj = L + (size_t)j * ldl;
-            for (int i = j + 1; i < k; i++) b[i] -= lj[i] * bj;
+            for (int c = c0; c < c1; c++) {
+                double *b = B + (size_t)c * ldb;
+                const double bj = b[j];
+                if (bj == 0.0) continue;
+                for (int i = j + 1; i < k; i++) b[i] -= lj[i] * bj;
+            }
         }
     }
 }
@@ -69,14 +141,29 @@ static void lower_solve(int k, int ncols, const double *L, int ldl, double *B, i
 static void sub_mul(int m, int ncols, int k, const double *A, int lda, const double *B, int ldb,
                     double *C, int ldc)
 {
-    for (int c = 0; c < ncols; c++) {
-        const double *b = B + (size_t)c * ldb;
-        double *cc = C + (size_t)c * ldc;
+    if (m * k < DK_BLOCKED_MIN * DK_BLOCKED_MIN || ncols == 1) {
+        for (int c = 0; c < ncols; c++) {
+            const double *b = B + (size_t)c * ldb;
+            double *cc = C + (size_t)c * ldc;
+            for (int j = 0; j < k; j++) {
+                const double bj = b[j];
+                if (bj == 0.0) continue;
+                const double *aj = A + (size_t)j * lda;
+                for (int i = 0; i < m; i++) cc[i] -= aj[i] * bj;
+            }
+        }
+        return;
+    }
+    for (int c0 = 0; c0 < ncols; c0 += DK_RHS_NB) {
+        const int c1 = c0 + DK_RHS_NB < ncols ? c0 + DK_RHS_NB : ncols;
         for (int j = 0; j < k; j++) {
-            const double bj = b[j];
-            if (bj == 0.0) continue;
             const double *aj = A + (size_t)j * lda;
-            for (int i = 0; i < m; i++) cc[i] -= aj[i] * bj;
+            for (int c = c0; c < c1; c++) {
+                const double bj = B[(size_t)c * ldb + j];
+                if (bj == 0.0) continue;
+                double *cc = C + (size_t)c * ldc;
+                for (int i = 0; i < m; i++) cc[i] -= aj[i] * bj;
+            }
         }
     }
 }
