@@ -21,9 +21,19 @@
 #define DK_LU_NB 8     /* columns per block of the LU */
 #define DK_RHS_NB 4    /* right-hand sides per block of the triangular solves */
 #define DK_BLOCKED_MIN 48  /* below this many rows the plain loops are cheaper (loop overhead) */
+/* The blocked paths only run on big blocks, where GCC's -O3 vectorisation of the
+ * column updates pays (Brusselator NDIM 100 orbits: 2.35 s -> 1.6 s CPU); on the
+ * small blocks of most problems the whole kernel at -O3 is slower (ab.2 +15 %).
+ * Vectorising c[i] -= a[i] * b elementwise changes no rounding (no FMA on the
+ * default x86-64 target, no reassociation without -ffast-math). */
+#if defined(__GNUC__) && !defined(__clang__)
+#define DK_BIG __attribute__((optimize("O3")))
+#else
+#define DK_BIG
+#endif
 
 /* col_c(k+1:m) -= col_c(k) L(k+1:m, k) for the columns c of [c0, c1), k in [k0, k1) */
-static void lu_update(double *a, int lda, int m, int k0, int k1, int c0, int c1)
+static DK_BIG void lu_update(double *a, int lda, int m, int k0, int k1, int c0, int c1)
 {
     for (int k = k0; k < k1; k++) {
         const double *ck = a + (size_t)k * lda;
@@ -108,21 +118,8 @@ static void swap_rows(int ncols, double *a, int lda, int kk, const int *ipiv)
     }
 }
 
-/* B(0:k, :) := L^-1 B(0:k, :), L unit lower k x k */
-static void lower_solve(int k, int ncols, const double *L, int ldl, double *B, int ldb)
+static DK_BIG void lower_solve_blocked(int k, int ncols, const double *L, int ldl, double *B, int ldb)
 {
-    if (k < DK_BLOCKED_MIN || ncols == 1) {
-        for (int c = 0; c < ncols; c++) {
-            double *b = B + (size_t)c * ldb;
-            for (int j = 0; j < k; j++) {
-                const double bj = b[j];
-                if (bj == 0.0) continue;
-                const double *lj = L + (size_t)j * ldl;
-                for (int i = j + 1; i < k; i++) b[i] -= lj[i] * bj;
-            }
-        }
-        return;
-    }
     for (int c0 = 0; c0 < ncols; c0 += DK_RHS_NB) {
         const int c1 = c0 + DK_RHS_NB < ncols ? c0 + DK_RHS_NB : ncols;
         for (int j = 0; j < k; j++) {
@@ -137,23 +134,27 @@ static void lower_solve(int k, int ncols, const double *L, int ldl, double *B, i
     }
 }
 
-/* C (m x ncols) -= A (m x k) B (k x ncols) */
-static void sub_mul(int m, int ncols, int k, const double *A, int lda, const double *B, int ldb,
-                    double *C, int ldc)
+/* B(0:k, :) := L^-1 B(0:k, :), L unit lower k x k */
+static void lower_solve(int k, int ncols, const double *L, int ldl, double *B, int ldb)
 {
-    if (m * k < DK_BLOCKED_MIN * DK_BLOCKED_MIN || ncols == 1) {
-        for (int c = 0; c < ncols; c++) {
-            const double *b = B + (size_t)c * ldb;
-            double *cc = C + (size_t)c * ldc;
-            for (int j = 0; j < k; j++) {
-                const double bj = b[j];
-                if (bj == 0.0) continue;
-                const double *aj = A + (size_t)j * lda;
-                for (int i = 0; i < m; i++) cc[i] -= aj[i] * bj;
-            }
-        }
+    if (k >= DK_BLOCKED_MIN && ncols > 1) {
+        lower_solve_blocked(k, ncols, L, ldl, B, ldb);
         return;
     }
+    for (int c = 0; c < ncols; c++) {
+        double *b = B + (size_t)c * ldb;
+        for (int j = 0; j < k; j++) {
+            const double bj = b[j];
+            if (bj == 0.0) continue;
+            const double *lj = L + (size_t)j * ldl;
+            for (int i = j + 1; i < k; i++) b[i] -= lj[i] * bj;
+        }
+    }
+}
+
+static DK_BIG void sub_mul_blocked(int m, int ncols, int k, const double *A, int lda,
+                                   const double *B, int ldb, double *C, int ldc)
+{
     for (int c0 = 0; c0 < ncols; c0 += DK_RHS_NB) {
         const int c1 = c0 + DK_RHS_NB < ncols ? c0 + DK_RHS_NB : ncols;
         for (int j = 0; j < k; j++) {
@@ -164,6 +165,26 @@ static void sub_mul(int m, int ncols, int k, const double *A, int lda, const dou
                 double *cc = C + (size_t)c * ldc;
                 for (int i = 0; i < m; i++) cc[i] -= aj[i] * bj;
             }
+        }
+    }
+}
+
+/* C (m x ncols) -= A (m x k) B (k x ncols) */
+static void sub_mul(int m, int ncols, int k, const double *A, int lda, const double *B, int ldb,
+                    double *C, int ldc)
+{
+    if (m * k >= DK_BLOCKED_MIN * DK_BLOCKED_MIN && ncols > 1) {
+        sub_mul_blocked(m, ncols, k, A, lda, B, ldb, C, ldc);
+        return;
+    }
+    for (int c = 0; c < ncols; c++) {
+        const double *b = B + (size_t)c * ldb;
+        double *cc = C + (size_t)c * ldc;
+        for (int j = 0; j < k; j++) {
+            const double bj = b[j];
+            if (bj == 0.0) continue;
+            const double *aj = A + (size_t)j * lda;
+            for (int i = 0; i < m; i++) cc[i] -= aj[i] * bj;
         }
     }
 }
