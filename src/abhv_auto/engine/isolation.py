@@ -343,10 +343,16 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
 
 def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], None], *,
                  timeout: Optional[float] = None, stop: Optional[StopSignals] = None,
-                 grace: float = STOP_GRACE) -> Outcome:
+                 grace: float = STOP_GRACE, defer: bool = False) -> Outcome:
     """Run `compute(link)` in a forked child; `on_event(("P", point))` and
     `on_event(("M", note))` run here, in the parent, as the child streams them.
-    An exception from on_event stops the child (outcome 'callback_error')."""
+    An exception from on_event stops the child (outcome 'callback_error').
+
+    `defer`: the frames are still read as they come (the pipe never fills), but
+    turned into Points and handed to on_event, in order, only once the child has
+    ended (also after a crash) -- for a caller that looks at nothing before the run
+    returns.  On a busy machine the decoding then does not take CPU from the
+    child, whose solve is what the kernel's clock measures."""
     _warm_cffi()
     shared = _Shared()
     rfd, wfd = os.pipe()
@@ -362,6 +368,7 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     fork_seconds = time.perf_counter() - t0
     os.close(wfd)
     buf = bytearray()
+    deferred: list = []   # with `defer`: record frames and events, in order
     final: Optional[tuple] = None
     stop_deadline: Optional[float] = None
     deadline = None if timeout is None else time.monotonic() + float(timeout)
@@ -402,12 +409,18 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                     break
                 frame = bytes(buf[_HDR.size:_HDR.size + n])
                 del buf[:_HDR.size + n]
+                if defer and frame[0] == _RECORD_TAG:
+                    deferred.append(frame)
+                    continue
                 if frame[0] == _RECORD_TAG:
                     msg = ("P", point_from_record(memoryview(frame)[1:]))
                 else:
                     msg = pickle.loads(frame)
                 if msg[0] == "p":
                     msg = ("P", unpack_point(msg[1]))
+                if defer and msg[0] in ("P", "M"):
+                    deferred.append(msg)
+                    continue
                 if msg[0] in ("P", "M"):
                     if callback_error is not None:
                         continue
@@ -424,6 +437,13 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
             os.kill(pid, signal.SIGKILL)
         _, status = os.waitpid(pid, 0)
         reaped = True
+        for item in deferred:   # the child is gone: the events in their order
+            msg = ("P", point_from_record(memoryview(item)[1:])) if isinstance(item, bytes) else item
+            try:
+                on_event(msg)
+            except BaseException as exc:  # noqa: BLE001 - re-raised by the caller
+                callback_error = exc
+                break
     finally:
         os.close(rfd)
         if not reaped:

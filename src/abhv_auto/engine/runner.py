@@ -588,7 +588,10 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     lock = OutputLock(out, run_name, what) if out is not None else contextlib.nullcontext()
     with lock, isolation.StopSignals() as stop:
         if isolate:
-            outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop)
+            # nothing looks at the points before run() returns unless there is a progress
+            # callback or live notes: then they are built once the child has ended
+            outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop,
+                                             defer=progress is None and quiet)
         else:
             outcome = isolation.InProcess(on_event, stop).run(compute)
         if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
