@@ -74,9 +74,22 @@ static int dk_lu_plain(int m, int n, double *a, int lda, int *ipiv)
     return 0;
 }
 
+static int dk_lu_blocked(int m, int n, double *a, int lda, int *ipiv, int stop_at_zero);
+
 int abk_dk_lu(int m, int n, double *a, int lda, int *ipiv)
 {
     if (m < DK_BLOCKED_MIN) return dk_lu_plain(m, n, a, lda, ipiv);
+    return dk_lu_blocked(m, n, a, lda, ipiv, 1);
+}
+
+int abk_dk_lu_full(int n, double *a, int lda, int *ipiv)
+{
+    return dk_lu_blocked(n, n, a, lda, ipiv, 0);
+}
+
+static int dk_lu_blocked(int m, int n, double *a, int lda, int *ipiv, int stop_at_zero)
+{
+    int first_zero = 0;
     /* left-looking by blocks of columns: a block receives the updates of all
      * earlier columns (in their order), then is factored right-looking inside;
      * row interchanges are applied to whole rows at once, as the unblocked
@@ -91,7 +104,12 @@ int abk_dk_lu(int m, int n, double *a, int lda, int *ipiv)
             for (int i = k + 1; i < m; i++)
                 if (fabs(ck[i]) > amax) { amax = fabs(ck[i]); p = i; }
             ipiv[k] = p + 1;
-            if (amax == 0.0) return k + 1;
+            if (amax == 0.0) {
+                if (stop_at_zero) return k + 1;
+                /* as dgetf2: note the first zero pivot, leave the (zero) column */
+                if (!first_zero) first_zero = k + 1;
+                continue;
+            }
             if (p != k)
                 for (int c = 0; c < n; c++) {
                     double *col = a + (size_t)c * lda;
@@ -102,7 +120,7 @@ int abk_dk_lu(int m, int n, double *a, int lda, int *ipiv)
             lu_update(a, lda, m, k, k + 1, k + 1, j1);
         }
     }
-    return 0;
+    return first_zero;
 }
 
 /* rows k <-> ipiv[k]-1 for k < kk, on ncols columns */

@@ -109,6 +109,10 @@ const double *abk_bsys_B(const abk_bsys *S, int j, int *ld);
 /* LU with partial pivoting of an m x n matrix (m >= n).  Returns 0, or k+1
  * if the k-th pivot is exactly zero (the factorisation stops there). */
 int abk_dk_lu(int m, int n, double *a, int lda, int *ipiv);
+/* The same elimination on a square matrix, continuing past an exactly zero pivot
+ * as LAPACK's dgetf2 does (returns the first such k + 1, 0 if none); the factors
+ * are dgetrs's (unit lower L, U, 1-based row interchanges). */
+int abk_dk_lu_full(int n, double *a, int lda, int *ipiv);
 /* Solve A X = B (n x nrhs, leading dimension ldb) with the factors of abk_dk_lu. */
 void abk_dk_lu_solve(int n, const double *lu, int lda, const int *ipiv, double *b, int ldb,
                      int nrhs);
