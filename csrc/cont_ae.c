@@ -445,7 +445,7 @@ static int correct_start(abk_work *w, struct abk_ae_ws *ws, ae_pt *p, const doub
     int singular = sing;
     memcpy(p->x, x0, sizeof(double) * n1);
     if (!dir) {
-        rc = ae_nullspace(w, ws, p->x, p->par, d, NULL);
+        rc = ae_start_nullvector(w, ws, p->x, p->par, d);
         if (rc != ABK_OK) return rc;
         rc = ae_newton(w, ws, p->x, p->par, x0, d, 0.0, AE_PLANE, &nit, &sing);
         if (rc <= 0) return rc;
@@ -544,7 +544,7 @@ static int run_branch(abk_work *w, struct abk_ae_ws *ws, const branch_init *bi)
         rc = bi->suppress_type == ABK_TY_BP ? ABK_OK : correct_start(w, ws, cur, have_dir ? cur->dir : NULL);
         if (rc != ABK_OK) return rc;
         if (!have_dir) {
-            rc = ae_nullspace(w, ws, cur->x, cur->par, cur->dir, NULL);
+            rc = ae_start_nullvector(w, ws, cur->x, cur->par, cur->dir);
             if (rc != ABK_OK) return rc;
             wnormalize(ws, cur->dir);
             if (fabs(cur->dir[n]) > 1e-12) {

@@ -233,6 +233,35 @@ int ae_nullspace(abk_work *w, struct abk_ae_ws *ws, const double *x, const doubl
     return ABK_OK;
 }
 
+int ae_start_nullvector(abk_work *w, struct abk_ae_ws *ws, const double *x, const double *par_base,
+                        double *v)
+{
+    const int n = ws->n, n1 = ws->n1;
+    if (n < AE_NULL_LU_MIN) return ae_nullspace(w, ws, x, par_base, v, NULL);
+    /* big systems: the null vector of [F_u F_p] from one LU of the matrix bordered
+     * by a fixed generic row c, [F_u F_p; c^T] v = e_n+1, normalised -- the SVD's
+     * vector up to sign and rounding (the callers orient it) at an O(n^3 / 3)
+     * instead of a full SVD's cost; a singular bordered matrix (a branch point,
+     * or c orthogonal to the null vector) falls back to the SVD */
+    int rc = ae_jacobian(w, ws, x, par_base, 2);
+    if (rc != ABK_OK) return rc;
+    double *A = ws->A;
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) A[i + (size_t)j * n1] = ws->dfdu[i + (size_t)j * n];
+    for (int i = 0; i < n; i++) A[i + (size_t)n * n1] = ws->dfdp[i + (size_t)ws->ip * n];
+    for (int j = 0; j < n1; j++) A[n + (size_t)j * n1] = 1.0 + 0.5 * sin(1.3 * j + 0.7);
+    if (abk_lu_factor(n1, A, n1, ws->ipiv) != 0) return ae_nullspace(w, ws, x, par_base, v, NULL);
+    memset(v, 0, sizeof(double) * n1);
+    v[n] = 1.0;
+    abk_lu_solve(n1, A, n1, ws->ipiv, v, 1);
+    double s = 0.0;
+    for (int j = 0; j < n1; j++) s += v[j] * v[j];
+    s = sqrt(s);
+    if (!(s > 0.0) || !isfinite(s)) return ae_nullspace(w, ws, x, par_base, v, NULL);
+    for (int j = 0; j < n1; j++) v[j] /= s;
+    return ABK_OK;
+}
+
 int ae_eval(abk_work *w, struct abk_ae_ws *ws, ae_pt *p, const double *border)
 {
     const int n = ws->n, n1 = ws->n1;

@@ -119,6 +119,11 @@ int ae_eval(abk_work *w, struct abk_ae_ws *ws, ae_pt *p, const double *border);
  * smallest singular values, as rows v1 (exact null direction) and v2. */
 int ae_nullspace(abk_work *w, struct abk_ae_ws *ws, const double *x, const double *par_base,
                  double *v1, double *v2);
+/* The null vector of [F_u F_p] at x for a start (v, n+1 entries, unit length, sign
+ * arbitrary): ae_nullspace's v1, from a bordered LU for NDIM >= AE_NULL_LU_MIN. */
+#define AE_NULL_LU_MIN 64
+int ae_start_nullvector(abk_work *w, struct abk_ae_ws *ws, const double *x, const double *par_base,
+                        double *v);
 /* Count of eigenvalues with Re > tol excluding the critical one(s) of an
  * event kind (LP/BP: the real eigenvalue nearest 0; HB: the complex pair
  * nearest the axis). */
