@@ -309,6 +309,26 @@ def _progress_to_stderr(line: str) -> None:
     print(f"abhv-auto: {line}", file=sys.stderr, flush=True)
 
 
+def entry() -> None:
+    """The `abhv-auto` command: main(), then leave.  After `abhv-auto run` the
+    interpreter's teardown of every module (about 10 ms of a 0.1 s run) is skipped:
+    the streams are flushed and the atexit handlers run, which is all a finished run
+    needs; other commands (Dask clusters, figures) leave through sys.exit."""
+    argv = sys.argv[1:]
+    rc = main(argv)
+    if argv[:1] != ["run"]:
+        sys.exit(rc)
+    code = rc if isinstance(rc, int) else (0 if rc is None else 1)
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        code = code or 1
+    import atexit
+    atexit._run_exitfuncs()
+    os._exit(code)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     only = argv[0] if argv and argv[0] in _COMMANDS else None

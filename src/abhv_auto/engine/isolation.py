@@ -346,6 +346,22 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
         os._exit(code)
 
 
+#: children that had sent their result and were still exiting when their run returned
+_EXITING: List[int] = []
+
+
+def _reap_exited() -> None:
+    """Collect the exit of earlier runs' children, so that no zombies pile up in a long
+    session (at the interpreter's exit the system collects them)."""
+    for pid in list(_EXITING):
+        try:
+            done = os.waitpid(pid, os.WNOHANG)[0] == pid
+        except ChildProcessError:
+            done = True
+        if done:
+            _EXITING.remove(pid)
+
+
 def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], None], *,
                  timeout: Optional[float] = None, stop: Optional[StopSignals] = None,
                  grace: float = STOP_GRACE, defer: bool = False) -> Outcome:
@@ -359,6 +375,7 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     returns.  On a busy machine the decoding then does not take CPU from the
     child, whose solve is what the kernel's clock measures."""
     _warm_cffi()
+    _reap_exited()
     shared = _Shared()
     rfd, wfd = os.pipe()
     try:   # room for many points: the child never waits for a busy parent
@@ -399,8 +416,8 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
             r, _, _ = select.select([rfd], [], [], 0.05)
             if not r:
                 continue
-            # let points pile up: one wake-up and one read for many of them
-            time.sleep(BATCH_SECONDS)
+            if not defer:   # let points pile up: one wake-up and one read for many of them
+                time.sleep(BATCH_SECONDS)
             try:
                 data = os.read(rfd, 1 << 20)
             except InterruptedError:
@@ -440,10 +457,20 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                         stop_deadline = time.monotonic() + grace
                 else:
                     final = msg
+            if final is not None:   # the child has said all; it is only exiting now
+                eof = True
         if kind_forced is not None:
             os.kill(pid, signal.SIGKILL)
-        _, status = os.waitpid(pid, 0)
-        reaped = True
+        if final is not None and kind_forced is None:
+            # its exit status does not matter any more: reap it now if it is gone, else
+            # later (its address space takes a millisecond or two to tear down)
+            reaped = os.waitpid(pid, os.WNOHANG)[0] == pid
+            if not reaped:
+                _EXITING.append(pid)
+                reaped = True
+        else:
+            _, status = os.waitpid(pid, 0)
+            reaped = True
         for item in deferred:   # the child is gone: the events in their order
             msg = ("P", PackedPoint(item[1:])) if isinstance(item, bytes) else item
             try:

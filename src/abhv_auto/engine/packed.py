@@ -28,6 +28,28 @@ _ARRAYS = ("t", "u", "par", "icp", "rldot", "udot", "umax", "umin", "ev_re", "ev
 _NARRAYS = len(_ARRAYS)
 _STRUCT = ffi.sizeof("abk_point")
 _COUNTS = struct.Struct(f"={_NARRAYS}i")
+_INT_FIELDS = ("ibr", "ntot", "stable", "itp", "lab", "new_branch", "ips", "ndim", "ntst",
+               "ncol", "ntpl", "npar", "nfpr", "nev", "nins", "niter", "locus")
+_DOUBLE_FIELDS = ("measure", "ds_next") + _C_FN
+
+
+def _scalar_layout():
+    """One struct format reading every scalar of the abk_point at the head of a record
+    (offsets from the FFI, the pointers skipped): one unpack per point instead of a
+    cffi cast and thirty attribute reads."""
+    items = sorted([(ffi.offsetof("abk_point", n), n, "i") for n in _INT_FIELDS]
+                   + [(ffi.offsetof("abk_point", n), n, "d") for n in _DOUBLE_FIELDS])
+    fmt, pos, names = "=", 0, []
+    for off, name, code in items:
+        if off > pos:
+            fmt += f"{off - pos}x"
+        fmt += code
+        names.append(name)
+        pos = off + (4 if code == "i" else 8)
+    return struct.Struct(fmt), tuple(names)
+
+
+_SCALARS, _SCALAR_NAMES = _scalar_layout()
 
 
 class PackedPoint(Point):
@@ -48,14 +70,14 @@ class PackedPoint(Point):
             return
         record = bytes(record)
         d["_record"] = record
-        q = ffi.cast("abk_point *", ffi.from_buffer(record))
-        stable = q.stable
-        d.update(ibr=q.ibr, ntot=q.ntot, stable=None if stable < 0 else bool(stable),
-                 itp=q.itp, lab=q.lab, new_branch=bool(q.new_branch), ips=q.ips,
-                 ndim=q.ndim, ntst=q.ntst, ncol=q.ncol, nins=q.nins, niter=q.niter,
-                 locus=q.locus, measure=q.measure, ds_next=q.ds_next,
-                 fn={k: getattr(q, c) for k, c in zip(_FN, _C_FN)})
-        d["_shape"] = (q.ntpl, q.ndim, q.nfpr)
+        q = dict(zip(_SCALAR_NAMES, _SCALARS.unpack_from(record, 0)))
+        stable = q["stable"]
+        d.update(ibr=q["ibr"], ntot=q["ntot"], stable=None if stable < 0 else bool(stable),
+                 itp=q["itp"], lab=q["lab"], new_branch=bool(q["new_branch"]), ips=q["ips"],
+                 ndim=q["ndim"], ntst=q["ntst"], ncol=q["ncol"], nins=q["nins"],
+                 niter=q["niter"], locus=q["locus"], measure=q["measure"],
+                 ds_next=q["ds_next"], fn={k: q[c] for k, c in zip(_FN, _C_FN)})
+        d["_shape"] = (q["ntpl"], q["ndim"], q["nfpr"])
 
     # --- the record's layout
     def _layout(self):
