@@ -5,7 +5,7 @@
 #include "linalg.h"
 #include "condense.h"
 
-#define ABK_LU_OWN_MIN 64
+#define ABK_LU_OWN_MIN 32
 
 #include <math.h>
 #include <stddef.h>
@@ -22,10 +22,10 @@ void dgesvd_(const char *jobu, const char *jobvt, const int *m, const int *n, do
 
 int abk_lu_factor(int n, double *a, int lda, int *ipiv)
 {
-    /* big matrices (the AE Jacobians of NDIM >= 64): the kernel's own cache-blocked,
-     * vectorised elimination (condense.c), 1.7-2.6 times faster here than dgetrf on
-     * the reference BLAS (NDIM 100-400); the small ones keep dgetrf, whose results
-     * every small problem's output was made with */
+    /* order >= 32 (the AE Jacobians of NDIM >= 31, the Lyapunov systems of NDIM >= 16):
+     * the kernel's own cache-blocked, vectorised elimination (condense.c), 1.6-2.6
+     * times faster here than dgetrf on the reference BLAS (order 33-401); smaller
+     * ones keep dgetrf, whose results every small problem's output was made with */
     if (n >= ABK_LU_OWN_MIN) return abk_dk_lu_full(n, a, lda, ipiv);
     int info = 0;
     dgetrf_(&n, &n, a, &lda, ipiv, &info);

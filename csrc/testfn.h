@@ -121,7 +121,7 @@ int ae_nullspace(abk_work *w, struct abk_ae_ws *ws, const double *x, const doubl
                  double *v1, double *v2);
 /* The null vector of [F_u F_p] at x for a start (v, n+1 entries, unit length, sign
  * arbitrary): ae_nullspace's v1, from a bordered LU for NDIM >= AE_NULL_LU_MIN. */
-#define AE_NULL_LU_MIN 64
+#define AE_NULL_LU_MIN 32
 int ae_start_nullvector(abk_work *w, struct abk_ae_ws *ws, const double *x, const double *par_base,
                         double *v);
 /* Count of eigenvalues with Re > tol excluding the critical one(s) of an
