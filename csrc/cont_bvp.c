@@ -921,8 +921,9 @@ static int setup(bvp *B, abk_work *w)
     if (s->ntst < 1) return abk_fail(w, ABK_ERR_SETTINGS, "NTST = %d: must be at least 1", s->ntst);
     if (s->isw == -2 || s->isw == 3)
         return abk_fail(w, ABK_ERR_UNSUPPORTED,
-                        "ISW = %d with IPS = 2 is not supported (ISW = 2 continues LPC / PD / TR "
-                        "curves; ISW = 3, loci of branch points of cycles, is not implemented)", s->isw);
+                        s->isw == 3 ? "ISW = 3 with IPS = 2 is not supported: loci of branch points "
+                        "of cycles in three parameters are not implemented" : "ISW = -2 with IPS = 2 is not "
+                        "supported (ISW = 2 continues LPC / PD / TR curves)");
     B->np = B->rhs_np = 2;
     if (s->isw == 2) {
         int crc = bvp_cyl_setup(B);   /* B->n, B->np, B->ifree of the extended system */

@@ -50,6 +50,11 @@ int bvp_cyl_setup(bvp *B)
     const int t = s->start_type ? s->start_type : st->itp;
     const int at = t < 0 ? -t : t;
     const int kind = at >= 10 ? at / 10 : at % 10;
+    if (kind == ABK_TY_BPC)
+        /* AUTO-07p continues these with Dercole's extended BVP (an adjoint null function
+         * and an unfolding parameter; a 4n starting-data run, then a 2n curve): not here yet */
+        return abk_fail(w, ABK_ERR_UNSUPPORTED, "ISW = 2 with IPS = 2: label %d is a branch point of "
+                        "cycles (TY %d); loci of branch points of cycles are not implemented", st->lab, t);
     if (kind != ABK_TY_LPC && kind != ABK_TY_PD && kind != ABK_TY_TR)
         return abk_fail(w, ABK_ERR_START, "ISW = 2 with IPS = 2: label %d is of type %d, not a fold (LP), "
                         "period doubling (PD) or torus (TR) of cycles or a point of such a curve",
