@@ -967,18 +967,38 @@ static int setup(bvp *B, abk_work *w)
     return ABK_OK;
 }
 
+static int start_from_record(bvp *B, const abk_solution *st, int *stab_known);
+
 /* the start point in B->cur; *stab_known: its multipliers are meaningful */
 static int make_start(bvp *B, int *stab_known)
 {
     abk_work *w = B->w;
-    const abk_settings *s = B->s;
     const abk_solution *st = w->start;
-    const int n = B->n;
     *stab_known = 1;
     if (B->lk && B->stage == 1) {
         *stab_known = 0;
         return bvp_cyl_start1(B);
     }
+    abk_solution narrow;
+    double *nub = NULL, *ndb = NULL;
+    if (st && B->lk == ABK_TY_BPC) {
+        /* the stock AUTO-07p's 4n starting data: its first 2n columns are (u, w) */
+        int nr = bvp_cbp_narrow(B, st, &narrow, &nub, &ndb);
+        if (nr < 0) return abk_fail(w, ABK_ERR_NOMEM, "out of memory");
+        if (nr > 0) {
+            int rc = start_from_record(B, &narrow, stab_known);
+            free(nub); free(ndb);
+            return rc;
+        }
+    }
+    return start_from_record(B, st, stab_known);
+}
+
+static int start_from_record(bvp *B, const abk_solution *st, int *stab_known)
+{
+    abk_work *w = B->w;
+    const abk_settings *s = B->s;
+    const int n = B->n;
     if (st && st->ndim != n)
         return abk_fail(w, ABK_ERR_SETTINGS, "the start record (label %d) has %d components but NDIM = %d",
                         st->lab, st->ndim, n);

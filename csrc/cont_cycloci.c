@@ -50,11 +50,24 @@ int bvp_cyl_setup(bvp *B)
     const int t = s->start_type ? s->start_type : st->itp;
     const int at = t < 0 ? -t : t;
     const int kind = at >= 10 ? at / 10 : at % 10;
-    if (kind == ABK_TY_BPC)
-        /* AUTO-07p continues these with Dercole's extended BVP (an adjoint null function
-         * and an unfolding parameter; a 4n starting-data run, then a 2n curve): not here yet */
-        return abk_fail(w, ABK_ERR_UNSUPPORTED, "ISW = 2 with IPS = 2: label %d is a branch point of "
-                        "cycles (TY %d); loci of branch points of cycles are not implemented", st->lab, t);
+    if (kind == ABK_TY_BPC) {
+        /* a symmetric BP of cycles: (u, w) with an adjoint null function (cont_cycbp.c) */
+        B->lk = kind;
+        B->nu = s->ndim;
+        if (st->ndim == B->nu) B->stage = 1;
+        else if (st->ndim == 2 * B->nu || st->ndim == 4 * B->nu) B->stage = 2;
+        else
+            return abk_fail(w, ABK_ERR_START, "ISW = 2: the restart record (label %d) has %d components; "
+                            "NDIM = %d needs %d (a periodic orbit), %d or %d (a point of a BP curve)",
+                            st->lab, st->ndim, B->nu, B->nu, 2 * B->nu, 4 * B->nu);
+        int q2 = -1;
+        for (int i = 1; i < s->nicp; i++)
+            if (s->icp[i] != 11 && s->icp[i] != s->icp[0]) { q2 = s->icp[i] - 1; break; }
+        if (s->icp[0] == 11)
+            return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2: ICP(1) must be a problem parameter, "
+                            "not the period PAR(11)");
+        return bvp_cbp_setup(B, q2);
+    }
     if (kind != ABK_TY_LPC && kind != ABK_TY_PD && kind != ABK_TY_TR)
         return abk_fail(w, ABK_ERR_START, "ISW = 2 with IPS = 2: label %d is of type %d, not a fold (LP), "
                         "period doubling (PD) or torus (TR) of cycles or a point of such a curve",
@@ -120,6 +133,7 @@ int bvp_cyl_setup(bvp *B)
 /* g = (T f, T f_u v + theta f [, T f_u vi]) with its derivatives (extended rhs) */
 int bvp_cyl_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp)
 {
+    if (B->lk == ABK_TY_BPC) return bvp_cbp_rhs(B, U, g, dgdu, dgdp);
     const int nu = B->nu, n = B->n, nb = nblocks(B->lk), npa = B->npa;
     const double *par = B->cur_par;
     const double T = par[10], th = B->lk == ABK_TY_LPC ? par[B->ip_th] : 0.0;
@@ -204,6 +218,7 @@ int bvp_cyl_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp)
 int bvp_cyl_rows(bvp *B, const double *u, const double *par, const double *ph_u,
                  const double *ph_up, const arc_t *arc, int jac)
 {
+    if (B->lk == ABK_TY_BPC) return bvp_cbp_rows(B, u, par, ph_u, ph_up, arc, jac);
     const int n = B->n, nu = B->nu, np = B->np, ntpl = B->ntpl, nx = B->nx, N = B->N, m = B->m;
     const double *u1 = u + (size_t)N * m * n;
     abk_bsys *S = B->S;
@@ -549,6 +564,7 @@ static int uu_factor(void *ctx, int j, const double *Q, double *Y)
  * own Jacobian (with want_b); the PD / TR test functions are not used on a locus. */
 void bvp_cyl_multipliers(bvp *B, bvp_pt *X)
 {
+    if (B->lk == ABK_TY_BPC) return;   /* u is coupled to w through beta */
     const abk_bsys *S = B->S;
     const int n = B->n, nu = B->nu;
     if (!S->have_b) return;

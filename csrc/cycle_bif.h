@@ -11,7 +11,7 @@
 #include "condense.h"
 #include "floquet.h"
 
-#define BVP_NP 4                 /* room for free parameters: 2 on a periodic orbit, 3-4 on a locus */
+#define BVP_NP 5                 /* room for free parameters: 2 on a periodic orbit, 3-5 on a locus */
 #define BVP_SAFETY_STEPS 200000  /* NMX = 0 means unlimited: keep the loop bounded anyway */
 #define BVP_EV_TOL 5e-2          /* |mu_1 - 1| beyond this: multipliers inaccurate (AUTO) */
 
@@ -103,6 +103,13 @@ int bvp_build(bvp *B, const double *u, const double *par, const double *ph_u,
 int bvp_record_mesh(bvp *B, const abk_solution *st, int *rn, int *rm, double **rtm);
 /* emit X as an accepted point without stability data */
 int bvp_emit_point(bvp *B, const bvp_pt *X, int itp, int lab, int new_branch, double ds_next);
+
+/* cont_cycbp.c: ISW = 2, loci of BPs of cycles of a symmetric problem (stage 2) */
+int bvp_cbp_setup(bvp *B, int ip2);
+int bvp_cbp_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp);
+int bvp_cbp_rows(bvp *B, const double *u, const double *par, const double *ph_u,
+                 const double *ph_up, const arc_t *arc, int jac);
+int bvp_cbp_narrow(bvp *B, const abk_solution *st, abk_solution *out, double **ubuf, double **dbuf);
 
 /* cont_cycloci.c: ISW = 2, loci of folds (LPC), period doublings (PD) and tori (TR) of cycles */
 int bvp_cyl_setup(bvp *B);

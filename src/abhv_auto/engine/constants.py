@@ -658,7 +658,7 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         itpst = abs(base) if base in (1, 2, 3, 5, 6, 7, 8) else abs(start_itp) // 10
         if ips in AE_IPS:
             e["NDIM"] = _ae_extended_ndim(ndim, itpst)
-        elif ips == 2 and itpst in (5, 7, 8):
+        elif ips == 2 and itpst in (5, 6, 7, 8):
             _cycle_locus(e, ndim, itpst, icp, restart_ndim, npar_user)
     e["ITPST"] = itpst
     e.update(overrides)
@@ -674,6 +674,17 @@ def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
     From a record of the user's NDIM (a point of a periodic branch) the run generates the
     starting data: ISW = -2, NMX = 5, ILP = ISP = 0.  The kernel reads the slots back from
     the effective NPAR."""
+    if itpst == 6:
+        # a BP of cycles of a symmetric problem (cont_cycbp.c): (u, w), w the adjoint null
+        # function; k = PAR(NPAR+1), the norm PAR(NPAR+2), the unfolding beta PAR(NPAR+3).
+        # Generating its starting data (from a TY 6 record) is refused by the kernel.
+        e["NDIM"] = e["NBC"] = 2 * ndim
+        e["NINT"], e["NPARI"] = 4, 3
+        e["NPAR"] = npar + 3
+        p1 = icp[0]
+        p2 = next((i for i in icp[1:] if i not in (11, p1)), None)
+        e["LOCUS_ICP"] = [i for i in (p1, 11, p2, npar + 3, npar + 1) if i is not None]
+        return
     k = 3 if itpst == 8 else 2
     e["NDIM"] = e["NBC"] = k * ndim
     e["NINT"] = 2 if itpst == 7 else 3
