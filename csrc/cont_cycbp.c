@@ -2,7 +2,8 @@
  * cont_cycbp.c -- IPS = 2, ISW = 2 at a branch point of cycles (TY 6) in a symmetric
  * (non-generic) problem: the curve of BPs of cycles in two parameters, continued from a
  * point of such a curve (the stock AUTO-07p's starting-data EP, TY 69, or any point of a
- * curve, TY 6x).  Generating the starting data at the BP itself is not implemented yet.
+ * curve, TY 6x), after the starting data at the BP itself (stage 1, cont_cycloci.c: w by
+ * inverse iteration on the w rows, then the straight branch (u, s w, s k) growing the norm).
  *
  * Derivation.  The periodic BVP in (u, T, p1),
  *     u' - T f(u, p) = 0,   u(0) - u(1) = 0,   int <u - u_old, u_old'> = 0,
@@ -45,12 +46,6 @@ int bvp_cbp_setup(bvp *B, int ip2)
 {
     abk_work *w = B->w;
     const abk_settings *s = B->s;
-    const abk_solution *st = w->start;
-    if (B->stage == 1)
-        return abk_fail(w, ABK_ERR_UNSUPPORTED, "ISW = 2 with IPS = 2: label %d is a branch point of "
-                        "cycles; generating the starting data of its locus is not implemented (restart "
-                        "at a point of a BP-of-cycles curve, e.g. the stock AUTO-07p's ISW = -2 EP)",
-                        st->lab);
     if (ip2 < 0)
         return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2 needs two problem parameters in ICP "
                         "(e.g. ICP = [1, 2]); the period PAR(11) is added");
@@ -66,10 +61,13 @@ int bvp_cbp_setup(bvp *B, int ip2)
                         "of the curve; choose another ICP(2)", ip2 + 1);
     B->n = 2 * B->nu;
     B->isp = 0;   /* the u block is coupled to w through beta: no multipliers of u alone */
+    /* stage 1 frees the norm in place of ICP(2): (u, s w, s k) is a straight line in N, and
+     * its direction (in the record) is then no direction of the curve, which restarts
+     * with ICP(1) fixed */
     int nf = 0;
     B->ifree[nf++] = s->icp[0] - 1;
     B->ifree[nf++] = 10;
-    B->ifree[nf++] = ip2;
+    B->ifree[nf++] = B->stage == 1 ? B->ip_nrm : ip2;
     B->ifree[nf++] = B->ip_ang;
     B->ifree[nf++] = B->ip_th;
     B->np = B->rhs_np = nf;

@@ -349,7 +349,9 @@ static int null_function(bvp *B)
     abk_work *w = B->w;
     bvp_pt *X = &B->cur;
     const int n = B->n, nu = B->nu, m = B->m, N = B->N, ntpl = B->ntpl, lk = B->lk;
-    const int nv = n - nu, np1 = lk == ABK_TY_LPC ? 1 : 0;
+    /* BPC (cont_cycbp.c): the w rows are the adjoint problem, k the bordering column and
+     * int <w, f> = 0 the bordering row, as theta and int <v, u_old'> of LPC */
+    const int nv = n - nu, np1 = lk == ABK_TY_LPC || lk == ABK_TY_BPC ? 1 : 0;
     int rc = bvp_eval_upold(B, X);
     if (rc != 0) return rc;
     memset(X->tau, 0, sizeof(double) * B->nx);
@@ -363,7 +365,7 @@ static int null_function(bvp *B)
     double rb = 0.0;
     if (!S1 || !rc1 || !x || !rbc) { rc = abk_fail(w, ABK_ERR_NOMEM, "out of memory"); goto done; }
     const abk_bsys *S = B->S;
-    const int lth = lk == ABK_TY_LPC ? slot(B, B->ip_th) : -1;
+    const int lth = np1 ? slot(B, B->ip_th) : -1;
     for (int j = 0; j < N; j++) {
         const double *bj = S->blk + (size_t)j * S->nr * S->nc;
         double *b1 = S1->blk + (size_t)j * nr1 * S1->nc;
@@ -402,7 +404,8 @@ static int null_function(bvp *B)
         f = abk_bsys_factor(S1, 0);
     }
     if (f != 0) { rc = abk_fail(w, ABK_ERR_START, "the null function of the %s could not be computed",
-                                lk == ABK_TY_LPC ? "fold" : lk == ABK_TY_PD ? "period doubling" : "torus");
+                                lk == ABK_TY_LPC ? "fold" : lk == ABK_TY_PD ? "period doubling" :
+                                lk == ABK_TY_BPC ? "branch point" : "torus");
                   goto done; }
     for (size_t q = 0; q < nx1; q++) x[q] = sin(1.0 + 0.37 * (double)q);
     for (int it = 0; it < 6; it++) {
@@ -481,6 +484,7 @@ int bvp_cyl_start1(bvp *B)
     free(rtm); free(ub); free(scr);
     X->par[B->ip_nrm] = 0.0;
     if (B->ip_th >= 0) X->par[B->ip_th] = 0.0;
+    if (B->lk == ABK_TY_BPC) X->par[B->ip_ang] = 0.0;   /* the unfolding beta */
     rc = null_function(B);
     if (rc > 0 || rc == ABK_ERR_NONFINITE) {
         if (bvp_user_error(B, rc) == 1) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);

@@ -1,13 +1,12 @@
-"""Loci of branch points of cycles (IPS = 2, ISW = 2 / 3 at a BP of cycles, TY 6).
+"""Loci of branch points of cycles (IPS = 2, ISW = 2 at a BP of cycles, TY 6).
 
 examples/bpc.c has the family z = 0, r^2 = p, T = 2 pi of symmetric cycles whose
 z-multiplier exp(2 pi (q - p)) passes +1 at p = q: a pitchfork of cycles (the system is
-Z2-symmetric in z), so its locus in (p, q) is the line p = q with r^2 = p, T = 2 pi
-(the non-generic case, ISW = 2).  The stock AUTO-07p continues it in two runs
-(examples/c.bpc.4: starting data written with ISW = -2, an EP of TY 69; c.bpc.5: the
-curve); the tests below pin that closed form on AUTO's files, so the layout our engine
-will have to produce is recorded.  Our kernel does not implement this locus yet and must
-say so in one line (ABK_ERR_UNSUPPORTED), not fail to converge.
+Z2-symmetric in z), so its locus in (p, q) is the line p = q with r^2 = p (L2-norm
+sqrt(p)), T = 2 pi (the non-generic case, ISW = 2).  Two runs, as in the stock AUTO-07p:
+examples/c.bpc.4 (starting data, written with ISW = -2, an EP of TY 69) and c.bpc.5 (the
+curve).  Ours is checked against the closed form and the stock AUTO-07p, restart files
+crossing both ways.  ISW = 3 (the generic case in three parameters) is refused in one line.
 """
 from __future__ import annotations
 
@@ -41,13 +40,45 @@ def test_the_bp_of_cycles_is_where_the_closed_form_says(cycles):
     assert bp.par[10] == pytest.approx(2 * math.pi, abs=1e-7)   # the mesh error
 
 
-def test_isw2_at_a_bp_of_cycles_is_refused_in_one_line(cycles, tmp_path):
-    _, two = cycles
-    with pytest.raises(AbhvAutoError) as exc:
-        run(EX / "c.bpc.4", BPC, restart=two, outdir=tmp_path)
-    msg = str(exc.value)
-    assert "branch point of cycles" in msg and "not implemented" in msg
-    assert "converge" not in msg and "\n" not in msg.strip()
+@pytest.fixture(scope="module")
+def locus(cycles):
+    out, two = cycles
+    start = run(EX / "c.bpc.4", BPC, restart=two, outdir=out)
+    curve = run(EX / "c.bpc.5", BPC, restart=start, outdir=out)
+    return start, curve
+
+
+def _closed_form(points, tol):
+    for p in points:
+        assert p.par[1] == pytest.approx(p.par[0], abs=tol)              # q = p
+        assert p.par[10] == pytest.approx(2 * math.pi, abs=tol)          # T = 2 pi
+
+
+def test_starting_data_is_the_adjoint_null_function(cycles, locus):
+    out, _ = cycles
+    start, _ = locus
+    (ep,) = start.special("EP")
+    assert ep.itp == 69 and ep.par[13] > 0                                # TY 69, the norm N
+    (rec,) = aio.read_s(out / "s.bpc.4")
+    assert rec.u.shape[1] == 6
+    w = rec.u[:, 3:]
+    # the adjoint null function of the pitchfork: constant in z, nothing in x, y
+    assert abs(w[:, :2]).max() < 1e-12
+    assert w[:, 2].max() - w[:, 2].min() < 1e-6
+    assert (w[:, 2] ** 2).mean() == pytest.approx(ep.par[13], rel=1e-6)
+
+
+def test_the_curve_is_the_closed_form(locus):
+    _, curve = locus
+    pts = [p for p in curve.points]
+    assert len(pts) == 20
+    _closed_form(pts, 1e-6)
+    for p in pts:
+        assert p.measure == pytest.approx(math.sqrt(p.par[0]), abs=1e-6)
+        assert abs(p.par[14]) < 1e-9                                     # beta = 0
+    uz = curve.special("UZ")
+    assert [round(p.par[0], 12) for p in uz] == [0.6, 0.8, 1.0]
+    assert all(p.itp == -64 for p in uz)
 
 
 def test_isw3_at_a_bp_of_cycles_is_refused_in_one_line(cycles, tmp_path):
@@ -113,3 +144,67 @@ def test_auto07p_bp_locus_layout(auto_runs):
     assert _header(b4, "ISW") == -2
     assert [p["ty"] for p in auto07p.labelled_points(b4)] == [69]
     assert _header(b5, "NDIM") == 6 and _header(b5, "NINT") == 4 and _header(b5, "NPAR") == 15
+
+
+def _uz(b_path):
+    return [p for p in auto07p.labelled_points(b_path) if p["type_name"] == "UZ"]
+
+
+def _ours_uz(result):
+    return [{"PAR(1)": p.par[0], "PAR(2)": p.par[1], "L2-NORM": p.measure,
+             "PERIOD": p.par[10]} for p in result.special("UZ")]
+
+
+def _agree(ours, theirs, tol=1e-6):
+    """Labelled points at the same PAR(1) (to tol) agree in PAR(2), L2-NORM, PERIOD."""
+    matched = 0
+    for a in theirs:
+        same = [b for b in ours if abs(b["PAR(1)"] - a["PAR(1)"]) < tol]
+        if not same:
+            continue
+        matched += 1
+        for key in ("PAR(2)", "L2-NORM", "PERIOD"):
+            if key not in a:
+                continue
+            assert same[0][key] == pytest.approx(a[key], abs=tol), (a["PAR(1)"], key)
+    return matched
+
+
+@pytest.mark.auto07p
+def test_curve_agrees_with_the_stock_auto07p(locus, auto_runs, tmp_path):
+    start, _ = locus
+    theirs = _uz(auto_runs[5].b)
+    assert len(theirs) == 3
+    for a in theirs:   # AUTO's own points on the closed form
+        assert a["PAR(2)"] == pytest.approx(a["PAR(1)"], abs=1e-6)
+        assert a["L2-NORM"] == pytest.approx(math.sqrt(a["PAR(1)"]), abs=1e-6)
+    # AUTO locates its UZ only to ~5e-5 in PAR(1) here (0.59996, 0.799994, 1.0000014):
+    # ours at AUTO's PAR(1) values
+    at = run(EX / "c.bpc.5", BPC, restart=start, outdir=tmp_path,
+             UZR={1: [a["PAR(1)"] for a in theirs]})
+    assert _agree(_ours_uz(at), theirs) == 3
+
+
+@pytest.mark.auto07p
+def test_our_curve_from_auto07p_starting_data(locus, auto_runs, tmp_path):
+    """AUTO's 4n starting data (u, v1, v2, w): our curve takes its first 2n columns."""
+    _, curve = locus
+    again = run(EX / "c.bpc.5", BPC, restart=auto_runs[4].s, outdir=tmp_path)
+    _closed_form(again.points, 1e-6)
+    assert _agree(_ours_uz(again), _ours_uz(curve), tol=1e-8) == 3
+
+
+@pytest.mark.auto07p
+def test_auto07p_continues_our_starting_data(cycles, locus, tmp_path):
+    out, _ = cycles
+    _, curve = locus
+    r = auto07p.run(EX / "c.bpc.5", BPC, name="bpc.5", restart=out / "s.bpc.4")
+    try:
+        theirs = _uz(r.rundir / "b.bpc.5")
+        assert len(theirs) == 3
+        for a in theirs:
+            assert a["PAR(2)"] == pytest.approx(a["PAR(1)"], abs=1e-6)
+            assert a["L2-NORM"] == pytest.approx(math.sqrt(a["PAR(1)"]), abs=1e-6)
+    finally:
+        shutil.rmtree(r.rundir, ignore_errors=True)
+

@@ -677,13 +677,19 @@ def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
     if itpst == 6:
         # a BP of cycles of a symmetric problem (cont_cycbp.c): (u, w), w the adjoint null
         # function; k = PAR(NPAR+1), the norm PAR(NPAR+2), the unfolding beta PAR(NPAR+3).
-        # Generating its starting data (from a TY 6 record) is refused by the kernel.
+        # Its starting data (from a TY 6 record of the user's NDIM) is our own 2n run, not
+        # AUTO-07p's 4n one; both are written with ISW = -2 and end in an EP of TY 69.
+        if restart_ndim is not None and int(restart_ndim) == ndim:
+            e.update(ISW=-2, NMX=5, ILP=0, ISP=0)
         e["NDIM"] = e["NBC"] = 2 * ndim
         e["NINT"], e["NPARI"] = 4, 3
         e["NPAR"] = npar + 3
         p1 = icp[0]
         p2 = next((i for i in icp[1:] if i not in (11, p1)), None)
-        e["LOCUS_ICP"] = [i for i in (p1, 11, p2, npar + 3, npar + 1) if i is not None]
+        if restart_ndim is not None and int(restart_ndim) == ndim:
+            e["LOCUS_ICP"] = [p1, 11, npar + 2, npar + 3, npar + 1]
+        else:
+            e["LOCUS_ICP"] = [i for i in (p1, 11, p2, npar + 3, npar + 1) if i is not None]
         return
     k = 3 if itpst == 8 else 2
     e["NDIM"] = e["NBC"] = k * ndim
