@@ -141,6 +141,9 @@ _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
 # curve of a generic problem in three parameters (ISW = 3), and in two with b != 0 (ISW = 2).
 _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c", None),
                 ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2"),
+                # bpc.4/5: the curve of that BP of cycles in (p, q) (ISW = 2, symmetric),
+                # starting data then the curve; closed form p = q, T = 2 pi
+                ("bpc.4", "bpc.c", "bpc.2"), ("bpc.5", "bpc.c", "bpc.4"),
                 ("bpsym.1", "bpsym.c", None), ("bpsym.2", "bpsym.c", "bpsym.1"),
                 ("bpgen.1", "bpgen.c", None), ("bpgen.2", "bpgen.c", "bpgen.1"),
                 ("bpgen.3", "bpgen.c", "bpgen.1"),
