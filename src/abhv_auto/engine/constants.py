@@ -595,7 +595,7 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
     * IPS=2: NBC=NDIM, NINT=1; THL={11: 0} for IPS=2/12 when THL is unset;
     * |ISW|=2 (or ISW=3) from a fold/Hopf/BP point of an AE problem (``restart_itp`` or the
       TY constant): NDIM 2n+1 / 2n+2 / 2n+2, ITPST = the point's type;
-    * |ISW|=2 from an LPC / PD / TR of cycles or a point of such a curve (IPS=2): the
+    * |ISW|=2 from an LPC / BP / PD / TR of cycles or a point of such a curve (IPS=2): the
       extended NDIM, NBC, NINT, NPAR (+ NPARI internal parameters) and the active
       parameters LOCUS_ICP (``_cycle_locus``); ``restart_ndim`` tells the starting-data
       run (a record of the user's NDIM) from the curve, ``restart_npari`` where a
@@ -667,7 +667,8 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
 
 def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
                  restart_ndim: Optional[int], npar: int) -> None:
-    """IPS = 2, |ISW| = 2 at an LPC (5), PD (7) or TR (8): AUTO-07p's extended BVP
+    """IPS = 2, |ISW| = 2 at an LPC (5), PD (7) or TR (8) (a BP of cycles (6): see the
+    branch below): AUTO-07p's extended BVP
     (u, v) or (u, vr, vi), NDIM 2n / 3n, NBC = NDIM, NINT 3 / 2 / 3, and its internal
     parameters after the user's NPAR: theta PAR(NPAR+1) and the norm PAR(NPAR+2) for LPC,
     the norm PAR(NPAR+1) for PD and TR (NPAR grows by 2 / 1); the torus angle is PAR(12).
