@@ -14,6 +14,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from abhv_auto.engine import io as aio
@@ -208,3 +209,26 @@ def test_auto07p_continues_our_starting_data(cycles, locus, tmp_path):
     finally:
         shutil.rmtree(r.rundir, ignore_errors=True)
 
+
+
+def test_a_non_constant_adjoint_null_function(tmp_path):
+    """z' = z (q - r^2 - z^2 + x / 2 + 3 y / 10) keeps the symmetry z -> -z and the locus
+    p = q (the mean of x, y over the circle is 0), but the adjoint null function is
+    w = (0, 0, w_z) with w_z' = -T (x / 2 + 3 y / 10) w_z: on r^2 = p, T = 2 pi,
+    log|w_z| + y / 2 - 3 x / 10 is constant along the orbit."""
+    src = BPC.read_text().replace("f[2] = z * (q - r2 - z * z);",
+                                  "f[2] = z * (q - r2 - z * z + 0.5 * x + 0.3 * y);")
+    assert "0.5 * x" in src
+    user = tmp_path / "bpv.c"
+    user.write_text(src)
+    one = run(EX / "c.bpc.1", user, outdir=tmp_path)
+    two = run(EX / "c.bpc.2", user, restart=one, outdir=tmp_path)
+    start = run(EX / "c.bpc.4", user, restart=two, outdir=tmp_path)
+    curve = run(EX / "c.bpc.5", user, restart=start, outdir=tmp_path)
+    _closed_form(curve.points, 1e-6)
+    for p in curve.special("UZ"):
+        x, y, wz = p.u[:, 0], p.u[:, 1], p.u[:, 5]
+        assert abs(p.u[:, 3:5]).max() < 1e-12 and np.all(wz != 0)
+        inv = np.log(np.abs(wz)) + 0.5 * y - 0.3 * x
+        assert inv.max() - inv.min() < 2e-5     # NTST = 10, NCOL = 4: the mesh error (6e-6)
+        assert wz.max() - wz.min() > 0.1 * abs(wz).max()    # really not constant
