@@ -919,13 +919,12 @@ static int setup(bvp *B, abk_work *w)
     if (abk_colloc_init(&B->col, s->ncol) != 0)
         return abk_fail(w, ABK_ERR_SETTINGS, "NCOL = %d: must be 2..7", s->ncol);
     if (s->ntst < 1) return abk_fail(w, ABK_ERR_SETTINGS, "NTST = %d: must be at least 1", s->ntst);
-    if (s->isw == -2 || s->isw == 3)
+    if (s->isw == -2)
         return abk_fail(w, ABK_ERR_UNSUPPORTED,
-                        s->isw == 3 ? "ISW = 3 with IPS = 2 is not supported: loci of branch points "
-                        "of cycles in three parameters are not implemented" : "ISW = -2 with IPS = 2 is not "
-                        "supported (ISW = 2 continues LPC / PD / TR curves)");
+                        "ISW = -2 with IPS = 2 is not supported (ISW = 2 continues LPC / PD / TR / BP "
+                        "curves of cycles)");
     B->np = B->rhs_np = 2;
-    if (s->isw == 2) {
+    if (s->isw == 2 || s->isw == 3) {
         int crc = bvp_cyl_setup(B);   /* B->n, B->np, B->ifree of the extended system */
         if (crc != ABK_OK) return crc;
     } else {

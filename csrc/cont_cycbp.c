@@ -46,19 +46,29 @@ int bvp_cbp_setup(bvp *B, int ip2)
 {
     abk_work *w = B->w;
     const abk_settings *s = B->s;
-    if (ip2 < 0)
-        return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2 needs two problem parameters in ICP "
-                        "(e.g. ICP = [1, 2]); the period PAR(11) is added");
-    const int base = s->npar - 3;
+    const int generic = s->isw == 3;
+    int ip3 = -1;
+    for (int i = 1; generic && i < s->nicp; i++)
+        if (s->icp[i] != 11 && s->icp[i] != s->icp[0] && s->icp[i] - 1 != ip2) { ip3 = s->icp[i] - 1; break; }
+    if (ip2 < 0 || (generic && ip3 < 0))
+        return abk_fail(w, ABK_ERR_SETTINGS, "ISW = %d with IPS = 2 needs %s problem parameters in ICP "
+                        "(e.g. ICP = [1, 2%s]); the period PAR(11) is added", s->isw,
+                        generic ? "three" : "two", generic ? ", 3" : "");
+    /* ISW = 2: k, N, beta after the user's NPAR; ISW = 3: k, N (no beta: the third
+     * parameter unfolds the BP) */
+    const int base = s->npar - (generic ? 2 : 3);
     if (base < 11 || s->npar > B->npa)
-        return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2: NPAR = %d leaves no room for the "
-                        "curve's internal parameters", s->npar);
-    B->ip_th = base;          /* k */
-    B->ip_nrm = base + 1;     /* N */
-    B->ip_ang = base + 2;     /* beta */
-    if (ip2 == B->ip_th || ip2 == B->ip_nrm || ip2 == B->ip_ang)
-        return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2: PAR(%d) holds an auxiliary quantity "
-                        "of the curve; choose another ICP(2)", ip2 + 1);
+        return abk_fail(w, ABK_ERR_SETTINGS, "ISW = %d with IPS = 2: NPAR = %d leaves no room for the "
+                        "curve's internal parameters", s->isw, s->npar);
+    B->ip_th = base;                        /* k */
+    B->ip_nrm = base + 1;                   /* N */
+    B->ip_ang = generic ? -1 : base + 2;    /* beta */
+    for (int i = 0; i < 2; i++) {
+        const int ip = i ? ip3 : ip2;
+        if (ip >= 0 && (ip == B->ip_th || ip == B->ip_nrm || ip == B->ip_ang))
+            return abk_fail(w, ABK_ERR_SETTINGS, "ISW = %d with IPS = 2: PAR(%d) holds an auxiliary "
+                            "quantity of the curve; choose another ICP entry", s->isw, ip + 1);
+    }
     B->n = 2 * B->nu;
     B->isp = 0;   /* the u block is coupled to w through beta: no multipliers of u alone */
     /* stage 1 frees the norm in place of ICP(2): (u, s w, s k) is a straight line in N, and
@@ -67,8 +77,12 @@ int bvp_cbp_setup(bvp *B, int ip2)
     int nf = 0;
     B->ifree[nf++] = s->icp[0] - 1;
     B->ifree[nf++] = 10;
-    B->ifree[nf++] = B->stage == 1 ? B->ip_nrm : ip2;
-    B->ifree[nf++] = B->ip_ang;
+    if (B->stage == 1) B->ifree[nf++] = B->ip_nrm;
+    else {
+        B->ifree[nf++] = ip2;
+        if (generic) B->ifree[nf++] = ip3;
+    }
+    if (!generic) B->ifree[nf++] = B->ip_ang;
     B->ifree[nf++] = B->ip_th;
     B->np = B->rhs_np = nf;
     const size_t nu = (size_t)B->nu, npa = (size_t)B->npa;
@@ -84,7 +98,7 @@ static int g_eval(bvp *B, const double *U, const double *par, double *g, double 
     const int nu = B->nu;
     int rc = abk_call_func_cols(B->w, U, par, 1, f, fu, NULL, 0, NULL);
     if (rc != ABK_OK) return rc;
-    const double T = par[10], be = par[B->ip_ang], k = par[B->ip_th];
+    const double T = par[10], be = B->ip_ang >= 0 ? par[B->ip_ang] : 0.0, k = par[B->ip_th];
     const double *wv = U + nu;
     for (int r = 0; r < nu; r++) {
         double a = 0.0;
@@ -103,7 +117,7 @@ int bvp_cbp_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp)
     double *Us = gm + n, *ps = Us + n;
     int rc = g_eval(B, U, par, g, f, fu);
     if (rc != 0 || !dgdu) return rc;
-    const double T = par[10], be = par[B->ip_ang], k = par[B->ip_th];
+    const double T = par[10], be = B->ip_ang >= 0 ? par[B->ip_ang] : 0.0, k = par[B->ip_th];
     const double *wv = U + nu;
     memset(dgdu, 0, sizeof(double) * (size_t)n * n);
     memset(dgdp, 0, sizeof(double) * (size_t)n * B->np);

@@ -50,6 +50,10 @@ int bvp_cyl_setup(bvp *B)
     const int t = s->start_type ? s->start_type : st->itp;
     const int at = t < 0 ? -t : t;
     const int kind = at >= 10 ? at / 10 : at % 10;
+    if (s->isw == 3 && kind != ABK_TY_BPC)
+        return abk_fail(w, ABK_ERR_UNSUPPORTED, "ISW = 3 with IPS = 2 is not supported at label %d (TY %d): "
+                        "it continues branch points of cycles in three parameters; LP / PD / TR curves "
+                        "of cycles are ISW = 2", st->lab, t);
     if (kind == ABK_TY_BPC) {
         /* a symmetric BP of cycles: (u, w) with an adjoint null function (cont_cycbp.c) */
         B->lk = kind;
@@ -484,7 +488,7 @@ int bvp_cyl_start1(bvp *B)
     free(rtm); free(ub); free(scr);
     X->par[B->ip_nrm] = 0.0;
     if (B->ip_th >= 0) X->par[B->ip_th] = 0.0;
-    if (B->lk == ABK_TY_BPC) X->par[B->ip_ang] = 0.0;   /* the unfolding beta */
+    if (B->lk == ABK_TY_BPC && B->ip_ang >= 0) X->par[B->ip_ang] = 0.0;   /* the unfolding beta */
     rc = null_function(B);
     if (rc > 0 || rc == ABK_ERR_NONFINITE) {
         if (bvp_user_error(B, rc) == 1) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);

@@ -6,7 +6,8 @@ Z2-symmetric in z), so its locus in (p, q) is the line p = q with r^2 = p (L2-no
 sqrt(p)), T = 2 pi (the non-generic case, ISW = 2).  Two runs, as in the stock AUTO-07p:
 examples/c.bpc.4 (starting data, written with ISW = -2, an EP of TY 69) and c.bpc.5 (the
 curve).  Ours is checked against the closed form and the stock AUTO-07p, restart files
-crossing both ways.  ISW = 3 (the generic case in three parameters) is refused in one line.
+crossing both ways.  examples/bpcg.c breaks the symmetry with PAR(3): the same BPs are then
+generic, continued in three parameters (ISW = 3) on p = q, PAR(3) = 0.
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ from abhv_auto.oracle import auto07p
 
 EX = Path(__file__).resolve().parents[1] / "examples"
 BPC = EX / "bpc.c"
+BPCG = EX / "bpcg.c"
 
 
 @pytest.fixture(scope="module")
@@ -82,13 +84,39 @@ def test_the_curve_is_the_closed_form(locus):
     assert all(p.itp == -64 for p in uz)
 
 
-def test_isw3_at_a_bp_of_cycles_is_refused_in_one_line(cycles, tmp_path):
+def test_isw3_needs_three_parameters_and_a_bp(cycles, tmp_path):
     _, two = cycles
-    with pytest.raises(AbhvAutoError) as exc:
+    with pytest.raises(AbhvAutoError, match="ISW = 3 with IPS = 2 needs three problem parameters"):
         run(EX / "c.bpc.4", BPC, restart=two, outdir=tmp_path, ISW=3)
-    msg = str(exc.value)
-    assert "ISW = 3 with IPS = 2 is not supported" in msg and "branch points of cycles" in msg
-    assert "converge" not in msg and "\n" not in msg.strip()
+    with pytest.raises(AbhvAutoError, match="ISW = 3 with IPS = 2 is not supported at label 5"):
+        run(EX / "c.bpc.4", BPC, restart=two, outdir=tmp_path, ISW=3, IRS=5, ICP=[1, 2, 3])
+
+
+@pytest.fixture(scope="module")
+def generic(tmp_path_factory):
+    """examples/bpcg.c: bpc with the symmetry broken by PAR(3); ISW = 3 in (p, q, s)."""
+    out = tmp_path_factory.mktemp("bpcg")
+    prev = None
+    runs = {}
+    for k in (1, 2, 3, 4):
+        runs[k] = prev = run(EX / f"c.bpcg.{k}", BPCG, restart=prev, outdir=out)
+    return out, runs
+
+
+def test_generic_bp_curve_in_three_parameters(generic):
+    out, runs = generic
+    (ep,) = runs[3].special("EP")
+    assert ep.itp == 69
+    curve = runs[4]
+    _closed_form(curve.points, 1e-6)
+    for p in curve.points:
+        assert abs(p.par[2]) < 1e-9                                       # s = 0
+        assert p.measure == pytest.approx(math.sqrt(p.par[0]), abs=1e-6)
+    assert [round(p.par[0], 12) for p in curve.special("UZ")] == [0.6, 0.8, 1.0]
+    assert [p.ibr for p in curve.points][:1] == [3]
+    head = (out / "b.bpcg.4").read_text()
+    assert "NINT=   4" in head and "NPAR=  14" in head and "ISW =   3" in head
+    assert "Active continuation parameters:    1   11   2   3   13" in head
 
 
 # ------------------------------------------------------------------- the stock AUTO-07p
@@ -232,3 +260,32 @@ def test_a_non_constant_adjoint_null_function(tmp_path):
         inv = np.log(np.abs(wz)) + 0.5 * y - 0.3 * x
         assert inv.max() - inv.min() < 2e-5     # NTST = 10, NCOL = 4: the mesh error (6e-6)
         assert wz.max() - wz.min() > 0.1 * abs(wz).max()    # really not constant
+
+
+@pytest.mark.auto07p
+def test_generic_curve_agrees_with_the_stock_auto07p(generic, tmp_path):
+    out, runs = generic
+    prev = None
+    for k in (1, 2, 3, 4):
+        auto07p.run(EX / f"c.bpcg.{k}", BPCG, name=f"bpcg.{k}", workdir=tmp_path / f"a{k}",
+                    restart=prev)
+        prev = tmp_path / f"a{k}" / f"s.bpcg.{k}"
+    theirs = _uz(tmp_path / "a4" / "b.bpcg.4")
+    assert len(theirs) == 3
+    for a in theirs:
+        assert a["PAR(2)"] == pytest.approx(a["PAR(1)"], abs=1e-6)
+        assert abs(a["PAR(3)"]) < 1e-8
+        assert a["L2-NORM"] == pytest.approx(math.sqrt(a["PAR(1)"]), abs=1e-6)
+    at = run(EX / "c.bpcg.4", BPCG, restart=runs[3], outdir=tmp_path,
+             UZR={1: [a["PAR(1)"] for a in theirs]})
+    assert _agree(_ours_uz(at), theirs) == 3
+    # and each engine's curve from the other's starting data
+    again = run(EX / "c.bpcg.4", BPCG, restart=tmp_path / "a3" / "s.bpcg.3", outdir=tmp_path / "o")
+    _closed_form(again.points, 1e-6)
+    assert _agree(_ours_uz(again), _ours_uz(runs[4]), tol=1e-8) == 3
+    auto07p.run(EX / "c.bpcg.4", BPCG, name="bpcg.4", workdir=tmp_path / "x",
+                restart=out / "s.bpcg.3")
+    crossed = _uz(tmp_path / "x" / "b.bpcg.4")
+    assert len(crossed) == 3
+    for a in crossed:
+        assert a["PAR(2)"] == pytest.approx(a["PAR(1)"], abs=1e-6) and abs(a["PAR(3)"]) < 1e-8

@@ -658,7 +658,7 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         itpst = abs(base) if base in (1, 2, 3, 5, 6, 7, 8) else abs(start_itp) // 10
         if ips in AE_IPS:
             e["NDIM"] = _ae_extended_ndim(ndim, itpst)
-        elif ips == 2 and itpst in (5, 6, 7, 8):
+        elif ips == 2 and (itpst == 6 or (itpst in (5, 7, 8) and abs(isw) == 2)):
             _cycle_locus(e, ndim, itpst, icp, restart_ndim, npar_user)
     e["ITPST"] = itpst
     e.update(overrides)
@@ -676,21 +676,23 @@ def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
     starting data: ISW = -2, NMX = 5, ILP = ISP = 0.  The kernel reads the slots back from
     the effective NPAR."""
     if itpst == 6:
-        # a BP of cycles of a symmetric problem (cont_cycbp.c): (u, w), w the adjoint null
-        # function; k = PAR(NPAR+1), the norm PAR(NPAR+2), the unfolding beta PAR(NPAR+3).
-        # Its starting data (from a TY 6 record of the user's NDIM) is our own 2n run, not
-        # AUTO-07p's 4n one; both are written with ISW = -2 and end in an EP of TY 69.
-        if restart_ndim is not None and int(restart_ndim) == ndim:
-            e.update(ISW=-2, NMX=5, ILP=0, ISP=0)
+        # a BP of cycles (cont_cycbp.c): (u, w), w the adjoint null function; k =
+        # PAR(NPAR+1), the norm PAR(NPAR+2), and for ISW = 2 (a symmetric problem) the
+        # unfolding beta PAR(NPAR+3); ISW = 3 (generic) frees a third problem parameter
+        # instead.  Its starting data (from a TY 6 record of the user's NDIM) is our own 2n
+        # run, not AUTO-07p's 4n one; both are written with ISW = -2 / -3, ending in TY 69.
+        generic = e["ISW"] == 3
         e["NDIM"] = e["NBC"] = 2 * ndim
-        e["NINT"], e["NPARI"] = 4, 3
-        e["NPAR"] = npar + 3
+        e["NINT"], e["NPARI"] = 4, 2 if generic else 3
+        e["NPAR"] = npar + e["NPARI"]
         p1 = icp[0]
-        p2 = next((i for i in icp[1:] if i not in (11, p1)), None)
+        rest = [i for i in icp[1:] if i not in (11, p1)]
         if restart_ndim is not None and int(restart_ndim) == ndim:
-            e["LOCUS_ICP"] = [p1, 11, npar + 2, npar + 3, npar + 1]
+            e.update(ISW=-e["ISW"], NMX=5, ILP=0, ISP=0)
+            e["LOCUS_ICP"] = [p1, 11, npar + 2] + ([] if generic else [npar + 3]) + [npar + 1]
         else:
-            e["LOCUS_ICP"] = [i for i in (p1, 11, p2, npar + 3, npar + 1) if i is not None]
+            e["LOCUS_ICP"] = ([p1, 11] + rest[:2 if generic else 1]
+                              + ([] if generic else [npar + 3]) + [npar + 1])
         return
     k = 3 if itpst == 8 else 2
     e["NDIM"] = e["NBC"] = k * ndim

@@ -519,9 +519,9 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         # AUTO's NEWLAB rules for the branch number
         if isw < 0:
             ibr = max_br + 1
-        elif abs(isw) == 2 and ips == 2:
-            # loci of cycles: a new branch from a periodic orbit, the same branch from a
-            # point of the curve (AUTO-07p's numbering)
+        elif (abs(isw) == 2 or isw == 3) and ips == 2:
+            # loci of cycles (ISW = 3: of BPs of cycles): a new branch from a periodic orbit,
+            # the same branch from a point of the curve (AUTO-07p's numbering)
             ibr = max_br + 1 if start.width == ndim else start.ibr
         elif abs(isw) == 2 or (ips == 2 and start.itp % 10 == 3):
             ibr = start.lab
@@ -557,12 +557,12 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         # the kernel is told the user's NDIM and extends the system itself
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp)
         kernel_eff = dict(eff, NDIM=ndim)
-    elif abs(isw) == 2 and start is not None and ips == 2:
+    elif (abs(isw) == 2 or isw == 3) and start is not None and ips == 2:
         # LPC / PD / TR curves of cycles: the files show the extended system, the kernel is
         # told the user's NDIM and ISW = 2 (it generates the starting data itself)
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp,
                         restart_ndim=start.width, restart_npari=restart_npari)
-        kernel_eff = dict(eff, NDIM=ndim, ISW=2 if eff.get("LOCUS_ICP") else isw)
+        kernel_eff = dict(eff, NDIM=ndim, ISW=(3 if isw == 3 else 2) if eff.get("LOCUS_ICP") else isw)
     limits.check_run(c, eff, lab0=lab0, start=start)
 
     result = Result(name=run_name, constants=c, equations=eq, build_seconds=build_seconds,
