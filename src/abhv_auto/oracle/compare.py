@@ -144,6 +144,10 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 # bpc.4/5: the curve of that BP of cycles in (p, q) (ISW = 2, symmetric),
                 # starting data then the curve; closed form p = q, T = 2 pi
                 ("bpc.4", "bpc.c", "bpc.2"), ("bpc.5", "bpc.c", "bpc.4"),
+                # bpcg.*: bpc with the symmetry broken by PAR(3); the same BP of cycles is
+                # then generic, its curve in (p, q, PAR(3)) (ISW = 3): p = q, PAR(3) = 0
+                ("bpcg.1", "bpcg.c", None), ("bpcg.2", "bpcg.c", "bpcg.1"),
+                ("bpcg.3", "bpcg.c", "bpcg.2"), ("bpcg.4", "bpcg.c", "bpcg.3"),
                 ("bpsym.1", "bpsym.c", None), ("bpsym.2", "bpsym.c", "bpsym.1"),
                 ("bpgen.1", "bpgen.c", None), ("bpgen.2", "bpgen.c", "bpgen.1"),
                 ("bpgen.3", "bpgen.c", "bpgen.1"),
