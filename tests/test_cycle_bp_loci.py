@@ -289,3 +289,52 @@ def test_generic_curve_agrees_with_the_stock_auto07p(generic, tmp_path):
     assert len(crossed) == 3
     for a in crossed:
         assert a["PAR(2)"] == pytest.approx(a["PAR(1)"], abs=1e-6) and abs(a["PAR(3)"]) < 1e-8
+
+
+BPCW = EX / "bpcw.c"
+
+
+def _boole(t, y, ncol=4):
+    """int_0^1 y dt on the ntst x ncol equally spaced nodes of each mesh interval
+    (Boole's rule: exact for degree 5, the accuracy of the collocation solution)."""
+    total = 0.0
+    for j in range(0, len(t) - 1, ncol):
+        h = t[j + ncol] - t[j]
+        total += h / 90.0 * np.dot([7, 32, 12, 32, 7], y[j:j + ncol + 1])
+    return total
+
+
+@pytest.fixture(scope="module")
+def vdp(tmp_path_factory):
+    """examples/bpcw.c: a pitchfork of non-circular cycles (no closed form of the curve)."""
+    out = tmp_path_factory.mktemp("bpcw")
+    prev = None
+    runs = {}
+    for k in (1, 2, 3, 4):
+        runs[k] = prev = run(EX / f"c.bpcw.{k}", BPCW, restart=prev, outdir=out)
+    return out, runs
+
+
+def test_non_circular_bp_curve_satisfies_its_condition(vdp):
+    """On the curve the z-multiplier is +1: q = <x^2> over the orbit (to the mesh error)."""
+    _, runs = vdp
+    uz = runs[4].special("UZ")
+    assert [round(p.par[0], 12) for p in uz] == [0.3, 0.4, 0.5]
+    for p in uz:
+        assert p.par[1] == pytest.approx(_boole(p.t, p.u[:, 0] ** 2), abs=1e-6)
+        assert abs(p.u[:, 2]).max() < 1e-12 and abs(p.u[:, 3:5]).max() < 1e-12
+
+
+@pytest.mark.auto07p
+def test_non_circular_curve_agrees_with_the_stock_auto07p(vdp, tmp_path):
+    out, runs = vdp
+    prev = None
+    for k in (1, 2, 3, 4):
+        auto07p.run(EX / f"c.bpcw.{k}", BPCW, name=f"bpcw.{k}", workdir=tmp_path / f"a{k}",
+                    restart=prev)
+        prev = tmp_path / f"a{k}" / f"s.bpcw.{k}"
+    theirs = _uz(tmp_path / "a4" / "b.bpcw.4")
+    assert len(theirs) == 3
+    at = run(EX / "c.bpcw.4", BPCW, restart=runs[3], outdir=tmp_path,
+             UZR={1: [a["PAR(1)"] for a in theirs]})
+    assert _agree(_ours_uz(at), theirs) == 3
