@@ -27,6 +27,11 @@
  * PAR(NPAR+1), N = PAR(NPAR+2), beta = PAR(NPAR+3) after the user's NPAR, NINT 4.  The
  * second derivatives (f_uu^T w, f_up) are central differences of the user's f_u and f;
  * the w and scalar derivatives are exact (the system is linear in them).
+ *
+ * ISW = 3, a generic problem: there p2 alone cannot keep the BP (it is codimension 2), a
+ * third parameter p3 takes beta's place (beta = 0 fixed: u' = T f exactly), and the free
+ * scalars are ICP(1), T, ICP(2), ICP(3), k (AUTO-07p's: NINT 4, k = PAR(NPAR+1), N =
+ * PAR(NPAR+2)).  The system is regular when f_p3 is not orthogonal to w (p3 unfolds the BP).
  */
 #include "cycle_bif.h"
 
