@@ -338,3 +338,20 @@ def test_non_circular_curve_agrees_with_the_stock_auto07p(vdp, tmp_path):
     at = run(EX / "c.bpcw.4", BPCW, restart=runs[3], outdir=tmp_path,
              UZR={1: [a["PAR(1)"] for a in theirs]})
     assert _agree(_ours_uz(at), theirs) == 3
+
+
+def test_a_point_of_the_curve_restarts_the_curve(cycles, locus, tmp_path):
+    _, curve = locus
+    again = run(EX / "c.bpc.5", BPC, restart=curve, outdir=tmp_path, IRS="UZ2", NMX=6,
+                UZR={1: [0.85]})
+    (uz,) = again.special("UZ")
+    assert uz.itp == -64 and uz.ibr == curve.points[0].ibr
+    assert uz.par[0] == pytest.approx(0.85, abs=1e-12)
+    assert uz.par[1] == pytest.approx(0.85, abs=1e-9)
+    assert uz.measure == pytest.approx(math.sqrt(0.85), abs=1e-6)
+
+
+def test_isw2_at_a_bp_of_cycles_needs_a_second_parameter(cycles, tmp_path):
+    _, two = cycles
+    with pytest.raises(AbhvAutoError, match="ISW = 2 with IPS = 2 needs two problem parameters"):
+        run(EX / "c.bpc.4", BPC, restart=two, outdir=tmp_path, ICP=[1])
