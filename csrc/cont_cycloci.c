@@ -50,6 +50,28 @@ int bvp_cyl_setup(bvp *B)
     const int t = s->start_type ? s->start_type : st->itp;
     const int at = t < 0 ? -t : t;
     const int kind = at >= 10 ? at / 10 : at % 10;
+    if (s->isw == 3 && kind != ABK_TY_BPC)
+        return abk_fail(w, ABK_ERR_UNSUPPORTED, "ISW = 3 with IPS = 2 is not supported at label %d (TY %d): "
+                        "it continues branch points of cycles in three parameters; LP / PD / TR curves "
+                        "of cycles are ISW = 2", st->lab, t);
+    if (kind == ABK_TY_BPC) {
+        /* a symmetric BP of cycles: (u, w) with an adjoint null function (cont_cycbp.c) */
+        B->lk = kind;
+        B->nu = s->ndim;
+        if (st->ndim == B->nu) B->stage = 1;
+        else if (st->ndim == 2 * B->nu || st->ndim == 4 * B->nu) B->stage = 2;
+        else
+            return abk_fail(w, ABK_ERR_START, "ISW = 2: the restart record (label %d) has %d components; "
+                            "NDIM = %d needs %d (a periodic orbit), %d or %d (a point of a BP curve)",
+                            st->lab, st->ndim, B->nu, B->nu, 2 * B->nu, 4 * B->nu);
+        int q2 = -1;
+        for (int i = 1; i < s->nicp; i++)
+            if (s->icp[i] != 11 && s->icp[i] != s->icp[0]) { q2 = s->icp[i] - 1; break; }
+        if (s->icp[0] == 11)
+            return abk_fail(w, ABK_ERR_SETTINGS, "ISW = 2 with IPS = 2: ICP(1) must be a problem parameter, "
+                            "not the period PAR(11)");
+        return bvp_cbp_setup(B, q2);
+    }
     if (kind != ABK_TY_LPC && kind != ABK_TY_PD && kind != ABK_TY_TR)
         return abk_fail(w, ABK_ERR_START, "ISW = 2 with IPS = 2: label %d is of type %d, not a fold (LP), "
                         "period doubling (PD) or torus (TR) of cycles or a point of such a curve",
@@ -115,6 +137,7 @@ int bvp_cyl_setup(bvp *B)
 /* g = (T f, T f_u v + theta f [, T f_u vi]) with its derivatives (extended rhs) */
 int bvp_cyl_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp)
 {
+    if (B->lk == ABK_TY_BPC) return bvp_cbp_rhs(B, U, g, dgdu, dgdp);
     const int nu = B->nu, n = B->n, nb = nblocks(B->lk), npa = B->npa;
     const double *par = B->cur_par;
     const double T = par[10], th = B->lk == ABK_TY_LPC ? par[B->ip_th] : 0.0;
@@ -199,6 +222,7 @@ int bvp_cyl_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp)
 int bvp_cyl_rows(bvp *B, const double *u, const double *par, const double *ph_u,
                  const double *ph_up, const arc_t *arc, int jac)
 {
+    if (B->lk == ABK_TY_BPC) return bvp_cbp_rows(B, u, par, ph_u, ph_up, arc, jac);
     const int n = B->n, nu = B->nu, np = B->np, ntpl = B->ntpl, nx = B->nx, N = B->N, m = B->m;
     const double *u1 = u + (size_t)N * m * n;
     abk_bsys *S = B->S;
@@ -329,7 +353,9 @@ static int null_function(bvp *B)
     abk_work *w = B->w;
     bvp_pt *X = &B->cur;
     const int n = B->n, nu = B->nu, m = B->m, N = B->N, ntpl = B->ntpl, lk = B->lk;
-    const int nv = n - nu, np1 = lk == ABK_TY_LPC ? 1 : 0;
+    /* BPC (cont_cycbp.c): the w rows are the adjoint problem, k the bordering column and
+     * int <w, f> = 0 the bordering row, as theta and int <v, u_old'> of LPC */
+    const int nv = n - nu, np1 = lk == ABK_TY_LPC || lk == ABK_TY_BPC ? 1 : 0;
     int rc = bvp_eval_upold(B, X);
     if (rc != 0) return rc;
     memset(X->tau, 0, sizeof(double) * B->nx);
@@ -343,7 +369,7 @@ static int null_function(bvp *B)
     double rb = 0.0;
     if (!S1 || !rc1 || !x || !rbc) { rc = abk_fail(w, ABK_ERR_NOMEM, "out of memory"); goto done; }
     const abk_bsys *S = B->S;
-    const int lth = lk == ABK_TY_LPC ? slot(B, B->ip_th) : -1;
+    const int lth = np1 ? slot(B, B->ip_th) : -1;
     for (int j = 0; j < N; j++) {
         const double *bj = S->blk + (size_t)j * S->nr * S->nc;
         double *b1 = S1->blk + (size_t)j * nr1 * S1->nc;
@@ -382,7 +408,8 @@ static int null_function(bvp *B)
         f = abk_bsys_factor(S1, 0);
     }
     if (f != 0) { rc = abk_fail(w, ABK_ERR_START, "the null function of the %s could not be computed",
-                                lk == ABK_TY_LPC ? "fold" : lk == ABK_TY_PD ? "period doubling" : "torus");
+                                lk == ABK_TY_LPC ? "fold" : lk == ABK_TY_PD ? "period doubling" :
+                                lk == ABK_TY_BPC ? "branch point" : "torus");
                   goto done; }
     for (size_t q = 0; q < nx1; q++) x[q] = sin(1.0 + 0.37 * (double)q);
     for (int it = 0; it < 6; it++) {
@@ -461,6 +488,7 @@ int bvp_cyl_start1(bvp *B)
     free(rtm); free(ub); free(scr);
     X->par[B->ip_nrm] = 0.0;
     if (B->ip_th >= 0) X->par[B->ip_th] = 0.0;
+    if (B->lk == ABK_TY_BPC && B->ip_ang >= 0) X->par[B->ip_ang] = 0.0;   /* the unfolding beta */
     rc = null_function(B);
     if (rc > 0 || rc == ABK_ERR_NONFINITE) {
         if (bvp_user_error(B, rc) == 1) return abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
@@ -544,6 +572,7 @@ static int uu_factor(void *ctx, int j, const double *Q, double *Y)
  * own Jacobian (with want_b); the PD / TR test functions are not used on a locus. */
 void bvp_cyl_multipliers(bvp *B, bvp_pt *X)
 {
+    if (B->lk == ABK_TY_BPC) return;   /* u is coupled to w through beta */
     const abk_bsys *S = B->S;
     const int n = B->n, nu = B->nu;
     if (!S->have_b) return;

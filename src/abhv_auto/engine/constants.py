@@ -595,7 +595,7 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
     * IPS=2: NBC=NDIM, NINT=1; THL={11: 0} for IPS=2/12 when THL is unset;
     * |ISW|=2 (or ISW=3) from a fold/Hopf/BP point of an AE problem (``restart_itp`` or the
       TY constant): NDIM 2n+1 / 2n+2 / 2n+2, ITPST = the point's type;
-    * |ISW|=2 from an LPC / PD / TR of cycles or a point of such a curve (IPS=2): the
+    * |ISW|=2 from an LPC / BP / PD / TR of cycles or a point of such a curve (IPS=2): the
       extended NDIM, NBC, NINT, NPAR (+ NPARI internal parameters) and the active
       parameters LOCUS_ICP (``_cycle_locus``); ``restart_ndim`` tells the starting-data
       run (a record of the user's NDIM) from the curve, ``restart_npari`` where a
@@ -658,7 +658,7 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
         itpst = abs(base) if base in (1, 2, 3, 5, 6, 7, 8) else abs(start_itp) // 10
         if ips in AE_IPS:
             e["NDIM"] = _ae_extended_ndim(ndim, itpst)
-        elif ips == 2 and itpst in (5, 7, 8):
+        elif ips == 2 and (itpst == 6 or (itpst in (5, 7, 8) and abs(isw) == 2)):
             _cycle_locus(e, ndim, itpst, icp, restart_ndim, npar_user)
     e["ITPST"] = itpst
     e.update(overrides)
@@ -667,13 +667,33 @@ def effective(c: Constants, *, restart_npar: Optional[int] = None,
 
 def _cycle_locus(e: Dict[str, Any], ndim: int, itpst: int, icp: list,
                  restart_ndim: Optional[int], npar: int) -> None:
-    """IPS = 2, |ISW| = 2 at an LPC (5), PD (7) or TR (8): AUTO-07p's extended BVP
+    """IPS = 2, |ISW| = 2 at an LPC (5), PD (7) or TR (8) (a BP of cycles (6): see the
+    branch below): AUTO-07p's extended BVP
     (u, v) or (u, vr, vi), NDIM 2n / 3n, NBC = NDIM, NINT 3 / 2 / 3, and its internal
     parameters after the user's NPAR: theta PAR(NPAR+1) and the norm PAR(NPAR+2) for LPC,
     the norm PAR(NPAR+1) for PD and TR (NPAR grows by 2 / 1); the torus angle is PAR(12).
     From a record of the user's NDIM (a point of a periodic branch) the run generates the
     starting data: ISW = -2, NMX = 5, ILP = ISP = 0.  The kernel reads the slots back from
     the effective NPAR."""
+    if itpst == 6:
+        # a BP of cycles (cont_cycbp.c): (u, w), w the adjoint null function; k =
+        # PAR(NPAR+1), the norm PAR(NPAR+2), and for ISW = 2 (a symmetric problem) the
+        # unfolding beta PAR(NPAR+3); ISW = 3 (generic) frees a third problem parameter
+        # instead.  Its starting data (from a TY 6 record of the user's NDIM) is our own 2n
+        # run, not AUTO-07p's 4n one; both are written with ISW = -2 / -3, ending in TY 69.
+        generic = e["ISW"] == 3
+        e["NDIM"] = e["NBC"] = 2 * ndim
+        e["NINT"], e["NPARI"] = 4, 2 if generic else 3
+        e["NPAR"] = npar + e["NPARI"]
+        p1 = icp[0]
+        rest = [i for i in icp[1:] if i not in (11, p1)]
+        if restart_ndim is not None and int(restart_ndim) == ndim:
+            e.update(ISW=-e["ISW"], NMX=5, ILP=0, ISP=0)
+            e["LOCUS_ICP"] = [p1, 11, npar + 2] + ([] if generic else [npar + 3]) + [npar + 1]
+        else:
+            e["LOCUS_ICP"] = ([p1, 11] + rest[:2 if generic else 1]
+                              + ([] if generic else [npar + 3]) + [npar + 1])
+        return
     k = 3 if itpst == 8 else 2
     e["NDIM"] = e["NBC"] = k * ndim
     e["NINT"] = 2 if itpst == 7 else 3
