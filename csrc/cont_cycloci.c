@@ -45,8 +45,8 @@ int bvp_cyl_setup(bvp *B)
     const abk_solution *st = w->start;
     B->ip_th = B->ip_nrm = B->ip_ang = -1;
     if (!st || st->ntpl <= 1)
-        return abk_fail(w, ABK_ERR_START, "ISW = 2 with IPS = 2 restarts at a labelled LP, PD or TR of a "
-                        "periodic branch (IRS), or at a point of such a curve");
+        return abk_fail(w, ABK_ERR_START, "ISW = %d with IPS = 2 restarts at a labelled LP, PD, TR or BP "
+                        "of a periodic branch (IRS), or at a point of such a curve", s->isw);
     const int t = s->start_type ? s->start_type : st->itp;
     const int at = t < 0 ? -t : t;
     const int kind = at >= 10 ? at / 10 : at % 10;

@@ -890,8 +890,9 @@ int abk_loci_solve(abk_work *w)
     if (!kind && w->start->ndim == 2 * s->ndim + 2) kind = LOC_HOPF;
     if (!kind)
         return abk_fail(w, ABK_ERR_START,
-                        "ISW = 2 with IPS = %d starts from an LP (fold curve) or HB (Hopf curve) label; "
-                        "label %d has type %d", s->ips, w->start->lab, s->start_type);
+                        "ISW = 2 with IPS = %d starts from an LP (fold curve), HB (Hopf curve) or BP "
+                        "(branch-point curve) label, or a point of such a curve; label %d has type %d",
+                        s->ips, w->start->lab, s->start_type);
     loc_ws *ws = ws_alloc(w, kind);
     if (!ws) return abk_fail(w, ABK_ERR_NOMEM, "out of memory for the locus workspace");
     int rc = run(w, ws);

@@ -523,6 +523,23 @@ def test_empty_equations_file(tmp_path):
         load_equations(e, kernel=False)
 
 
+def test_empty_equations_file_in_a_fresh_cache(tmp_path):
+    """The first process after abk.h changed (or on an empty cache) parses the header with
+    cffi in-line; its FFI has no .error: the same one-line BuildError there too."""
+    e = tmp_path / "empty.c"
+    e.write_text("")
+    code = ("from abhv_auto.engine.build import load_equations\n"
+            "from abhv_auto.engine.errors import BuildError\n"
+            f"try:\n    load_equations({str(e)!r}, kernel=False)\n"
+            "except BuildError as exc:\n    print('BUILDERROR', exc)\n")
+    env = dict(os.environ, ABHV_AUTO_CACHE=str(tmp_path / "cache"),
+               PYTHONPATH=str(REPO / "src"))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert "BUILDERROR" in r.stdout and "auto_f2c.h" in r.stdout, r.stdout + r.stderr
+    assert not (tmp_path / "cache" / "py").exists() or any((tmp_path / "cache" / "py").iterdir())
+
+
 def test_truncated_cached_library_is_rebuilt(tmp_path, monkeypatch):
     from abhv_auto.engine import build
     monkeypatch.setenv("ABHV_AUTO_CACHE", str(tmp_path / "cache"))

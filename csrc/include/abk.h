@@ -39,7 +39,8 @@ enum abk_status {
     ABK_ERR_SETTINGS = -1,   /* inconsistent or out-of-range settings; see info.message */
     ABK_ERR_NOMEM = -2,
     ABK_ERR_NONFINITE = -3,  /* NaN/Inf from a user routine; see info.message */
-    ABK_ERR_START = -4,      /* the starting point did not converge / is singular */
+    ABK_ERR_START = -4,      /* no start: the starting point did not converge, is singular,
+                                or the record is not a start for these constants */
     ABK_ERR_USER = -5,       /* a user routine returned non-zero, or a callback aborted */
     ABK_ERR_UNSUPPORTED = -6,/* IPS/ISW combination not implemented */
     ABK_ERR_LAPACK = -7,     /* a LAPACK routine reported failure */

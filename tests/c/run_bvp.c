@@ -671,9 +671,9 @@ static void run_errors(void)
     s.isw = 2;
     memset(&c, 0, sizeof c);
     rc = solve(&s, &hb, &c, NULL, &info);
-    /* loci of cycles (ISW = 2) start at an LP / PD / TR of cycles: a Hopf record is refused
+    /* loci of cycles (ISW = 2) start at an LP / PD / TR / BP of cycles: a Hopf record is refused
      * with a message saying what is needed */
-    check(rc == ABK_ERR_START && strstr(info.message, "LP, PD or TR") != NULL,
+    check(rc == ABK_ERR_START && strstr(info.message, "LP, PD, TR or BP") != NULL,
           "ISW = 2 from a Hopf record: status %d, \"%s\"", rc, info.message);
     /* MX: a tiny ITNW makes every step fail -> MX with the points so far */
     hopf_settings(&s);

@@ -420,6 +420,11 @@ class _Buffers(Record):
         return cls(icp=icp, picp=ffi.cast("int *", ffi.from_buffer(icp)), **arrays, **ptrs)
 
 
+# the FFI's own error: the out-of-line module's FFI has .error; the in-line cffi.FFI of a
+# first process after a header change does not (there a missing symbol is AttributeError)
+_FFI_ERROR = getattr(ffi, "error", AttributeError)
+
+
 class Equations:
     """A loaded model library: the `user` routine table plus numpy wrappers.
 
@@ -435,7 +440,7 @@ class Equations:
         self.lib = lib
         try:
             self.user = ffi.addressof(lib, "user")
-        except (AttributeError, KeyError, ffi.error) as exc:
+        except (AttributeError, KeyError, _FFI_ERROR) as exc:
             raise BuildError(f"{source_path}: no user routine table ('user'): an equations file "
                              f"must #include \"auto_f2c.h\" and define func, stpnt, bcnd, icnd, "
                              f"fopt and pvls ({exc})") from None

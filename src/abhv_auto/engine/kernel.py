@@ -22,7 +22,7 @@ from .results import Point
 STATUS_NAMES = {
     0: "ok", 1: "MX (no convergence at the minimum step size)",
     -1: "bad settings", -2: "out of memory", -3: "non-finite value from the model",
-    -4: "the starting point does not converge", -5: "aborted by a user routine or callback",
+    -4: "cannot start", -5: "aborted by a user routine or callback",
     -6: "not supported", -7: "LAPACK failure", -8: "cannot write an output file",
 }
 ABK_OK, ABK_MX = 0, 1
