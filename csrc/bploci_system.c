@@ -204,23 +204,19 @@ static int residual(abk_work *w, bp_ws *ws, const double *x, const double *base,
     return ABK_OK;
 }
 
-/* dR/dx (m x N) into rows 0..m-1 of ws->J (leading dimension N) */
+typedef struct { abk_work *w; bp_ws *ws; const double *base; } res_ctx;
+
+static int res_at(void *ctx, const double *x, double *r)
+{
+    res_ctx *c = ctx;
+    return residual(c->w, c->ws, x, c->base, r);
+}
+
+/* dR/dx (m x N) into rows 0..m-1 of ws->J (leading dimension N), central differences */
 int abk_bpl_jacobian(abk_work *w, bp_ws *ws, const double *x, const double *base)
 {
-    const int m = ws->m, N = ws->N;
-    memcpy(ws->xw, x, sizeof(double) * (size_t)N);
-    for (int j = 0; j < N; j++) {
-        double h = 1e-6 * (1.0 + fabs(x[j]));
-        ws->xw[j] = x[j] + h;
-        int rc = residual(w, ws, ws->xw, base, ws->rp);
-        if (rc != ABK_OK) return rc;
-        ws->xw[j] = x[j] - h;
-        rc = residual(w, ws, ws->xw, base, ws->rm);
-        if (rc != ABK_OK) return rc;
-        ws->xw[j] = x[j];
-        for (int i = 0; i < m; i++) ws->J[i + (size_t)j * N] = (ws->rp[i] - ws->rm[i]) / (2.0 * h);
-    }
-    return ABK_OK;
+    res_ctx c = {w, ws, base};
+    return abk_curve_fd_jacobian(ws->m, ws->N, x, ws->xw, ws->rp, ws->rm, ws->J, res_at, &c);
 }
 
 /* Newton on R = 0 and <x - xa, d>_W = sigma; x: predictor in, solution out */
@@ -228,37 +224,18 @@ int abk_bpl_newton(abk_work *w, bp_ws *ws, double *x, const double *base, const 
                   const double *d, double sigma, int *nit)
 {
     const abk_settings *s = &w->s;
-    const int m = ws->m, N = ws->N, n = ws->n;
+    const int N = ws->N, n = ws->n;   /* rows 0 .. N-2 the system, N-1 the arclength */
     *nit = 0;
     for (int it = 1; it <= s->itnw + 3; it++) {
         int rc = abk_bpl_jacobian(w, ws, x, base);
         if (rc == ABK_OK) rc = residual(w, ws, x, base, ws->r);
         if (rc != ABK_OK) return rc;
-        double c = 0.0;
-        for (int j = 0; j < N; j++) {
-            ws->J[m + (size_t)j * N] = ws->wt[j] * d[j];
-            c += ws->wt[j] * d[j] * (x[j] - xa[j]);
-        }
-        for (int i = 0; i < m; i++) ws->r[i] = -ws->r[i];
-        ws->r[m] = sigma - c;
-        if (abk_lu_factor(N, ws->J, N, ws->ipiv) != 0) return BPL_NOCONV;
-        abk_lu_solve(N, ws->J, N, ws->ipiv, ws->r, 1);
-        double du = 0.0, umx = 0.0, dp = 0.0, pmx = 0.0;
-        int finite = 1;
-        for (int j = 0; j < N; j++) {
-            x[j] += ws->r[j];
-            if (!isfinite(x[j])) finite = 0;
-            if (j >= 2 * n) {   /* the free parameters (and b): EPSL */
-                dp = fmax(dp, fabs(ws->r[j]));
-                pmx = fmax(pmx, fabs(x[j]));
-            } else {
-                du = fmax(du, fabs(ws->r[j]));
-                umx = fmax(umx, fabs(x[j]));
-            }
-        }
+        const int c = abk_curve_correct(s, N, ws->J, ws->ipiv, ws->r, ws->wt, d, xa, sigma, x,
+                                        2 * n);
+        if (c == ABK_CURVE_SINGULAR) return BPL_NOCONV;
         *nit = it;
-        if (!finite) return BPL_NOCONV;
-        if (dp <= s->epsl * (1.0 + pmx) && du <= s->epsu * (1.0 + umx)) return ABK_OK;
+        if (c == ABK_CURVE_NONFINITE) return BPL_NOCONV;
+        if (c == 1) return ABK_OK;
     }
     return BPL_NOCONV;
 }

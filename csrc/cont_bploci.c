@@ -59,7 +59,6 @@ static int emit(abk_work *w, bp_ws *ws, const bp_pt *p, int itp, int new_branch,
 {
     const int n = ws->n, N = ws->N;
     abk_point *q = &ws->out;
-    memset(q, 0, sizeof *q);
     /* the s. record lists ICP(1..2) (ISW = 2) or ICP(1..3) with the
      * derivatives of PAR(ICP(1)) and of the last two unknowns (b or
      * PAR(ICP(3)) last), as the stock AUTO-07p writes them */
@@ -72,37 +71,11 @@ static int emit(abk_work *w, bp_ws *ws, const bp_pt *p, int itp, int new_branch,
         ws->rldot[1] = p->dir[2 * n];
         ws->rldot[2] = p->dir[2 * n + 1];
     }
-    q->itp = itp;
-    q->lab = itp % 10 != 0 ? abk_new_label(w, itp) : 0;
-    q->stable = -1;
-    q->new_branch = new_branch;
-    q->ips = w->s.ips;
-    q->ndim = ws->m;
-    q->ntpl = 1;
-    q->t = &ws->tzero;
-    q->u = p->x;
-    q->npar = w->s.npar > 0 ? w->s.npar : ws->np;
-    if (q->npar > ws->np) q->npar = ws->np;
-    q->par = p->par;
-    q->nfpr = nf;
-    q->icp = ws->icp;
-    q->rldot = ws->rldot;
-    q->udot = p->dir;
-    q->measure = p->measure;
-    q->umax = p->x;
-    q->umin = p->x;
-    q->nev = n;
-    q->ev_re = p->ev_re;
-    q->ev_im = p->ev_im;
-    int nins = 0;
-    for (int i = 0; i < n; i++)
-        if (!(p->ev_re[i] > 0)) nins++;
-    q->nins = nins;
-    q->niter = p->niter;
-    q->ds_next = ds;
+    const abk_curve_out o = {itp, new_branch, ws->m, ws->np, nf, n, p->niter, p->x, &ws->tzero,
+                             p->par, ws->rldot, p->dir, p->ev_re, p->ev_im, ws->icp,
+                             p->measure, ds};
+    abk_curve_point(w, &o, q);
     q->fn_lp = p->lp;
-    q->fn_bp = q->fn_hb = q->fn_pd = q->fn_tr = NAN;
-    q->fn_bt = q->fn_cp = q->fn_zh = q->fn_hh = q->l1 = NAN;
     q->locus = 1;
     return abk_emit(w, q);
 }
@@ -185,46 +158,35 @@ static int chord_point(abk_work *w, bp_ws *ws, const bp_pt *a, const bp_pt *b, d
     return abk_bpl_eval(w, ws, out, a->dir);
 }
 
+/* the chord-bracket location of curve_tools.c, on this driver's points */
+typedef struct { abk_work *w; bp_ws *ws; const bp_pt *a, *b; int k; } chord_ctx;
+
+static int chord_solve(void *ctx, double t, const void *la, double ta, const void *lb, double tb,
+                       void *lt)
+{
+    chord_ctx *c = ctx;
+    return chord_point(c->w, c->ws, c->a, c->b, t, la, ta, lb, tb, lt);
+}
+
+static double chord_value(void *ctx, const void *p)
+{
+    chord_ctx *c = ctx;
+    return fval(p, c->k);
+}
+
+static void chord_copy(void *ctx, void *dst, const void *src)
+{
+    chord_ctx *c = ctx;
+    abk_bpl_copy(c->ws, dst, src);
+}
+
 /* the zero of event function k between a and b into out; *found = 1 on success */
 static int locate(abk_work *w, bp_ws *ws, const bp_pt *a, const bp_pt *b, int k, bp_pt *out, int *found)
 {
-    const abk_settings *s = &w->s;
-    *found = 0;
-    double fa = fval(a, k), fb = fval(b, k), ta = 0.0, tb = 1.0, best = INFINITY;
-    abk_bracket br;
-    abk_bracket_init(&br, 0.0, fa, 1.0, fb);
-    abk_bpl_copy(ws, &ws->la, a);
-    abk_bpl_copy(ws, &ws->lb, b);
-    const double tol = s->epss > 0 ? fmin(s->epss, 1e-7) : 1e-10;
-    int maxit = (s->itmx > 0 ? s->itmx : 1) + 20;
-    for (int it = 0; it < maxit; it++) {
-        double t = abk_bracket_next(&br);
-        int rc = chord_point(w, ws, a, b, t, &ws->la, ta, &ws->lb, tb, &ws->lt);
-        if (rc < 0) return rc;
-        if (rc == BPL_NOCONV) break;
-        double ft = fval(&ws->lt, k);
-        if (!isfinite(ft)) break;
-        if (fabs(ft) < best) {
-            best = fabs(ft);
-            abk_bpl_copy(ws, out, &ws->lt);
-            *found = 2;
-        }
-        if (ft == 0.0) break;
-        abk_bracket_update(&br, t, ft);
-        if (br.side == 1) {
-            abk_bpl_copy(ws, &ws->lb, &ws->lt);
-            tb = t;
-        } else {
-            abk_bpl_copy(ws, &ws->la, &ws->lt);
-            ta = t;
-        }
-        if (fabs(br.b - br.a) <= tol || fabs(ft) <= 1e-13 * (fabs(fa) + fabs(fb))) {
-            *found = 1;
-            break;
-        }
-    }
-    if (*found == 2 && best <= 1e-6 * (fabs(fa) + fabs(fb))) *found = 1;
-    return ABK_OK;
+    chord_ctx c = {w, ws, a, b, k};
+    abk_chord_locator L = {&c, chord_solve, chord_value, chord_copy, BPL_NOCONV,
+                           &ws->la, &ws->lb, &ws->lt};
+    return abk_curve_locate(&w->s, &L, a, b, out, found);
 }
 
 static int window_ok(const abk_work *w, const bp_ws *ws, const bp_pt *p)
@@ -268,6 +230,24 @@ static int analyse(abk_work *w, bp_ws *ws, double ds, int *stop)
 }
 
 /* ---- the run ------------------------------------------------------------------------ */
+
+/* a step from cur with size ds into B: tangent predictor, corrector on the plane
+ * normal to the tangent, then the evaluation (for abk_curve_step) */
+typedef struct { abk_work *w; bp_ws *ws; bp_pt *cur, *B; } step_ctx;
+
+static int try_step(void *ctx, double ds)
+{
+    step_ctx *c = ctx;
+    bp_ws *ws = c->ws;
+    bp_pt *cur = c->cur, *B = c->B;
+    for (int j = 0; j < ws->N; j++) B->x[j] = cur->x[j] + ds * cur->dir[j];
+    memcpy(B->par, cur->par, sizeof(double) * (size_t)ws->np);
+    int nit = 0;
+    int rc = abk_bpl_newton(c->w, ws, B->x, cur->par, cur->x, cur->dir, ds, &nit);
+    if (rc != ABK_OK) return rc;
+    B->niter = nit;
+    return abk_bpl_eval(c->w, ws, B, cur->dir);
+}
 
 static int run(abk_work *w, bp_ws *ws)
 {
@@ -331,28 +311,10 @@ static int run(abk_work *w, bp_ws *ws)
     rc = emit(w, ws, cur, 0, 1, ds);
     if (rc != ABK_OK || w->stop_requested) return rc;
     for (long step = 0; step < BPL_SAFETY; step++) {
-        int ok = 0;
-        for (;;) {   /* tangent predictor, corrector on the plane normal to it */
-            for (int j = 0; j < N; j++) B->x[j] = cur->x[j] + ds * cur->dir[j];
-            memcpy(B->par, cur->par, sizeof(double) * (size_t)ws->np);
-            rc = abk_bpl_newton(w, ws, B->x, cur->par, cur->x, cur->dir, ds, &nit);
-            if (rc < 0) return rc;
-            if (rc == ABK_OK) {
-                B->niter = nit;
-                if ((rc = abk_bpl_eval(w, ws, B, cur->dir)) != ABK_OK) return rc;
-                ok = 1;
-                break;
-            }
-            if (fabs(ds) <= s->dsmin * (1.0 + 1e-12)) break;
-            ds *= 0.5;
-            if (fabs(ds) < s->dsmin) ds = ds < 0 ? -s->dsmin : s->dsmin;
-            abk_msg(w, 1, "Retrying step");
-        }
-        if (!ok) {
-            abk_msg(w, 1, "No convergence using minimum step size");
-            w->any_mx = 1;
-            return emit(w, ws, cur, -19, 0, ds);
-        }
+        step_ctx sc = {w, ws, cur, B};
+        rc = abk_curve_step(w, &ds, try_step, &sc);
+        if (rc < 0) return rc;
+        if (rc == 0) return emit(w, ws, cur, -19, 0, ds);
         double ds_next = s->iads > 0 ? abk_adapt_ds(s, ds, B->niter) : ds;
         int stop = 0;
         rc = analyse(w, ws, ds, &stop);

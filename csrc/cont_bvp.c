@@ -200,6 +200,61 @@ int bvp_eval_upold(bvp *B, bvp_pt *X)
 }
 
 
+/* The pseudo-arclength condition of arc at (u, par): its residual, and its row (the
+ * derivative, into row[0 .. nx)): the weighted tangent, or PAR(ICP(1)) fixed with
+ * ARC_FIXP.  Shared by the orbit and every extended system of cont_cycloci.c and
+ * cont_cycbp.c, whose last border row it is. */
+double bvp_arclength(const bvp *B, const double *u, const double *par, const arc_t *arc)
+{
+    const int n = B->n, np = B->np, ntpl = B->ntpl;
+    double al = 0.0;
+    if (arc->mode == ARC_FIXP) {
+        al = par[B->ifree[0]] - arc->par[B->ifree[0]] - arc->ds;
+    } else {
+        for (int q = 0; q < ntpl; q++)
+            for (int c = 0; c < n; c++)
+                al += B->wq[q] * B->thu[c] * (u[q * n + c] - arc->u[q * n + c]) * arc->tau[q * n + c];
+        for (int l = 0; l < np; l++)
+            al += B->thl[l] * (par[B->ifree[l]] - arc->par[B->ifree[l]]) * arc->tau[ntpl * n + l];
+        al -= arc->ds;
+    }
+    return al;
+}
+
+/* u(0) - u(1) = 0: the boundary rows of a periodic orbit (and of the blocks of an
+ * extended system that are periodic too) */
+void bvp_periodic_bc(bvp *B)
+{
+    const int n = B->n, np = B->np;
+    abk_bsys *S = B->S;
+    memset(S->bca, 0, sizeof(double) * n * n);
+    memset(S->bcb, 0, sizeof(double) * n * n);
+    memset(S->bcp, 0, sizeof(double) * n * np);
+    for (int c = 0; c < n; c++) {
+        S->bca[c + c * n] = 1.0;
+        S->bcb[c + c * n] = -1.0;
+    }
+}
+
+/* the border slot (0 .. np-1) of free parameter idx (0-based), -1 when it is not free */
+int bvp_slot(const bvp *B, int idx)
+{
+    for (int l = 0; l < B->np; l++)
+        if (B->ifree[l] == idx) return l;
+    return -1;
+}
+
+void bvp_arclength_row(const bvp *B, const arc_t *arc, double *ra)
+{
+    const int n = B->n, np = B->np, ntpl = B->ntpl;
+    for (int q = 0; q < ntpl; q++)
+        for (int c = 0; c < n; c++)
+            ra[q * n + c] = arc->mode == ARC_FIXP ? 0.0 : B->wq[q] * B->thu[c] * arc->tau[q * n + c];
+    for (int l = 0; l < np; l++)
+        ra[ntpl * n + l] = arc->mode == ARC_FIXP ? (l == 0 ? 1.0 : 0.0) : B->thl[l] * arc->tau[ntpl * n + l];
+}
+
+
 /* Residual (B->res, B->rbc, B->rb) and, if jac, the Jacobian (into S) of
  * the periodic BVP at (u, par); phase condition relative to (ph_u, ph_up). */
 int bvp_build(bvp *B, const double *u, const double *par, const double *ph_u,
@@ -228,39 +283,14 @@ int bvp_build(bvp *B, const double *u, const double *par, const double *ph_u,
         for (int c = 0; c < n; c++)
             ph += B->wq[q] * (u[q * n + c] - ph_u[q * n + c]) * ph_up[q * n + c];
     B->rb[0] = ph;
-    /* arclength */
-    double al = 0.0;
-    if (arc->mode == ARC_FIXP) {
-        al = par[B->ifree[0]] - arc->par[B->ifree[0]] - arc->ds;
-    } else {
-        for (int q = 0; q < ntpl; q++)
-            for (int c = 0; c < n; c++)
-                al += B->wq[q] * B->thu[c] * (u[q * n + c] - arc->u[q * n + c]) * arc->tau[q * n + c];
-        for (int l = 0; l < np; l++)
-            al += B->thl[l] * (par[B->ifree[l]] - arc->par[B->ifree[l]]) * arc->tau[ntpl * n + l];
-        al -= arc->ds;
-    }
-    B->rb[1] = al;
+    B->rb[1] = bvp_arclength(B, u, par, arc);
     if (!jac) return 0;
-    memset(S->bca, 0, sizeof(double) * n * n);
-    memset(S->bcb, 0, sizeof(double) * n * n);
-    memset(S->bcp, 0, sizeof(double) * n * np);
-    for (int c = 0; c < n; c++) {
-        S->bca[c + c * n] = 1.0;
-        S->bcb[c + c * n] = -1.0;
-    }
-    double *r0 = S->brd, *r1 = S->brd + nx;
+    bvp_periodic_bc(B);
+    double *r0 = S->brd;
     for (int q = 0; q < ntpl; q++)
-        for (int c = 0; c < n; c++) {
-            r0[q * n + c] = B->wq[q] * ph_up[q * n + c];
-            r1[q * n + c] = (arc->mode == ARC_FIXP) ? 0.0
-                          : B->wq[q] * B->thu[c] * arc->tau[q * n + c];
-        }
-    for (int l = 0; l < np; l++) {
-        r0[ntpl * n + l] = 0.0;
-        r1[ntpl * n + l] = (arc->mode == ARC_FIXP) ? (l == 0 ? 1.0 : 0.0)
-                         : B->thl[l] * arc->tau[ntpl * n + l];
-    }
+        for (int c = 0; c < n; c++) r0[q * n + c] = B->wq[q] * ph_up[q * n + c];
+    for (int l = 0; l < np; l++) r0[ntpl * n + l] = 0.0;
+    bvp_arclength_row(B, arc, S->brd + nx);
     return 0;
 }
 

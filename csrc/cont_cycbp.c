@@ -39,13 +39,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int slot(const bvp *B, int idx)
-{
-    for (int l = 0; l < B->np; l++)
-        if (B->ifree[l] == idx) return l;
-    return -1;
-}
-
 /* B->nu, B->stage are set; the slots and free parameters of the curve */
 int bvp_cbp_setup(bvp *B, int ip2)
 {
@@ -263,37 +256,14 @@ int bvp_cbp_rows(bvp *B, const double *u, const double *par, const double *ph_u,
     B->rb[2] = I2;
     B->rb[3] = nrm + k * k - par[B->ip_nrm];
     if (row) {
-        const int lk = slot(B, B->ip_th), ln = slot(B, B->ip_nrm);
+        const int lk = bvp_slot(B, B->ip_th), ln = bvp_slot(B, B->ip_nrm);
         if (lk >= 0) row[3 * (size_t)nx + ntpl * n + lk] = 2.0 * k;
         if (ln >= 0) row[3 * (size_t)nx + ntpl * n + ln] = -1.0;
     }
-    /* arclength (as bvp_build) */
-    double al = 0.0;
-    if (arc->mode == ARC_FIXP) {
-        al = par[B->ifree[0]] - arc->par[B->ifree[0]] - arc->ds;
-    } else {
-        for (int q = 0; q < ntpl; q++)
-            for (int c = 0; c < n; c++)
-                al += B->wq[q] * B->thu[c] * (u[q * n + c] - arc->u[q * n + c]) * arc->tau[q * n + c];
-        for (int l = 0; l < np; l++)
-            al += B->thl[l] * (par[B->ifree[l]] - arc->par[B->ifree[l]]) * arc->tau[ntpl * n + l];
-        al -= arc->ds;
-    }
-    B->rb[np - 1] = al;
+    B->rb[np - 1] = bvp_arclength(B, u, par, arc);
     if (!jac) return 0;
-    double *ra = S->brd + (size_t)(np - 1) * nx;
-    for (int q = 0; q < ntpl; q++)
-        for (int c = 0; c < n; c++)
-            ra[q * n + c] = arc->mode == ARC_FIXP ? 0.0 : B->wq[q] * B->thu[c] * arc->tau[q * n + c];
-    for (int l = 0; l < np; l++)
-        ra[ntpl * n + l] = arc->mode == ARC_FIXP ? (l == 0 ? 1.0 : 0.0) : B->thl[l] * arc->tau[ntpl * n + l];
-    memset(S->bca, 0, sizeof(double) * n * n);
-    memset(S->bcb, 0, sizeof(double) * n * n);
-    memset(S->bcp, 0, sizeof(double) * n * np);
-    for (int c = 0; c < n; c++) {
-        S->bca[c + c * n] = 1.0;
-        S->bcb[c + c * n] = -1.0;
-    }
+    bvp_arclength_row(B, arc, S->brd + (size_t)(np - 1) * nx);
+    bvp_periodic_bc(B);
     return 0;
 }
 

@@ -31,13 +31,6 @@
 
 static int nblocks(int lk) { return lk == ABK_TY_TR ? 2 : 1; }   /* v blocks */
 
-static int slot(const bvp *B, int idx)
-{
-    for (int l = 0; l < B->np; l++)
-        if (B->ifree[l] == idx) return l;
-    return -1;
-}
-
 int bvp_cyl_setup(bvp *B)
 {
     abk_work *w = B->w;
@@ -243,7 +236,7 @@ int bvp_cyl_rows(bvp *B, const double *u, const double *par, const double *ph_u,
     double *row = jac ? S->brd : NULL;
     if (row) memset(row, 0, sizeof(double) * (size_t)np * nx);
     double ph = 0.0, a1 = 0.0, a2 = 0.0;
-    const int lth = B->ip_th >= 0 ? slot(B, B->ip_th) : -1, lnr = slot(B, B->ip_nrm);
+    const int lth = B->ip_th >= 0 ? bvp_slot(B, B->ip_th) : -1, lnr = bvp_slot(B, B->ip_nrm);
     for (int q = 0; q < ntpl; q++) {
         const double wq = B->wq[q];
         const double *uq = u + (size_t)q * n, *pu = ph_u + (size_t)q * n, *pd = ph_up + (size_t)q * n;
@@ -298,35 +291,14 @@ int bvp_cyl_rows(bvp *B, const double *u, const double *par, const double *ph_u,
         B->rb[2] = a2;
         if (row && lnr >= 0) row[nx + ntpl * n + lnr] = -1.0;
     }
-    /* arclength (as bvp_build) */
-    double al = 0.0;
-    if (arc->mode == ARC_FIXP) {
-        al = par[B->ifree[0]] - arc->par[B->ifree[0]] - arc->ds;
-    } else {
-        for (int q = 0; q < ntpl; q++)
-            for (int c = 0; c < n; c++)
-                al += B->wq[q] * B->thu[c] * (u[q * n + c] - arc->u[q * n + c]) * arc->tau[q * n + c];
-        for (int l = 0; l < np; l++)
-            al += B->thl[l] * (par[B->ifree[l]] - arc->par[B->ifree[l]]) * arc->tau[ntpl * n + l];
-        al -= arc->ds;
-    }
-    B->rb[np - 1] = al;
+    B->rb[np - 1] = bvp_arclength(B, u, par, arc);
     if (!jac) return 0;
-    double *ra = S->brd + (size_t)(np - 1) * nx;
-    for (int q = 0; q < ntpl; q++)
-        for (int c = 0; c < n; c++)
-            ra[q * n + c] = arc->mode == ARC_FIXP ? 0.0 : B->wq[q] * B->thu[c] * arc->tau[q * n + c];
-    for (int l = 0; l < np; l++)
-        ra[ntpl * n + l] = arc->mode == ARC_FIXP ? (l == 0 ? 1.0 : 0.0) : B->thl[l] * arc->tau[ntpl * n + l];
-    memset(S->bca, 0, sizeof(double) * n * n);
-    memset(S->bcb, 0, sizeof(double) * n * n);
-    memset(S->bcp, 0, sizeof(double) * n * np);
-    for (int c = 0; c < n; c++) {
-        S->bca[c + c * n] = 1.0;
-        S->bcb[c + c * n] = lk == ABK_TY_PD && c >= nu ? 1.0 : -1.0;
-    }
+    bvp_arclength_row(B, arc, S->brd + (size_t)(np - 1) * nx);
+    bvp_periodic_bc(B);
+    if (lk == ABK_TY_PD)   /* v(1) = -v(0) */
+        for (int c = nu; c < n; c++) S->bcb[c + c * n] = 1.0;
     if (lk == ABK_TY_TR) {
-        const int la = slot(B, B->ip_ang);
+        const int la = bvp_slot(B, B->ip_ang);
         for (int c = 0; c < nu; c++) {
             const int r = nu + c, i = 2 * nu + c;
             S->bca[r + r * n] = cp;
@@ -369,7 +341,7 @@ static int null_function(bvp *B)
     double rb = 0.0;
     if (!S1 || !rc1 || !x || !rbc) { rc = abk_fail(w, ABK_ERR_NOMEM, "out of memory"); goto done; }
     const abk_bsys *S = B->S;
-    const int lth = np1 ? slot(B, B->ip_th) : -1;
+    const int lth = np1 ? bvp_slot(B, B->ip_th) : -1;
     for (int j = 0; j < N; j++) {
         const double *bj = S->blk + (size_t)j * S->nr * S->nc;
         double *b1 = S1->blk + (size_t)j * nr1 * S1->nc;
@@ -510,7 +482,7 @@ int bvp_cyl_stage1(bvp *B)
     const abk_settings *s = B->s;
     bvp_pt *X = &B->cur, *Y = &B->nxt;
     const int n = B->n, nu = B->nu, ntpl = B->ntpl;
-    const int lth = B->ip_th >= 0 ? slot(B, B->ip_th) : -1;
+    const int lth = B->ip_th >= 0 ? bvp_slot(B, B->ip_th) : -1;
     double nv2 = 0.0;
     for (int q = 0; q < ntpl; q++)
         for (int c = nu; c < n; c++) nv2 += B->wq[q] * X->tau[(size_t)q * n + c] * X->tau[(size_t)q * n + c];

@@ -226,23 +226,19 @@ static int residual(abk_work *w, loc_ws *ws, const double *x, const double *base
     return ABK_OK;
 }
 
+typedef struct { abk_work *w; loc_ws *ws; const double *base; } res_ctx;
+
+static int res_at(void *ctx, const double *x, double *r)
+{
+    res_ctx *c = ctx;
+    return residual(c->w, c->ws, x, c->base, r);
+}
+
 /* dR/dx (m x N) into rows 0..m-1 of ws->J (leading dimension N), central differences */
 static int jacobian(abk_work *w, loc_ws *ws, const double *x, const double *base)
 {
-    const int m = ws->m, N = ws->N;
-    memcpy(ws->xw, x, sizeof(double) * N);
-    for (int j = 0; j < N; j++) {
-        double h = 1e-6 * (1.0 + fabs(x[j]));
-        ws->xw[j] = x[j] + h;
-        int rc = residual(w, ws, ws->xw, base, ws->rp);
-        if (rc != ABK_OK) return rc;
-        ws->xw[j] = x[j] - h;
-        rc = residual(w, ws, ws->xw, base, ws->rm);
-        if (rc != ABK_OK) return rc;
-        ws->xw[j] = x[j];
-        for (int i = 0; i < m; i++) ws->J[i + (size_t)j * N] = (ws->rp[i] - ws->rm[i]) / (2.0 * h);
-    }
-    return ABK_OK;
+    res_ctx c = {w, ws, base};
+    return abk_curve_fd_jacobian(ws->m, ws->N, x, ws->xw, ws->rp, ws->rm, ws->J, res_at, &c);
 }
 
 /* Newton on R = 0, <x - xa, d>_W = sigma.  x: predictor in, solution out. */
@@ -250,38 +246,19 @@ static int newton(abk_work *w, loc_ws *ws, double *x, const double *base, const 
                   const double *d, double sigma, int *nit)
 {
     const abk_settings *s = &w->s;
-    const int m = ws->m, N = ws->N;
+    const int N = ws->N;   /* rows 0 .. N-2: the extended system, row N-1: the arclength */
     int maxit = s->itnw + 3;
     *nit = 0;
     for (int it = 1; it <= maxit; it++) {
         int rc = jacobian(w, ws, x, base);
         if (rc == ABK_OK) rc = residual(w, ws, x, base, ws->r);
         if (rc != ABK_OK) return rc;
-        double c = 0.0;
-        for (int j = 0; j < N; j++) {
-            ws->J[m + (size_t)j * N] = ws->wt[j] * d[j];
-            c += ws->wt[j] * d[j] * (x[j] - xa[j]);
-        }
-        for (int i = 0; i < m; i++) ws->r[i] = -ws->r[i];
-        ws->r[m] = sigma - c;
-        if (abk_lu_factor(N, ws->J, N, ws->ipiv) != 0) return LOC_NOCONV;
-        abk_lu_solve(N, ws->J, N, ws->ipiv, ws->r, 1);
-        double du = 0.0, umx = 0.0, dp = 0.0, pmx = 0.0;
-        int finite = 1;
-        for (int j = 0; j < N; j++) {
-            x[j] += ws->r[j];
-            if (!isfinite(x[j])) finite = 0;
-            if (j >= m - 1) {
-                dp = fmax(dp, fabs(ws->r[j]));
-                pmx = fmax(pmx, fabs(x[j]));
-            } else {
-                du = fmax(du, fabs(ws->r[j]));
-                umx = fmax(umx, fabs(x[j]));
-            }
-        }
+        const int c = abk_curve_correct(s, N, ws->J, ws->ipiv, ws->r, ws->wt, d, xa, sigma, x,
+                                        N - 2);
+        if (c == ABK_CURVE_SINGULAR) return LOC_NOCONV;
         *nit = it;
-        if (!finite) return LOC_NOCONV;
-        if (dp <= s->epsl * (1.0 + pmx) && du <= s->epsu * (1.0 + umx)) return ABK_OK;
+        if (c == ABK_CURVE_NONFINITE) return LOC_NOCONV;
+        if (c == 1) return ABK_OK;
     }
     return LOC_NOCONV;
 }
@@ -504,48 +481,36 @@ static int chord_point(abk_work *w, loc_ws *ws, const loc_pt *a, const loc_pt *b
     return eval(w, ws, out, a->dir, a);
 }
 
+/* the chord-bracket location of curve_tools.c, on this driver's points */
+typedef struct { abk_work *w; loc_ws *ws; const loc_pt *a, *b; int k; } chord_ctx;
+
+static int chord_solve(void *ctx, double t, const void *la, double ta, const void *lb, double tb,
+                       void *lt)
+{
+    chord_ctx *c = ctx;
+    return chord_point(c->w, c->ws, c->a, c->b, t, la, ta, lb, tb, lt);
+}
+
+static double chord_value(void *ctx, const void *p)
+{
+    chord_ctx *c = ctx;
+    return fval(c->ws, p, c->k);
+}
+
+static void chord_copy(void *ctx, void *dst, const void *src)
+{
+    chord_ctx *c = ctx;
+    pt_copy(c->ws, dst, src);
+}
+
 /* Locate the zero of test function k between a and b; *found = 1 on success. */
 static int locate(abk_work *w, loc_ws *ws, const loc_pt *a, const loc_pt *b, int k, loc_pt *out,
                   int *found)
 {
-    const abk_settings *s = &w->s;
-    *found = 0;
-    double fa = fval(ws, a, k), fb = fval(ws, b, k);
-    abk_bracket br;
-    abk_bracket_init(&br, 0.0, fa, 1.0, fb);
-    pt_copy(ws, &ws->la, a);
-    pt_copy(ws, &ws->lb, b);
-    double ta = 0.0, tb = 1.0, best = INFINITY;
-    const double tol = s->epss > 0 ? fmin(s->epss, 1e-7) : 1e-10;
-    int maxit = (s->itmx > 0 ? s->itmx : 1) + 20;
-    for (int it = 0; it < maxit; it++) {
-        double t = abk_bracket_next(&br);
-        int rc = chord_point(w, ws, a, b, t, &ws->la, ta, &ws->lb, tb, &ws->lt);
-        if (rc < 0) return rc;
-        if (rc == LOC_NOCONV) break;
-        double ft = fval(ws, &ws->lt, k);
-        if (!isfinite(ft)) break;
-        if (fabs(ft) < best) {
-            best = fabs(ft);
-            pt_copy(ws, out, &ws->lt);
-            *found = 2;
-        }
-        if (ft == 0.0) break;
-        abk_bracket_update(&br, t, ft);
-        if (br.side == 1) {
-            pt_copy(ws, &ws->lb, &ws->lt);
-            tb = t;
-        } else {
-            pt_copy(ws, &ws->la, &ws->lt);
-            ta = t;
-        }
-        if (fabs(br.b - br.a) <= tol || fabs(ft) <= 1e-13 * (fabs(fa) + fabs(fb))) {
-            *found = 1;
-            break;
-        }
-    }
-    if (*found == 2 && best <= 1e-6 * (fabs(fa) + fabs(fb))) *found = 1;
-    return ABK_OK;
+    chord_ctx c = {w, ws, a, b, k};
+    abk_chord_locator L = {&c, chord_solve, chord_value, chord_copy, LOC_NOCONV,
+                           &ws->la, &ws->lb, &ws->lt};
+    return abk_curve_locate(&w->s, &L, a, b, out, found);
 }
 
 /* ---- emission --------------------------------------------------------------------- */
@@ -553,40 +518,14 @@ static int locate(abk_work *w, loc_ws *ws, const loc_pt *a, const loc_pt *b, int
 static int emit(abk_work *w, loc_ws *ws, const loc_pt *p, int itp, int new_branch, double ds)
 {
     abk_point *q = &ws->out;
-    memset(q, 0, sizeof *q);
     ws->icp2[0] = w->s.icp[0];
     ws->icp2[1] = w->s.icp[1];
     ws->rldot2[0] = p->dir[ws->m];
     ws->rldot2[1] = p->dir[ws->m - 1];
-    q->itp = itp;
-    q->lab = itp % 10 != 0 ? abk_new_label(w, itp) : 0;
-    q->stable = -1;
-    q->new_branch = new_branch;
-    q->ips = w->s.ips;
-    q->ndim = ws->m;
-    q->ntpl = 1;
-    q->t = &ws->tzero;
-    q->u = p->x;
-    q->npar = w->s.npar > 0 ? w->s.npar : ws->np;
-    if (q->npar > ws->np) q->npar = ws->np;
-    q->par = p->par;
-    q->nfpr = 2;
-    q->icp = ws->icp2;
-    q->rldot = ws->rldot2;
-    q->udot = p->dir;
-    q->measure = p->measure;
-    q->umax = p->x;
-    q->umin = p->x;
-    q->nev = ws->n;
-    q->ev_re = p->ev_re;
-    q->ev_im = p->ev_im;
-    int nins = 0;
-    for (int i = 0; i < ws->n; i++)
-        if (!(p->ev_re[i] > 0)) nins++;
-    q->nins = nins;
-    q->niter = p->niter;
-    q->ds_next = ds;
-    q->fn_lp = q->fn_bp = q->fn_hb = q->fn_pd = q->fn_tr = NAN;
+    const abk_curve_out o = {itp, new_branch, ws->m, ws->np, 2, ws->n, p->niter, p->x, &ws->tzero,
+                             p->par, ws->rldot2, p->dir, p->ev_re, p->ev_im, ws->icp2,
+                             p->measure, ds};
+    abk_curve_point(w, &o, q);
     q->fn_bt = p->tf[TF_BT];
     q->fn_cp = ws->kind == LOC_FOLD ? p->tf[TF_CP] : NAN;
     q->fn_zh = p->tf[TF_ZH];
@@ -749,6 +688,24 @@ static int analyse(abk_work *w, loc_ws *ws, double ds, int *nemit, int *stop)
     return ABK_OK;
 }
 
+/* a step from cur with size ds into B: tangent predictor, corrector on the plane
+ * normal to the tangent, then the evaluation (for abk_curve_step) */
+typedef struct { abk_work *w; loc_ws *ws; loc_pt *cur, *B; } step_ctx;
+
+static int try_step(void *ctx, double ds)
+{
+    step_ctx *c = ctx;
+    loc_ws *ws = c->ws;
+    loc_pt *cur = c->cur, *B = c->B;
+    for (int j = 0; j < ws->N; j++) B->x[j] = cur->x[j] + ds * cur->dir[j];
+    memcpy(B->par, cur->par, sizeof(double) * ws->np);
+    int nit = 0;
+    int rc = newton(c->w, ws, B->x, cur->par, cur->x, cur->dir, ds, &nit);
+    if (rc != ABK_OK) return rc;
+    B->niter = nit;
+    return eval(c->w, ws, B, cur->dir, cur);
+}
+
 static int run(abk_work *w, loc_ws *ws)
 {
     const abk_settings *s = &w->s;
@@ -819,30 +776,10 @@ static int run(abk_work *w, loc_ws *ws)
     if (rc != ABK_OK || w->stop_requested) return rc;
     const int ep = 9 + 10 * ws->kind, mx = -9 - 10 * ws->kind, rg = 4 + 10 * ws->kind;
     for (long step = 0; step < LOC_SAFETY; step++) {
-        /* predictor along the tangent, corrector on the plane normal to it */
-        int ok = 0;
-        for (;;) {
-            for (int j = 0; j < N; j++) B->x[j] = cur->x[j] + ds * cur->dir[j];
-            memcpy(B->par, cur->par, sizeof(double) * ws->np);
-            rc = newton(w, ws, B->x, cur->par, cur->x, cur->dir, ds, &nit);
-            if (rc < 0) return rc;
-            if (rc == ABK_OK) {
-                B->niter = nit;
-                rc = eval(w, ws, B, cur->dir, cur);
-                if (rc != ABK_OK) return rc;
-                ok = 1;
-                break;
-            }
-            if (fabs(ds) <= s->dsmin * (1.0 + 1e-12)) break;
-            ds *= 0.5;
-            if (fabs(ds) < s->dsmin) ds = ds < 0 ? -s->dsmin : s->dsmin;
-            abk_msg(w, 1, "Retrying step");
-        }
-        if (!ok) {
-            abk_msg(w, 1, "No convergence using minimum step size");
-            w->any_mx = 1;
-            return emit(w, ws, cur, mx, 0, ds);
-        }
+        step_ctx sc = {w, ws, cur, B};
+        rc = abk_curve_step(w, &ds, try_step, &sc);
+        if (rc < 0) return rc;
+        if (rc == 0) return emit(w, ws, cur, mx, 0, ds);
         double ds_next = s->iads > 0 ? abk_adapt_ds(s, ds, B->niter) : ds;
         int nemit = 0, stop = 0;
         rc = analyse(w, ws, ds, &nemit, &stop);

@@ -97,6 +97,10 @@ void bvp_pt_copy(const bvp *B, bvp_pt *d, const bvp_pt *s);
 void bvp_take_solution(bvp *B, int rn, int rm, const double *rtm, const double *ru, double *u);
 int bvp_record_direction(bvp *B, const abk_solution *st, int rn, int rm, const double *rtm,
                          double *tau);
+double bvp_arclength(const bvp *B, const double *u, const double *par, const arc_t *arc);
+void bvp_arclength_row(const bvp *B, const arc_t *arc, double *ra);
+void bvp_periodic_bc(bvp *B);
+int bvp_slot(const bvp *B, int idx);
 int bvp_build(bvp *B, const double *u, const double *par, const double *ph_u,
               const double *ph_up, const arc_t *arc, int jac);
 

@@ -82,4 +82,55 @@ int abk_loci_solve(abk_work *w);   /* IPS = 0/1, ISW = 2 (and 3: BP curves) */
 /* cont_bploci.c, bploci_system.c (bploci.h) ------------------------------------ */
 int abk_bploci_solve(abk_work *w);   /* BP curves: ISW = 2 / 3 from a BP (or a BP-curve point) */
 
+/* curve_tools.c: shared by the dense curve drivers (cont_loci.c, cont_bploci.c) ------ */
+#define ABK_CURVE_SINGULAR (-101)   /* abk_curve_correct: the extended Jacobian is singular */
+#define ABK_CURVE_NONFINITE (-102)  /* abk_curve_correct: the corrected point is not finite */
+/* One pseudo-arclength Newton correction of a dense extended system of N unknowns:
+ * J holds rows 0 .. N-2 of the Jacobian at x (column-major, ld N), r the residual
+ * there; the last row is <x - xa, d>_W = sigma.  x is corrected in place.  Returns 1
+ * converged (|dx| <= EPSL (1 + |x|) over the unknowns from ipar on, EPSU below), 0 not
+ * yet, or ABK_CURVE_SINGULAR (x untouched) / ABK_CURVE_NONFINITE. */
+int abk_curve_correct(const abk_settings *s, int N, double *J, int *ipiv, double *r,
+                      const double *wt, const double *d, const double *xa, double sigma,
+                      double *x, int ipar);
+/* The zero of an event function on the chord between two converged points a (t = 0)
+ * and b (t = 1), bracketed (abk_bracket): solve converges the point at t from the
+ * bracket's ends into its last argument (0, noconv, or < 0 for an error that ends
+ * the run), value is the event function, copy copies a driver's point; la, lb, lt
+ * are scratch points.  *found: 1 located, 2 best effort, 0 none. */
+typedef struct {
+    void *ctx;
+    int (*solve)(void *ctx, double t, const void *la, double ta, const void *lb, double tb,
+                 void *lt);
+    double (*value)(void *ctx, const void *p);
+    void (*copy)(void *ctx, void *dst, const void *src);
+    int noconv;
+    void *la, *lb, *lt;
+} abk_chord_locator;
+int abk_curve_locate(const abk_settings *s, const abk_chord_locator *L, const void *a,
+                     const void *b, void *out, int *found);
+
+/* dR/dx (m x N) by central differences into rows 0 .. m-1 of J (ld N); xw, rp, rm
+ * scratch of N, m, m.  res(ctx, x, r): the residual R(x) (ABK_OK or an error). */
+typedef int (*abk_curve_residual)(void *ctx, const double *x, double *r);
+int abk_curve_fd_jacobian(int m, int N, const double *x, double *xw, double *rp, double *rm,
+                          double *J, abk_curve_residual res, void *ctx);
+/* The abk_point of a converged curve point (one t point, extended state x, its
+ * eigenvalues, the test functions NaN): the driver sets its own test functions and
+ * locus, then calls abk_emit. */
+typedef struct {
+    int itp, new_branch, ndim, np, nfpr, nev, niter;
+    const double *x, *t, *par, *rldot, *dir, *ev_re, *ev_im;
+    const int *icp;
+    double measure, ds;
+} abk_curve_out;
+void abk_curve_point(abk_work *w, const abk_curve_out *o, abk_point *q);
+
+/* One continuation step with AUTO's retries: try_step(ctx, ds) predicts along the
+ * tangent and corrects (0 converged, > 0 not converged, < 0 an error that ends the run);
+ * on failure ds is halved down to DSMIN ("Retrying step").  Returns 1 with the step
+ * taken (*ds its size), 0 when even DSMIN fails (MX: noted, w->any_mx set), or the error. */
+typedef int (*abk_curve_try)(void *ctx, double ds);
+int abk_curve_step(abk_work *w, double *ds, abk_curve_try try_step, void *ctx);
+
 #endif

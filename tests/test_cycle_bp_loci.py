@@ -23,6 +23,8 @@ from abhv_auto.engine.errors import AbhvAutoError
 from abhv_auto.engine.runner import run
 from abhv_auto.oracle import auto07p
 
+import run_chains as chains
+
 EX = Path(__file__).resolve().parents[1] / "examples"
 BPC = EX / "bpc.c"
 BPCG = EX / "bpcg.c"
@@ -96,11 +98,7 @@ def test_isw3_needs_three_parameters_and_a_bp(cycles, tmp_path):
 def generic(tmp_path_factory):
     """examples/bpcg.c: bpc with the symmetry broken by PAR(3); ISW = 3 in (p, q, s)."""
     out = tmp_path_factory.mktemp("bpcg")
-    prev = None
-    runs = {}
-    for k in (1, 2, 3, 4):
-        runs[k] = prev = run(EX / f"c.bpcg.{k}", BPCG, restart=prev, outdir=out)
-    return out, runs
+    return out, chains.ours("bpcg", BPCG, (1, 2, 3, 4), out)
 
 
 def test_generic_bp_curve_in_three_parameters(generic):
@@ -125,17 +123,8 @@ def test_generic_bp_curve_in_three_parameters(generic):
 def auto_runs(tmp_path_factory):
     if not auto07p.ensure_installed():
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
-    out = tmp_path_factory.mktemp("auto_bpc")
-    chain = {1: None, 2: 1, 4: 2, 5: 4}
-    runs = {}
-    for k, prev in chain.items():
-        r = auto07p.run(EX / f"c.bpc.{k}", BPC, name=f"bpc.{k}",
-                        restart=None if prev is None else runs[prev].s)
-        dst = out / f"bpc.{k}"
-        shutil.copytree(r.rundir, dst)
-        shutil.rmtree(r.rundir, ignore_errors=True)
-        runs[k] = type("R", (), {"b": dst / f"b.bpc.{k}", "s": dst / f"s.bpc.{k}"})
-    return runs
+    return chains.auto("bpc", BPC, {1: None, 2: 1, 4: 2, 5: 4},
+                       tmp_path_factory.mktemp("auto_bpc"))
 
 
 def _header(b_path, key):
@@ -265,12 +254,8 @@ def test_a_non_constant_adjoint_null_function(tmp_path):
 @pytest.mark.auto07p
 def test_generic_curve_agrees_with_the_stock_auto07p(generic, tmp_path):
     out, runs = generic
-    prev = None
-    for k in (1, 2, 3, 4):
-        auto07p.run(EX / f"c.bpcg.{k}", BPCG, name=f"bpcg.{k}", workdir=tmp_path / f"a{k}",
-                    restart=prev)
-        prev = tmp_path / f"a{k}" / f"s.bpcg.{k}"
-    theirs = _uz(tmp_path / "a4" / "b.bpcg.4")
+    auto_runs = chains.auto("bpcg", BPCG, {1: None, 2: 1, 3: 2, 4: 3}, tmp_path)
+    theirs = _uz(auto_runs[4].b)
     assert len(theirs) == 3
     for a in theirs:
         assert a["PAR(2)"] == pytest.approx(a["PAR(1)"], abs=1e-6)
@@ -280,7 +265,7 @@ def test_generic_curve_agrees_with_the_stock_auto07p(generic, tmp_path):
              UZR={1: [a["PAR(1)"] for a in theirs]})
     assert _agree(_ours_uz(at), theirs) == 3
     # and each engine's curve from the other's starting data
-    again = run(EX / "c.bpcg.4", BPCG, restart=tmp_path / "a3" / "s.bpcg.3", outdir=tmp_path / "o")
+    again = run(EX / "c.bpcg.4", BPCG, restart=auto_runs[3].s, outdir=tmp_path / "o")
     _closed_form(again.points, 1e-6)
     assert _agree(_ours_uz(again), _ours_uz(runs[4]), tol=1e-8) == 3
     auto07p.run(EX / "c.bpcg.4", BPCG, name="bpcg.4", workdir=tmp_path / "x",
@@ -308,11 +293,7 @@ def _boole(t, y, ncol=4):
 def vdp(tmp_path_factory):
     """examples/bpcw.c: a pitchfork of non-circular cycles (no closed form of the curve)."""
     out = tmp_path_factory.mktemp("bpcw")
-    prev = None
-    runs = {}
-    for k in (1, 2, 3, 4):
-        runs[k] = prev = run(EX / f"c.bpcw.{k}", BPCW, restart=prev, outdir=out)
-    return out, runs
+    return out, chains.ours("bpcw", BPCW, (1, 2, 3, 4), out)
 
 
 def test_non_circular_bp_curve_satisfies_its_condition(vdp):
@@ -328,12 +309,7 @@ def test_non_circular_bp_curve_satisfies_its_condition(vdp):
 @pytest.mark.auto07p
 def test_non_circular_curve_agrees_with_the_stock_auto07p(vdp, tmp_path):
     out, runs = vdp
-    prev = None
-    for k in (1, 2, 3, 4):
-        auto07p.run(EX / f"c.bpcw.{k}", BPCW, name=f"bpcw.{k}", workdir=tmp_path / f"a{k}",
-                    restart=prev)
-        prev = tmp_path / f"a{k}" / f"s.bpcw.{k}"
-    theirs = _uz(tmp_path / "a4" / "b.bpcw.4")
+    theirs = _uz(chains.auto("bpcw", BPCW, {1: None, 2: 1, 3: 2, 4: 3}, tmp_path)[4].b)
     assert len(theirs) == 3
     at = run(EX / "c.bpcw.4", BPCW, restart=runs[3], outdir=tmp_path,
              UZR={1: [a["PAR(1)"] for a in theirs]})

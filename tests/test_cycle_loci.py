@@ -23,6 +23,8 @@ from abhv_auto.engine.errors import AbhvAutoError
 from abhv_auto.engine.runner import run
 from abhv_auto.oracle import auto07p
 
+import run_chains as chains
+
 EX = Path(__file__).resolve().parents[1] / "examples"
 CYL = EX / "cyl.c"
 # (stage-1 file, stage-2 file, the second parameter's index, its UZ values, the closed form)
@@ -140,17 +142,8 @@ def test_auto07p_parsers_read_the_locus_files(periodic, auto_parsers):
 def auto_runs(tmp_path_factory):
     if not auto07p.ensure_installed():
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
-    out = tmp_path_factory.mktemp("auto")
-    chain = {1: None, 2: 1, 3: 2, 4: 3, 5: 2, 6: 5, 7: 2, 8: 7}
-    runs = {}
-    for k, prev in chain.items():
-        r = auto07p.run(EX / f"c.cyl.{k}", CYL, name=f"cyl.{k}",
-                        restart=None if prev is None else runs[prev].s)
-        dst = out / f"cyl.{k}"
-        shutil.copytree(r.rundir, dst)
-        shutil.rmtree(r.rundir, ignore_errors=True)
-        runs[k] = type("R", (), {"b": dst / f"b.cyl.{k}", "s": dst / f"s.cyl.{k}"})
-    return runs
+    return chains.auto("cyl", CYL, {1: None, 2: 1, 3: 2, 4: 3, 5: 2, 6: 5, 7: 2, 8: 7},
+                       tmp_path_factory.mktemp("auto"))
 
 
 @pytest.mark.auto07p
@@ -259,16 +252,9 @@ def test_rossler_pd_curve_points_are_period_doublings(tmp_path):
 def test_rossler_pd_curve_agrees_with_the_stock_auto07p(tmp_path):
     if not auto07p.ensure_installed():
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
-    ours, theirs, prev_ours, prev_auto = {}, {}, None, None
-    for k in (1, 2, 3, 4):
-        ours[k] = run(EX / f"c.ros.{k}", ROS, restart=prev_ours, outdir=tmp_path)
-        r = auto07p.run(EX / f"c.ros.{k}", ROS, name=f"ros.{k}", restart=prev_auto)
-        dst = tmp_path / f"auto.{k}"
-        shutil.copytree(r.rundir, dst)
-        shutil.rmtree(r.rundir, ignore_errors=True)
-        theirs[k] = auto07p.labelled_points(dst / f"b.ros.{k}")
-        prev_ours, prev_auto = ours[k], dst / f"s.ros.{k}"
-    a = [p for p in theirs[4] if p["type_name"] == "UZ"]
+    ours = chains.ours("ros", ROS, (1, 2, 3, 4), tmp_path)
+    theirs = chains.auto("ros", ROS, {1: None, 2: 1, 3: 2, 4: 3}, tmp_path)
+    a = [p for p in auto07p.labelled_points(theirs[4].b) if p["type_name"] == "UZ"]
     b = ours[4].special("UZ")
     assert len(a) == len(b) == 3
     for x, y in zip(a, b):
