@@ -304,15 +304,18 @@ int bvp_newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *nit
     const size_t nu = (size_t)ntpl * n;
     int have_fact = 0;
     *niter = 0;
+    B->newton_fresh = 0;
     for (int it = 1; it <= s->itnw; it++) {
         const int full = !have_fact || it <= s->nwtn;
+        B->newton_fresh = 0;
         int rc = bvp_build(B, X->u, X->par, base->u, base->upold, arc, full);
         if (rc != 0) return bvp_user_error(B, rc);
         if (full) {
-            rc = abk_bsys_factor(B->S, 0);
+            rc = abk_bsys_factor(B->S, B->newton_b);
             if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
             if (rc > 0) return 1;
             have_fact = 1;
+            B->newton_fresh = B->newton_b;
         }
         for (size_t k = 0; k < (size_t)B->N * B->nr; k++) B->res[k] = -B->res[k];
         for (int c = 0; c < n; c++) B->rbc[c] = -B->rbc[c];
@@ -392,16 +395,11 @@ void bvp_multipliers(bvp *B, bvp_pt *X)
  * phase row and the arclength row of arc, its factorisation, the tangent,
  * the scaled determinant, the multipliers and the test functions.
  * Returns 0, 1 if the Jacobian is singular, < 0 fatal. */
-int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
+/* The analysis from the factorisation in B->S (the Jacobian at X or, from
+ * Newton, at the iterate before its last correction). */
+static int analyse_factored(bvp *B, bvp_pt *X, int want_ev)
 {
     const int n = B->n, ntpl = B->ntpl;
-    int rc = bvp_eval_upold(B, X);
-    if (rc != 0) return bvp_user_error(B, rc);
-    rc = bvp_build(B, X->u, X->par, X->u, X->upold, arc, 1);
-    if (rc != 0) return bvp_user_error(B, rc);
-    rc = abk_bsys_factor(B->S, 1);
-    if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
-    if (rc > 0) return 1;
     double rb[BVP_NP] = {0.0};
     rb[B->np - 1] = 1.0;   /* the arclength row is the last border row */
     memset(B->rbc, 0, sizeof(double) * n);
@@ -426,6 +424,38 @@ int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
     abk_uz_eval(B->w, X->par, uz, &nuz);
     for (int i = 0; i < nuz && i < 2 * ABK_MAXLIST; i++) X->fn[EV_UZ0 + i] = uz[i];
     return 0;
+}
+
+/* Everything at a converged point X: upold, the Jacobian with X's own
+ * phase row and the arclength row of arc, its factorisation, the tangent,
+ * the scaled determinant, the multipliers and the test functions.
+ * Returns 0, 1 if the Jacobian is singular, < 0 fatal. */
+int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
+{
+    int rc = bvp_eval_upold(B, X);
+    if (rc != 0) return bvp_user_error(B, rc);
+    rc = bvp_build(B, X->u, X->par, X->u, X->upold, arc, 1);
+    if (rc != 0) return bvp_user_error(B, rc);
+    rc = abk_bsys_factor(B->S, 1);
+    if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
+    if (rc > 0) return 1;
+    return analyse_factored(B, X, want_ev);
+}
+
+/* The same after bvp_newton with B->newton_b set, from the factorisation of
+ * its last iteration when that one refactored (as AUTO does: its tangent,
+ * fold test and multipliers come from the last Newton system).  That
+ * Jacobian is within EPSU of X's, its phase row is the step base's, which
+ * changes the tangent only along the orbit's time shift (no parameter
+ * component: the fold test is the same), and the ODE blocks the multipliers
+ * are made of do not see the phase row.  Falls back to bvp_analyse after a
+ * chord iteration. */
+int bvp_analyse_newton(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
+{
+    if (!B->newton_fresh) return bvp_analyse(B, X, arc, want_ev);
+    int rc = bvp_eval_upold(B, X);
+    if (rc != 0) return bvp_user_error(B, rc);
+    return analyse_factored(B, X, want_ev);
 }
 
 /* ---------------------------------------------------------------- output */
@@ -599,11 +629,13 @@ static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X, int want_ev
     for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds * base->tau[nu + l];
     arc_t arc = {base->u, base->par, base->tau, ds, ARC_STEP};
     int nit = 0;
+    B->newton_b = 1;
     int rc = bvp_newton(B, X, base, &arc, &nit);
+    B->newton_b = 0;
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP};
-    rc = bvp_analyse(B, X, &arc0, want_ev);
+    rc = bvp_analyse_newton(B, X, &arc0, want_ev);
     return rc;
 }
 
@@ -929,6 +961,7 @@ static int adapt_mesh(bvp *B, bvp_pt *X)
     X->fn[EV_PD] = pd; X->fn[EV_TR] = tr; X->tr_angle = ang;
     return 0;
 }
+
 
 /* ---------------------------------------------------------------- driver */
 

@@ -28,11 +28,13 @@ static int solve_at(bvp *B, const bvp_pt *A, double st, const bvp_pt *la, double
     }
     arc_t arc = {A->u, A->par, A->tau, st, ARC_STEP};
     int nit = 0;
+    B->newton_b = 1;
     int rc = bvp_newton(B, X, A, &arc, &nit);
+    B->newton_b = 0;
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
-    return bvp_analyse(B, X, &arc0, want_ev);
+    return bvp_analyse_newton(B, X, &arc0, want_ev);
 }
 
 /* At a branch point every bordered system is singular, so the tangent that
@@ -141,7 +143,11 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
                     else { bvp_pt_copy(B, &B->la, &B->trial); sa = ss; }
                 }
             }
-            if (best <= ffloor || fabs(sb - sa) <= 1e-13 * fabs(ds)) conv = 1;
+            /* the floor on the value is for UZ (a parameter value, wanted to
+             * the digit); the test functions of LP / BP / PD / TR are located
+             * in the arclength, to EPSS, as AUTO does -- near a homoclinic
+             * end their values are noise far above any floor */
+            if (ev < EV_UZ0 || best <= ffloor || fabs(sb - sa) <= 1e-13 * fabs(ds)) conv = 1;
             st = ss;
             v = NAN;
         }

@@ -67,6 +67,9 @@ typedef struct {
     /* saved non-finite diagnosis */
     int nonfinite;
     char nf_msg[512];
+    /* Newton's factorisations: with the determinants and the B_j blocks
+     * (newton_b), and whether the last iteration refactored (newton_fresh) */
+    int newton_b, newton_fresh;
     /* ISW = 2: a locus of LPC / PD / TR (cont_cycloci.c); lk = 0 on a plain periodic branch */
     int lk;             /* ABK_TY_LPC, ABK_TY_PD or ABK_TY_TR */
     int nu;             /* the user's NDIM; n = 2 nu (LPC, PD) or 3 nu (TR) */
@@ -86,6 +89,7 @@ typedef struct {
 /* cont_bvp.c */
 int bvp_newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *niter);
 int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev);
+int bvp_analyse_newton(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev);
 void bvp_multipliers(bvp *B, bvp_pt *X);
 double bvp_event_value(const bvp_pt *X, int ev, double bpref);
 double bvp_bp_value(const bvp_pt *X, double ref);
