@@ -14,8 +14,11 @@
  *   ev_re, ev_im, ev_logabs (doubles).
  */
 #include "internal.h"
+#include <errno.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 size_t abk_point_record(const abk_point *p, void *buf, size_t cap)
 {
@@ -44,4 +47,56 @@ size_t abk_point_record(const abk_point *p, void *buf, size_t cap)
         out += bytes;
     }
     return need;
+}
+
+/* ---- the record pipe: every point to a file descriptor, from C -----------
+ * A caller that runs the kernel in a forked child streams each accepted point
+ * to its parent.  Done here, the child runs no interpreter code per point, so
+ * it touches none of the parent's pages it shares copy-on-write (each such
+ * first write is a page fault and a page copy; on a 1 ms run they were a third
+ * of the time).  Frame: uint32 length of what follows, the tag byte, the
+ * record, in the process's byte order. */
+static int write_all(int fd, const char *p, size_t n, int *err)
+{
+    while (n > 0) {
+        ssize_t k = write(fd, p, n);
+        if (k < 0) {
+            if (errno == EINTR) continue;
+            *err = errno;
+            return -1;
+        }
+        p += k;
+        n -= (size_t)k;
+    }
+    return 0;
+}
+
+int abk_record_pipe_cb(void *ctx, const abk_point *p)
+{
+    abk_record_pipe *rp = ctx;
+    const size_t head = sizeof(uint32_t) + 1;
+    const size_t need = abk_point_record(p, NULL, 0);
+    if (head + need > rp->cap) {
+        size_t cap = 2 * (head + need);
+        char *nb = realloc(rp->heap, cap);
+        if (!nb) { rp->err = ENOMEM; return 1; }
+        rp->heap = nb;
+        rp->buf = nb;
+        rp->cap = cap;
+    }
+    const uint32_t len = (uint32_t)(need + 1);
+    memcpy(rp->buf, &len, sizeof len);
+    rp->buf[sizeof len] = (char)rp->tag;
+    abk_point_record(p, rp->buf + head, need);
+    if (write_all(rp->fd, rp->buf, head + need, &rp->err) != 0) return 1;
+    if (rp->stop && *rp->stop) { rp->stopped = 1; return 1; }
+    return 0;
+}
+
+void abk_record_pipe_release(abk_record_pipe *rp)
+{
+    free(rp->heap);
+    rp->heap = NULL;
+    rp->buf = NULL;
+    rp->cap = 0;
 }

@@ -244,3 +244,48 @@ def test_sp_and_stop_lists():
     uzstop = run(c, EXAMPLES / "ab.c", UZSTOP={1: 0.12}, name="ab.uzstop")
     assert uzstop.points[-1].type_name == "UZ"
     assert uzstop.points[-1].par[0] == pytest.approx(0.12, rel=1e-9)
+
+
+# ------------------------------------------------------------------ the isolated child's channel
+def test_points_the_kernel_writes_to_the_pipe_are_the_in_process_points(tmp_path):
+    """Isolated, the kernel itself writes each point's record to the pipe
+    (abk_record_pipe_cb); the parent's Points must be those of an in-process run,
+    field for field, on a periodic branch with multipliers and special points."""
+    ab = EXAMPLES / "ab.c"
+    first = run(GOLDEN / "ab" / "c.ab.1", ab, outdir=tmp_path / "a", name="ab")
+    for how in ("iso", "inproc"):
+        (tmp_path / how).mkdir()
+    res = {how: run(GOLDEN / "ab" / "c.ab.2", ab, restart=tmp_path / "a" / "s.ab", outdir=tmp_path / how,
+                    name="ab2", isolate=(how == "iso"), quiet=True)
+           for how in ("iso", "inproc")}
+    a, b = res["iso"].points, res["inproc"].points
+    assert len(a) == len(b) > 20
+    for p, q in zip(a, b):
+        assert (p.itp, p.lab, p.ntot, p.ibr, p.stable) == (q.itp, q.lab, q.ntot, q.ibr, q.stable)
+        np.testing.assert_array_equal(np.asarray(p.par), np.asarray(q.par))
+        np.testing.assert_array_equal(np.asarray(p.u), np.asarray(q.u))
+        np.testing.assert_array_equal(np.asarray(p.ev), np.asarray(q.ev))
+    assert any(p.itp % 10 == 5 for p in a)   # LPC
+    assert (tmp_path / "iso" / "b.ab2").read_bytes() == (tmp_path / "inproc" / "b.ab2").read_bytes()
+
+
+def test_a_second_run_replaces_its_files_and_leaves_nothing_beside_them(tmp_path):
+    """The previous b./s./d. files are renamed away and deleted while the run
+    computes: the new files are complete, a symlinked b. file is written through
+    (not replaced), and no hidden leftovers stay in the directory."""
+    ab = EXAMPLES / "ab.c"
+    c1 = GOLDEN / "ab" / "c.ab.1"
+    out = tmp_path / "out"
+    run(c1, ab, outdir=out, name="ab", quiet=True)
+    target = tmp_path / "elsewhere.b"
+    target.write_text("stale\n")
+    (out / "b.ab").unlink()
+    (out / "b.ab").symlink_to(target)
+    (out / "s.ab").write_text("stale\n")
+    for isolate in (True, False):
+        r = run(c1, ab, outdir=out, name="ab", quiet=True, isolate=isolate)
+        assert (out / "b.ab").is_symlink()
+        assert aio.read_b(target)[0].data.shape[0] == len(r.points)
+        labels = [s.lab for s in aio.read_s(out / "s.ab")]
+        assert labels == [p.lab for p in r.points if p.lab > 0]
+        assert sorted(q.name for q in out.iterdir()) == ["b.ab", "d.ab", "s.ab"]

@@ -224,6 +224,24 @@ void abk_cleanup(abk_work *work);
 #define ABK_RECORD_NARRAYS 11
 size_t abk_point_record(const abk_point *p, void *buf, size_t cap);
 
+/* A point callback (abk_callbacks.point, ctx = an abk_record_pipe) that writes every
+ * point to fd as one frame: uint32 length of the rest, the tag byte, the record.
+ * It ends the run (non-zero return) when *stop becomes non-zero (stopped = 1) or a
+ * write fails (err = errno).  buf/cap: the caller's buffer; a bigger one is
+ * allocated when a record needs it (heap), freed by abk_record_pipe_release. */
+typedef struct {
+    int fd;
+    int tag;
+    volatile int *stop;
+    char *buf;
+    size_t cap;
+    char *heap;
+    int stopped;
+    int err;
+} abk_record_pipe;
+int abk_record_pipe_cb(void *ctx, const abk_point *p);
+void abk_record_pipe_release(abk_record_pipe *rp);
+
 /* Version string of the kernel. */
 const char *abk_version(void);
 

@@ -167,10 +167,11 @@ class _Shared:
     def __init__(self):
         self.mm = mmap.mmap(-1, mmap.PAGESIZE)   # MAP_SHARED | MAP_ANONYMOUS: survives fork
         self._view = ffi.from_buffer(self.mm)
-        self.routine_ptr = ffi.cast("int *", self._view) + 1
+        self.stop_ptr = ffi.cast("int *", self._view)
+        self.routine_ptr = self.stop_ptr + 1
 
     def release(self):
-        self.routine_ptr = None
+        self.routine_ptr = self.stop_ptr = None
         ffi.release(self._view)
 
     @property
@@ -210,6 +211,28 @@ class Link:
         if self._stop():
             self.cancelled = True
             raise Cancelled()
+
+    @property
+    def point_pipe(self) -> Optional["Link"]:
+        """In the isolated child: kernel.solve's `point_pipe` -- the kernel writes each
+        point's record frame to the pipe itself (no Python per point); None in-process."""
+        return self if self._shared is not None and self.fd is not None else None
+
+    #: the pipe to the parent (set in the child), the record frames' tag, the stop flag
+    fd: Optional[int] = None
+    tag = _RECORD_TAG
+
+    @property
+    def stop(self):
+        return self._shared.stop_ptr
+
+    def ended(self, stopped: bool, err: int) -> None:
+        """After a run with point_pipe: a stop request ends it as Cancelled."""
+        if stopped or self._stop():
+            self.cancelled = True
+            raise Cancelled()
+        if err:
+            raise OSError(err, os.strerror(err))
 
     @property
     def point_sink(self) -> Optional[Callable]:
@@ -330,6 +353,7 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
 
         link = Link(shared, send, lambda: shared.stop)
         link._send_raw = lambda data: _write_all(wfd, data)
+        link.fd = wfd
         try:
             value = compute(link)
             send(("I" if link.cancelled else "R", value))
@@ -364,7 +388,8 @@ def _reap_exited() -> None:
 
 def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], None], *,
                  timeout: Optional[float] = None, stop: Optional[StopSignals] = None,
-                 grace: float = STOP_GRACE, defer: bool = False) -> Outcome:
+                 grace: float = STOP_GRACE, defer: bool = False,
+                 meanwhile: Optional[Callable[[], None]] = None) -> Outcome:
     """Run `compute(link)` in a forked child; `on_event(("P", point))` and
     `on_event(("M", note))` run here, in the parent, as the child streams them.
     An exception from on_event stops the child (outcome 'callback_error').
@@ -373,7 +398,9 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     turned into Points and handed to on_event, in order, only once the child has
     ended (also after a crash) -- for a caller that looks at nothing before the run
     returns.  On a busy machine the decoding then does not take CPU from the
-    child, whose solve is what the kernel's clock measures."""
+    child, whose solve is what the kernel's clock measures.  `meanwhile`: parent work
+    that does not concern the child (e.g. deleting replaced files), done right after
+    the fork, while the child computes."""
     _warm_cffi()
     _reap_exited()
     shared = _Shared()
@@ -389,6 +416,11 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
         _child_main(compute, shared, wfd)
     fork_seconds = time.perf_counter() - t0
     os.close(wfd)
+    if meanwhile is not None:
+        try:
+            meanwhile()
+        except Exception:  # noqa: BLE001 - housekeeping; the run goes on
+            pass
     buf = bytearray()
     deferred: list = []   # with `defer`: record frames and events, in order
     final: Optional[tuple] = None

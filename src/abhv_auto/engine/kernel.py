@@ -179,7 +179,8 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
           on_point: Optional[Callable[[Point], None]] = None,
           on_message: Optional[Callable[[int, int, int, str], None]] = None,
           output=None, labelled_only: bool = False, user_routine=None,
-          point_sink: Optional[Callable[[object], None]] = None) -> KernelRun:
+          point_sink: Optional[Callable[[object], None]] = None,
+          point_pipe=None) -> KernelRun:
     """Run the kernel once.  `on_point` gets every accepted point as a Point
     (only the labelled ones with `labelled_only`); an exception raised there
     aborts the run (status ABK_ERR_USER) and is re-raised here after the
@@ -190,7 +191,11 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
     the kernel's flat byte record (a cffi buffer, valid during the call only; bytes
     RECORD_OFFSET.. of it, the head is left free for the caller's frame header), for a
     caller that ships the bytes elsewhere rather than building a Point here:
-    `packed.PackedPoint(record)` is the same Point as on_point's."""
+    `packed.PackedPoint(record)` is the same Point as on_point's.  `point_pipe`, instead
+    of both: the kernel itself writes every point to a file descriptor as one frame
+    (abk_record_pipe_cb: uint32 length, tag byte, record), with no Python call per point;
+    an object with `fd`, `tag`, `stop` (an ``int *`` cdata, or None) and
+    `ended(stopped, err)`, called after the run (it may raise)."""
     lib = equations.lib
     settings = settings_struct(eff, ibr=ibr, ibr_next=ibr_next, lab0=lab0,
                                start_type=start_type, start_labelled=start_labelled)
@@ -229,11 +234,23 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
             except BaseException as exc:  # noqa: BLE001
                 pending.append(exc)
 
-    point_cb = ffi.callback("abk_point_cb", _point_cb)
     msg_cb = ffi.callback("abk_msg_cb", _msg_cb)
     cb = ffi.new("abk_callbacks *")
-    cb.ctx = ffi.NULL
-    cb.point = point_cb
+    pipe = pipe_buf = None
+    if point_pipe is not None:
+        pipe = ffi.new("abk_record_pipe *")
+        pipe_buf = ffi.new("char[]", 1 << 14)
+        pipe.fd = int(point_pipe.fd)
+        pipe.tag = int(point_pipe.tag)
+        pipe.stop = ffi.NULL if point_pipe.stop is None else point_pipe.stop
+        pipe.buf = pipe_buf
+        pipe.cap = len(pipe_buf)
+        cb.ctx = pipe
+        cb.point = ffi.addressof(lib, "abk_record_pipe_cb")
+    else:
+        point_cb = ffi.callback("abk_point_cb", _point_cb)
+        cb.ctx = ffi.NULL
+        cb.point = point_cb
     cb.message = msg_cb
     cb.output = ffi.NULL if output is None else getattr(output, "c", output)
     cb.point_cb_labelled_only = 1 if labelled_only else 0
@@ -257,6 +274,10 @@ def solve(equations, eff: dict, *, start=None, ibr: int = 1, ibr_next: int = 2, 
                         wall_seconds=wall, notes=notes)
     if work[0] != ffi.NULL:
         lib.abk_cleanup(work[0])
+    if pipe is not None:
+        stopped, err = bool(pipe.stopped), int(pipe.err)
+        lib.abk_record_pipe_release(pipe)
+        point_pipe.ended(stopped, err)
     if pending:
         raise pending[0]
     return run

@@ -615,14 +615,16 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             link.message(level, ibr_, ntot, text)
 
         # isolated, with no Python writer: the child only ships each point's record (the
-        # parent builds the Point), which keeps Python off the kernel's clock per point
-        sink = link.point_sink if files is None else None
+        # parent builds the Point), written to the pipe by the kernel itself, which keeps
+        # Python off the kernel's clock per point
+        pipe = link.point_pipe if files is None else None
+        sink = link.point_sink if files is None and pipe is None else None
         try:
             return solve(eq, kernel_eff, start=start_, ibr=ibr, ibr_next=max(max_br, ibr) + 1,
                          lab0=lab0, start_type=start_.itp if start_ is not None else 0,
                          start_labelled=start_labelled, on_point=on_point,
                          on_message=on_message, output=c_output,
-                         user_routine=link.routine_ptr, point_sink=sink)
+                         user_routine=link.routine_ptr, point_sink=sink, point_pipe=pipe)
         finally:
             if files is not None:
                 files.__exit__(None, None, None)
@@ -644,17 +646,50 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     what = f"{c.path}, " if getattr(c, "path", None) else ""
     lock = OutputLock(out, run_name, what) if out is not None else contextlib.nullcontext()
     with lock, isolation.StopSignals() as stop:
+        retired = _retire_files(result.files) if out is not None else []
+        drop = lambda: _drop_retired(retired)  # noqa: E731
         if isolate:
             # nothing looks at the points before run() returns unless there is a progress
             # callback or live notes: then they are built once the child has ended
             outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop,
-                                             defer=progress is None and quiet)
+                                             defer=progress is None and quiet,
+                                             meanwhile=drop)
         else:
             outcome = isolation.InProcess(on_event, stop).run(compute)
+            drop()
         if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
                 and not outcome.files_closed and out is not None:
             _rewrite_files(result.files, c, eff, events)
     return _finish(result, outcome, run_name, quiet, stop)
+
+
+def _retire_files(paths: dict) -> list:
+    """Move the previous run's b./s./d. files (regular files only) out of the way, to
+    hidden names beside them, as AUTO's driver replaces its files by renaming.  A
+    rename is metadata only, where truncating a written file frees its blocks there
+    and then (0.2 ms a file on this ext4); the old files are deleted by
+    _drop_retired, while the run computes.  A file that cannot be moved stays, and
+    the writer truncates it."""
+    import stat
+    retired = []
+    for p in paths.values():
+        try:
+            if not stat.S_ISREG(os.lstat(p).st_mode):
+                continue
+            old = p.with_name(f".{p.name}.{os.getpid()}.old")
+            os.replace(p, old)
+            retired.append(old)
+        except OSError:
+            continue
+    return retired
+
+
+def _drop_retired(retired: list) -> None:
+    for old in retired:
+        try:
+            os.unlink(old)
+        except OSError:
+            pass
 
 
 def _output_dir(outdir) -> Path:
