@@ -107,6 +107,17 @@ static int g_eval(bvp *B, const double *U, const double *par, double *g, double 
     return 0;
 }
 
+/* h = <w, f(u)> at one point (f into fb) */
+static int h_eval(bvp *B, const double *U, const double *par, const double *wv, double *fb, double *h)
+{
+    int rc = abk_call_func_cols(B->w, U, par, 0, fb, NULL, NULL, 0, NULL);
+    if (rc != ABK_OK) return rc;
+    double a = 0.0;
+    for (int r = 0; r < B->nu; r++) a += wv[r] * fb[r];
+    *h = a;
+    return 0;
+}
+
 int bvp_cbp_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp)
 {
     const int nu = B->nu, n = B->n, npa = B->npa;
@@ -140,19 +151,47 @@ int bvp_cbp_rhs(bvp *B, const double *U, double *g, double *dgdu, double *dgdp)
         else if (idx == B->ip_th)
             for (int r = 0; r < nu; r++) col[nu + r] = T * f[r];
     }
-    /* u columns and the problem parameters: central differences (f_uu^T w, f_up) */
+    /* u columns: d(T f)/du = T f_u, and d(f_u^T w)/du = the Hessian of h(u) = <w, f(u)>,
+     * symmetric, by second differences of h alone (2 nu^2 calls of func; differencing
+     * g, whose f_u is itself a difference, took 2 nu (2 nu + 1) and was less accurate:
+     * its rounding error is eps / (1e-5 * 1e-7), this one's eps / delta^2) */
     double umax = 0.0;
     for (int c = 0; c < nu; c++) umax = fmax(umax, fabs(U[c]));
+    for (int c = 0; c < nu; c++)
+        for (int r = 0; r < nu; r++) {
+            const double fr = fu[r + (size_t)c * nu];
+            dgdu[r + (size_t)c * n] = T * fr;
+            dgdu[(nu + r) + (size_t)c * n] = T * k * fr;
+        }
+    double h0 = 0.0;
+    for (int r = 0; r < nu; r++) h0 += wv[r] * f[r];
+    const double d = 1e-4 * (1.0 + umax);
     memcpy(Us, U, sizeof(double) * n);
     for (int c = 0; c < nu; c++) {
-        const double e = 1e-5 * (1.0 + umax);
-        Us[c] = U[c] + e;
-        if ((rc = g_eval(B, Us, par, gp, f, fu)) != 0) return rc;
-        Us[c] = U[c] - e;
-        if ((rc = g_eval(B, Us, par, gm, f, fu)) != 0) return rc;
+        double hp, hm;
+        Us[c] = U[c] + d;
+        if ((rc = h_eval(B, Us, par, wv, gp, &hp)) != 0) return rc;
+        Us[c] = U[c] - d;
+        if ((rc = h_eval(B, Us, par, wv, gp, &hm)) != 0) return rc;
         Us[c] = U[c];
-        for (int r = 0; r < n; r++) dgdu[r + (size_t)c * n] = (gp[r] - gm[r]) / (2.0 * e);
+        dgdu[(nu + c) + (size_t)c * n] -= T * (hp - 2.0 * h0 + hm) / (d * d);
+        for (int r = 0; r < c; r++) {
+            double hpp, hpm, hmp, hmm;
+            Us[r] = U[r] + d; Us[c] = U[c] + d;
+            if ((rc = h_eval(B, Us, par, wv, gp, &hpp)) != 0) return rc;
+            Us[c] = U[c] - d;
+            if ((rc = h_eval(B, Us, par, wv, gp, &hpm)) != 0) return rc;
+            Us[r] = U[r] - d;
+            if ((rc = h_eval(B, Us, par, wv, gp, &hmm)) != 0) return rc;
+            Us[c] = U[c] + d;
+            if ((rc = h_eval(B, Us, par, wv, gp, &hmp)) != 0) return rc;
+            Us[r] = U[r]; Us[c] = U[c];
+            const double hrc = T * (hpp - hpm - hmp + hmm) / (4.0 * d * d);
+            dgdu[(nu + r) + (size_t)c * n] -= hrc;
+            dgdu[(nu + c) + (size_t)r * n] -= hrc;
+        }
     }
+    /* the problem parameters: central differences of g (f_p, f_up^T w) */
     memcpy(ps, par, sizeof(double) * npa);
     for (int l = 0; l < B->np; l++) {
         const int idx = B->ifree[l];
@@ -202,7 +241,11 @@ int bvp_cbp_rows(bvp *B, const double *u, const double *par, const double *ph_u,
     double *row = jac ? S->brd : NULL;
     if (row) memset(row, 0, sizeof(double) * (size_t)np * nx);
     double *ps = malloc(sizeof(double) * (size_t)B->npa), *Us = malloc(sizeof(double) * (size_t)n);
-    if (!ps || !Us) { free(ps); free(Us); return abk_fail(B->w, ABK_ERR_NOMEM, "out of memory"); }
+    double *wcol = malloc(sizeof(double) * 2 * (size_t)nu);
+    if (!ps || !Us || !wcol) {
+        free(ps); free(Us); free(wcol);
+        return abk_fail(B->w, ABK_ERR_NOMEM, "out of memory");
+    }
     memcpy(ps, par, sizeof(double) * (size_t)B->npa);
     double ph = 0.0, I1 = 0.0, I2 = 0.0, nrm = 0.0;
     int rc = 0;
@@ -211,6 +254,13 @@ int bvp_cbp_rows(bvp *B, const double *u, const double *par, const double *ph_u,
         const double *uq = u + (size_t)q * n, *pu = ph_u + (size_t)q * n, *pd = ph_up + (size_t)q * n;
         double phi[2], pa[2], pb[2];
         if ((rc = phis(B, uq, ps, phi)) != 0) break;
+        /* phi is linear in w: its w columns are f_p1 and f at uq, exactly */
+        const double *fq = B->cyw, *fa = fq + (size_t)nu + (size_t)nu * nu + 6 * (size_t)nu + B->npa;
+        const double e1 = 1e-6 * (1.0 + fabs(ps[B->ifree[0]]));
+        for (int c = 0; c < nu; c++) {
+            wcol[c] = (fa[c] - fa[nu + c]) / (2.0 * e1);
+            wcol[nu + c] = fq[c];
+        }
         I1 += wq * phi[0];
         I2 += wq * phi[1];
         for (int c = 0; c < nu; c++) {
@@ -220,9 +270,13 @@ int bvp_cbp_rows(bvp *B, const double *u, const double *par, const double *ph_u,
         if (!row) continue;
         double *r0 = row, *r1 = row + nx, *r2 = row + 2 * (size_t)nx, *r3 = row + 3 * (size_t)nx;
         memcpy(Us, uq, sizeof(double) * n);
-        /* all of U by central differences (phi is linear in w: exact there) */
-        for (int c = 0; c < n && rc == 0; c++) {
-            const double e = c < nu ? 1e-5 * (1.0 + fabs(uq[c])) : 1.0;
+        for (int c = 0; c < nu; c++) {
+            r1[q * n + nu + c] = wq * wcol[c];
+            r2[q * n + nu + c] = wq * wcol[nu + c];
+        }
+        /* the u columns by central differences */
+        for (int c = 0; c < nu && rc == 0; c++) {
+            const double e = 1e-5 * (1.0 + fabs(uq[c]));
             Us[c] = uq[c] + e;
             if ((rc = phis(B, Us, ps, pa)) != 0) break;
             Us[c] = uq[c] - e;
@@ -248,7 +302,7 @@ int bvp_cbp_rows(bvp *B, const double *u, const double *par, const double *ph_u,
             r2[ntpl * n + l] += wq * (pa[1] - pb[1]) / (2.0 * e);
         }
     }
-    free(ps); free(Us);
+    free(ps); free(Us); free(wcol);
     if (rc != 0) return rc;
     const double k = par[B->ip_th];
     B->rb[0] = ph;
