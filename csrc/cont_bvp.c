@@ -209,7 +209,7 @@ double bvp_arclength(const bvp *B, const double *u, const double *par, const arc
     const int n = B->n, np = B->np, ntpl = B->ntpl;
     double al = 0.0;
     if (arc->mode == ARC_FIXP) {
-        al = par[B->ifree[0]] - arc->par[B->ifree[0]] - arc->ds;
+        al = par[B->ifree[arc->fixl]] - arc->par[B->ifree[arc->fixl]] - arc->ds;
     } else {
         for (int q = 0; q < ntpl; q++)
             for (int c = 0; c < n; c++)
@@ -251,7 +251,7 @@ void bvp_arclength_row(const bvp *B, const arc_t *arc, double *ra)
         for (int c = 0; c < n; c++)
             ra[q * n + c] = arc->mode == ARC_FIXP ? 0.0 : B->wq[q] * B->thu[c] * arc->tau[q * n + c];
     for (int l = 0; l < np; l++)
-        ra[ntpl * n + l] = arc->mode == ARC_FIXP ? (l == 0 ? 1.0 : 0.0) : B->thl[l] * arc->tau[ntpl * n + l];
+        ra[ntpl * n + l] = arc->mode == ARC_FIXP ? (l == arc->fixl ? 1.0 : 0.0) : B->thl[l] * arc->tau[ntpl * n + l];
 }
 
 

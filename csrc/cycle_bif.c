@@ -69,6 +69,45 @@ static const char *event_name(int ev)
     return ev == EV_LP ? "LP" : ev == EV_BP ? "BP" : ev == EV_PD ? "PD" : ev == EV_TR ? "TR" : "UZ";
 }
 
+/* A UZ of a free parameter, directly: the point of the step where that
+ * parameter has the UZ value, by Newton with the arclength row replaced by
+ * PAR(i) = value, from the chord between A and E at the fraction where the
+ * parameter reaches it (the test function is the parameter itself, linear
+ * along a step to O(ds^2)).  Accepted when the point lies on this step (its
+ * arclength from A within the step, loosely); else *found stays 0 and the
+ * regula falsi runs.  One solve where the bracketing took four or five. */
+static int locate_uz_direct(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int *found)
+{
+    const int idx = abk_uz_param(B->w, ev - EV_UZ0);
+    const int l = idx >= 0 ? bvp_slot(B, idx) : -1;
+    const double va = A->fn[ev], vb = E->fn[ev];
+    if (l < 0 || !isfinite(va) || !isfinite(vb) || va == vb) return 0;
+    const size_t nu = (size_t)B->ntpl * B->n;
+    const double a = va / (va - vb), value = A->par[idx] - va;
+    bvp_pt *X = &B->keep;
+    memcpy(X->par, A->par, sizeof(double) * B->npa);
+    for (size_t k = 0; k < nu; k++) X->u[k] = A->u[k] + a * (E->u[k] - A->u[k]);
+    for (int j = 0; j < B->np; j++) {
+        const int f = B->ifree[j];
+        X->par[f] = A->par[f] + a * (E->par[f] - A->par[f]);
+    }
+    X->par[idx] = value;
+    arc_t fix = {A->u, A->par, A->tau, value - A->par[idx], ARC_FIXP, l};
+    int nit = 0;
+    int rc = bvp_newton(B, X, A, &fix, &nit);
+    if (rc != 0) return rc < 0 ? rc : 0;
+    arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
+    const double s = bvp_arclength(B, X->u, X->par, &arc0);
+    if (!(s / ds >= -0.05 && s / ds <= 1.05)) return 0;
+    X->niter = nit;
+    rc = bvp_analyse(B, X, &arc0, B->isp != 0);
+    if (rc != 0) return rc < 0 ? rc : 0;
+    bvp_pt_copy(B, &B->trial, X);
+    B->loc_s = s;
+    *found = 1;
+    return 0;
+}
+
 /* Locate event ev between A (s = 0) and E (s = ds, the step's result).
  * On success (*found = 1) B->trial holds the located point.
  *
@@ -83,6 +122,10 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
 {
     const abk_settings *s = B->s;
     *found = 0;
+    if (ev >= EV_UZ0) {
+        int rc = locate_uz_direct(B, ev, A, E, ds, found);
+        if (rc < 0 || *found) return rc;
+    }
     const double ref = (ev == EV_BP) ? fmax(A->bp_log, E->bp_log) : 0.0;
     const double va = bvp_event_value(A, ev, ref), vb = bvp_event_value(E, ev, ref);
     if (!isfinite(va) || !isfinite(vb)) return 0;
@@ -143,11 +186,13 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
                     else { bvp_pt_copy(B, &B->la, &B->trial); sa = ss; }
                 }
             }
-            /* the floor on the value is for UZ (a parameter value, wanted to
-             * the digit); the test functions of LP / BP / PD / TR are located
-             * in the arclength, to EPSS, as AUTO does -- near a homoclinic
-             * end their values are noise far above any floor */
-            if (ev < EV_UZ0 || best <= ffloor || fabs(sb - sa) <= 1e-13 * fabs(ds)) conv = 1;
+            /* LP and BP are located in the arclength, to EPSS, as AUTO does:
+             * near a homoclinic end their test functions (a tangent component,
+             * a determinant) are noise far above any floor on the value.  PD,
+             * TR (smooth functions of the multipliers) and UZ go on to the
+             * floor: there it costs an iteration or two and buys digits. */
+            if (ev == EV_LP || ev == EV_BP || best <= ffloor || fabs(sb - sa) <= 1e-13 * fabs(ds))
+                conv = 1;
             st = ss;
             v = NAN;
         }

@@ -84,6 +84,7 @@ typedef struct {
     const double *u, *par, *tau;   /* base point and direction of the arclength row */
     double ds;
     int mode;                      /* ARC_STEP or ARC_FIXP */
+    int fixl;                      /* ARC_FIXP: the free parameter (slot) held at par + ds */
 } arc_t;
 
 /* cont_bvp.c */

@@ -100,6 +100,17 @@ void abk_uz_eval(const abk_work *w, const double *par, double *vals, int *n)
     *n = k;
 }
 
+int abk_uz_param(const abk_work *w, int i)
+{
+    const int nuzr = w->s.nuzr < ABK_MAXLIST ? w->s.nuzr : ABK_MAXLIST;
+    const int nstop = w->s.nuzstop < ABK_MAXLIST ? w->s.nuzstop : ABK_MAXLIST;
+    int idx = 0;
+    if (i >= 0 && i < nuzr) idx = w->s.uzr[i].index;
+    else if (i >= nuzr && i < nuzr + nstop) idx = w->s.uzstop[i - nuzr].index;
+    if (idx < 0) idx = -idx;
+    return (idx >= 1 && idx <= w->npar_alloc) ? idx - 1 : -1;
+}
+
 int abk_uz_stops(const abk_work *w, int i)
 {
     int nuzr = w->s.nuzr < ABK_MAXLIST ? w->s.nuzr : ABK_MAXLIST;

@@ -82,6 +82,8 @@ int abk_new_label(abk_work *w, int itp);
 void abk_uz_eval(const abk_work *w, const double *par, double *vals, int *n);
 /* 1 if the i-th UZ entry (as numbered by abk_uz_eval) stops the run. */
 int abk_uz_stops(const abk_work *w, int i);
+/* The 0-based parameter index of the i-th UZ entry (as numbered by abk_uz_eval), or -1. */
+int abk_uz_param(const abk_work *w, int i);
 
 /* ---- emission -------------------------------------------------------- */
 /* Fill in ibr/ntot bookkeeping fields and hand the point to the callback.
