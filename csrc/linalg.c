@@ -9,6 +9,8 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
 
 void dgetrf_(const int *m, const int *n, double *a, const int *lda, int *ipiv, int *info);
 void dgetrs_(const char *trans, const int *n, const int *nrhs, const double *a, const int *lda,
@@ -16,6 +18,16 @@ void dgetrs_(const char *trans, const int *n, const int *nrhs, const double *a, 
 void dgeev_(const char *jobvl, const char *jobvr, const int *n, double *a, const int *lda,
             double *wr, double *wi, double *vl, const int *ldvl, double *vr, const int *ldvr,
             double *work, const int *lwork, int *info, size_t ljobvl, size_t ljobvr);
+void dgebal_(const char *job, const int *n, double *a, const int *lda, int *ilo, int *ihi,
+             double *scale, int *info, size_t ljob);
+void dgehd2_(const int *n, const int *ilo, const int *ihi, double *a, const int *lda, double *tau,
+             double *work, int *info);
+void dlahqr_(const int *wantt, const int *wantz, const int *n, const int *ilo, const int *ihi,
+             double *h, const int *ldh, double *wr, double *wi, const int *iloz, const int *ihiz,
+             double *z, const int *ldz, int *info);
+void dhseqr_(const char *job, const char *compz, const int *n, const int *ilo, const int *ihi,
+             double *h, const int *ldh, double *wr, double *wi, double *z, const int *ldz,
+             double *work, const int *lwork, int *info, size_t ljob, size_t lcompz);
 void dgesvd_(const char *jobu, const char *jobvt, const int *m, const int *n, double *a,
              const int *lda, double *s, double *u, const int *ldu, double *vt, const int *ldvt,
              double *work, const int *lwork, int *info, size_t ljobu, size_t ljobvt);
@@ -65,10 +77,44 @@ void abk_lu_det(int n, const double *lu, int lda, const int *ipiv, int *sign, do
     *logabs = la;
 }
 
+/* From this order on, dgeev's dhseqr runs the multishift QR (dlaqr0: NMIN = 75),
+ * whose aggressive early deflation is dgemm-bound: with the reference BLAS the
+ * kernel links, the classic double-shift QR (dlahqr, what dhseqr itself runs
+ * below 75 and EISPACK's hqr did) is twice as fast for eigenvalues alone
+ * (Brusselator Jacobians, order 200 / 400: 13 / 100 ms against 27 / 194 ms). */
+#define ABK_EIG_DLAHQR_MIN 75
+
+static int eig_hessenberg_qr(int n, double *a, int lda, double *wr, double *wi, double *work)
+{
+    int info = 0, ilo = 1, ihi = n, one = 1, no = 0;
+    double *scale = work, *tau = work + n, *w2 = work + 2 * n, dummy = 0.0;
+    dgebal_("B", &n, a, &lda, &ilo, &ihi, scale, &info, 1);
+    if (info != 0) return info;
+    dgehd2_(&n, &ilo, &ihi, a, &lda, tau, w2, &info);
+    if (info != 0) return info;
+    for (int j = 0; j < n; j++)   /* below the subdiagonal: dlahqr wants zeros there */
+        for (int i = j + 2; i < n; i++) a[i + (size_t)j * lda] = 0.0;
+    double *h = malloc(sizeof(double) * (size_t)n * n);
+    if (!h) return -1;
+    for (int j = 0; j < n; j++) memcpy(h + (size_t)j * n, a + (size_t)j * lda, sizeof(double) * n);
+    for (int i = 0; i < n; i++)
+        if (i + 1 < ilo || i + 1 > ihi) { wr[i] = a[i + (size_t)i * lda]; wi[i] = 0.0; }
+    dlahqr_(&no, &no, &n, &ilo, &ihi, a, &lda, wr, wi, &one, &n, &dummy, &one, &info);
+    if (info > 0) {
+        /* no convergence of the double-shift QR (rare): the multishift one, from the
+         * Hessenberg form kept in h */
+        int lw = n;
+        dhseqr_("E", "N", &n, &ilo, &ihi, h, &n, wr, wi, &dummy, &one, w2, &lw, &info, 1, 1);
+    }
+    free(h);
+    return info;
+}
+
 int abk_eig(int n, double *a, int lda, double *wr, double *wi, double *work, int lwork)
 {
     int info = 0, one = 1;
     double dummy = 0.0;
+    if (n >= ABK_EIG_DLAHQR_MIN && lwork >= 3 * n) return eig_hessenberg_qr(n, a, lda, wr, wi, work);
     dgeev_("N", "N", &n, a, &lda, wr, wi, &dummy, &one, &dummy, &one, work, &lwork, &info, 1, 1);
     return info;
 }

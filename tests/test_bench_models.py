@@ -57,3 +57,32 @@ def test_periodic_orbits_leave_the_hopf_point_at_its_period(tmp_path):
     assert first.par[10] == pytest.approx(2 * math.pi / math.sqrt(det), rel=1e-4)
     assert all(p.par[0] > b - 1e-9 for p in po.points)          # supercritical side
     assert po.points[-1].u[:, 0].max() > A                        # a genuine oscillation
+
+
+def mode_spectrum(n: int, b: float) -> np.ndarray:
+    """Every eigenvalue of the uniform state's Jacobian: the 2x2 mode matrices'."""
+    h = L / (n + 1)
+    out = []
+    for k in range(1, n + 1):
+        q2 = 4.0 / h ** 2 * math.sin(k * math.pi * h / (2 * L)) ** 2
+        m = np.array([[b - 1 - DU * q2, A ** 2], [-b, -A ** 2 - DV * q2]])
+        out.extend(np.linalg.eigvals(m))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("n", [40, 100])
+def test_the_whole_spectrum_of_a_large_system_is_the_mode_spectrum(n, tmp_path):
+    """NDIM 80 and 200: past the order (75) where the kernel's eigenvalues come from
+    the double-shift QR of the Hessenberg form instead of dgeev's multishift one.
+    Every eigenvalue of every point against the 2x2 mode matrices' (numpy)."""
+    res = run(BENCH / "c.bru.1", BENCH / "bru.c", NDIM=2 * n, NMX=6, outdir=tmp_path)
+    assert len(res.points) >= 6
+    for p in res.points:
+        want = mode_spectrum(n, p.par[0])
+        got = np.asarray(p.ev)
+        assert len(got) == 2 * n
+        scale = np.max(np.abs(want))
+        # match each analytic eigenvalue to its nearest computed one, both ways
+        d1 = np.min(np.abs(want[:, None] - got[None, :]), axis=1)
+        d2 = np.min(np.abs(got[:, None] - want[None, :]), axis=1)
+        assert max(d1.max(), d2.max()) <= 1e-11 * scale
