@@ -388,8 +388,7 @@ def _reap_exited() -> None:
 
 def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], None], *,
                  timeout: Optional[float] = None, stop: Optional[StopSignals] = None,
-                 grace: float = STOP_GRACE, defer: bool = False,
-                 meanwhile: Optional[Callable[[], None]] = None) -> Outcome:
+                 grace: float = STOP_GRACE, defer: bool = False) -> Outcome:
     """Run `compute(link)` in a forked child; `on_event(("P", point))` and
     `on_event(("M", note))` run here, in the parent, as the child streams them.
     An exception from on_event stops the child (outcome 'callback_error').
@@ -398,9 +397,7 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     turned into Points and handed to on_event, in order, only once the child has
     ended (also after a crash) -- for a caller that looks at nothing before the run
     returns.  On a busy machine the decoding then does not take CPU from the
-    child, whose solve is what the kernel's clock measures.  `meanwhile`: parent work
-    that does not concern the child (e.g. deleting replaced files), done right after
-    the fork, while the child computes."""
+    child, whose solve is what the kernel's clock measures."""
     _warm_cffi()
     _reap_exited()
     shared = _Shared()
@@ -416,11 +413,6 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
         _child_main(compute, shared, wfd)
     fork_seconds = time.perf_counter() - t0
     os.close(wfd)
-    if meanwhile is not None:
-        try:
-            meanwhile()
-        except Exception:  # noqa: BLE001 - housekeeping; the run goes on
-            pass
     buf = bytearray()
     deferred: list = []   # with `defer`: record frames and events, in order
     final: Optional[tuple] = None

@@ -652,11 +652,12 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             # nothing looks at the points before run() returns unless there is a progress
             # callback or live notes: then they are built once the child has ended
             outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop,
-                                             defer=progress is None and quiet,
-                                             meanwhile=drop)
+                                             defer=progress is None and quiet)
         else:
             outcome = isolation.InProcess(on_event, stop).run(compute)
-            drop()
+        # after the run: freeing their blocks (ext4 with discard) must not contend
+        # with the kernel's own writes in the same directory
+        drop()
         if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
                 and not outcome.files_closed and out is not None:
             _rewrite_files(result.files, c, eff, events)
@@ -667,9 +668,9 @@ def _retire_files(paths: dict) -> list:
     """Move the previous run's b./s./d. files (regular files only) out of the way, to
     hidden names beside them, as AUTO's driver replaces its files by renaming.  A
     rename is metadata only, where truncating a written file frees its blocks there
-    and then (0.2 ms a file on this ext4); the old files are deleted by
-    _drop_retired, while the run computes.  A file that cannot be moved stays, and
-    the writer truncates it."""
+    and then (0.2 ms a file on this ext4, inside the kernel's clock); the old files
+    are deleted by _drop_retired after the run.  A file that cannot be moved stays,
+    and the writer truncates it."""
     import stat
     retired = []
     for p in paths.values():
