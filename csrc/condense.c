@@ -345,14 +345,30 @@ void abk_bsys_free(abk_bsys *S)
 }
 
 /* Accumulate sign and log|.| of the determinant of an LU factor. */
-static void lu_det(int k, const double *a, int lda, const int *ipiv, int *sign, double *lg)
+/* log |det| accumulated as a product kept in range by its binary exponent: one
+ * log per factorisation instead of one per pivot (the logs were 3 % of a small
+ * periodic run) */
+typedef struct { double m; long e; int zero; } logdet;
+
+static void lu_det(int k, const double *a, int lda, const int *ipiv, int *sign, logdet *lg)
 {
     for (int i = 0; i < k; i++) {
         const double d = a[i + (size_t)i * lda];
         if (d < 0) *sign = -*sign;
         if (ipiv[i] != i + 1) *sign = -*sign;
-        *lg += (d != 0.0) ? log(fabs(d)) : -INFINITY;
+        if (d == 0.0) { lg->zero = 1; continue; }
+        lg->m *= fabs(d);
+        if (lg->m > 0x1p500 || lg->m < 0x1p-500) {
+            int e;
+            lg->m = frexp(lg->m, &e);
+            lg->e += e;
+        }
     }
+}
+
+static double logdet_value(const logdet *lg)
+{
+    return lg->zero ? -INFINITY : log(lg->m) + (double)lg->e * M_LN2;
 }
 
 /* y (len k) -= (row vector v) * X (k x c block of a matrix with leading dim ld);
@@ -373,7 +389,7 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
     const int ne = S->ne, nx = S->nx, nf = S->nf, n2 = 2 * n;
     int info = 0;
     int fsign = 1, rsign = 1, bsign = 1;
-    double flog = 0.0, rlog = 0.0, blog = 0.0;
+    logdet flog = {1.0, 0, 0}, rlog = {1.0, 0, 0}, blog = {1.0, 0, 0};
     S->singular = 0;
     S->have_b = 0;
 
@@ -412,7 +428,7 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
             if (abk_dk_lu(n, n, bl, n, ib) != 0) {
                 /* an exactly singular B_j: mark the transfer matrix as missing */
                 for (int k = 0; k < n; k++) if (ib[k] == 0) ib[k] = k + 1;
-                blog = -INFINITY;
+                blog.zero = 1;
             } else {
                 lu_det(n, bl, n, ib, &bsign, &blog);
             }
@@ -482,20 +498,20 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
     }
     info = abk_dk_lu(nf, nf, F, nf, S->ipf);
     if (info == 0) { if (want_b) lu_det(nf, F, nf, S->ipf, &rsign, &rlog); }
-    else rlog = -INFINITY;
+    else rlog.zero = 1;
 
     /* determinants only on request (want_b): the Newton iterations never read
      * them, and their logarithms are a noticeable part of a factorisation */
     if (want_b) {
         S->det_sign = fsign * rsign;
-        S->det_log = flog + rlog;
+        S->det_log = logdet_value(&flog) + logdet_value(&rlog);
     } else {
         S->det_sign = 0;
         S->det_log = NAN;
     }
-    if (want_b && isfinite(blog)) {
+    if (want_b && !blog.zero) {
         S->sdet_sign = rsign * bsign;
-        S->sdet_log = rlog - blog;
+        S->sdet_log = logdet_value(&rlog) - logdet_value(&blog);
     } else {
         S->sdet_sign = 0;
         S->sdet_log = NAN;
