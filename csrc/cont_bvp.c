@@ -1245,7 +1245,10 @@ static int run(bvp *B)
             rc = bvp_locate(B, e, cur, nxt, ds_used, &found);
             if (rc < 0) return rc;
             if (!found) continue;
-            rc = bvp_location_iterations(B, cur, nxt, B->loc_s - ds_used, &niter);
+            /* a UZ solved for directly took a real Newton solve from the chord: its
+             * iterations adapt the step, as those of AUTO's last location solve */
+            if (B->loc_direct) niter = B->trial.niter;
+            else rc = bvp_location_iterations(B, cur, nxt, B->loc_s - ds_used, &niter);
             if (rc < 0) return rc;
             /* the located point replaces nxt */
             far_fn = nxt->fn[e];

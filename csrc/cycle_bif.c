@@ -104,6 +104,7 @@ static int locate_uz_direct(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, do
     if (rc != 0) return rc < 0 ? rc : 0;
     bvp_pt_copy(B, &B->trial, X);
     B->loc_s = s;
+    B->loc_direct = 1;
     *found = 1;
     return 0;
 }
@@ -122,6 +123,7 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
 {
     const abk_settings *s = B->s;
     *found = 0;
+    B->loc_direct = 0;
     if (ev >= EV_UZ0) {
         int rc = locate_uz_direct(B, ev, A, E, ds, found);
         if (rc < 0 || *found) return rc;

@@ -55,6 +55,7 @@ typedef struct {
     bvp_pt cur, nxt, trial, keep;
     bvp_pt la, lb;      /* location: the iterates bracketing the zero */
     double loc_s;       /* arclength of the located point from the step's start */
+    int loc_direct;     /* it was solved for directly (a UZ of a free parameter) */
     /* mesh adaption */
     double *tm2, *mscr, *ubuf, *tbuf;
     /* emission */
