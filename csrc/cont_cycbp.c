@@ -291,7 +291,8 @@ int bvp_cbp_rows(bvp *B, const double *u, const double *par, const double *ph_u,
         }
         for (int l = 0; l < np && rc == 0; l++) {
             const int idx = B->ifree[l];
-            if (idx == B->ip_ang || idx == B->ip_th || idx == B->ip_nrm) continue;   /* not in phi */
+            /* not in phi (nor is the period: f, f_p1 and w are all per unit time) */
+            if (idx == 10 || idx == B->ip_ang || idx == B->ip_th || idx == B->ip_nrm) continue;
             const double p = par[idx], e = 1e-4 * (1.0 + fabs(p));
             ps[idx] = p + e;
             if ((rc = phis(B, uq, ps, pa)) != 0) break;
