@@ -144,7 +144,7 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
     bvp_pt_copy(B, &B->lb, E);
     double sa = 0.0, sb = ds;
     double sprev = NAN, vprev = NAN, v = NAN, best = INFINITY;
-    int conv = 0, have = 0, failed = 0;
+    int conv = 0, have = 0, failed = 0, stalls = 0;
     const int itmx = (s->itmx > 0 ? s->itmx : 1) + 4;
     for (int it = 0; it < itmx && !conv; it++) {
         double st = abk_bracket_next(&br);
@@ -173,6 +173,7 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
             const double v0 = straddle ? vprev : (br.side == 1 ? br.fa : br.fb);
             double ss = st - v * (st - s0) / (v - v0);
             if (!(ss > fmin(sa, sb) && ss < fmax(sa, sb))) ss = 0.5 * (sa + sb);
+            const double best_before = best;
             rc = solve_at(B, A, ss, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
             if (rc < 0) return rc;
             if (rc == 0) {
@@ -192,8 +193,14 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
              * near a homoclinic end their test functions (a tangent component,
              * a determinant) are noise far above any floor on the value.  PD,
              * TR (smooth functions of the multipliers) and UZ go on to the
-             * floor: there it costs an iteration or two and buys digits. */
-            if (ev == EV_LP || ev == EV_BP || best <= ffloor || fabs(sb - sa) <= 1e-13 * fabs(ds))
+             * floor: there it costs an iteration or two and buys digits -- unless
+             * two secants in a row across a bracket this tight gain less than a
+             * factor 10 on the value: then the value is at its own noise
+             * (multipliers of a long orbit), and more iterations only shuffle
+             * the digits. */
+            stalls = best > 0.1 * best_before ? stalls + 1 : 0;
+            if (ev == EV_LP || ev == EV_BP || best <= ffloor || stalls >= 2 ||
+                fabs(sb - sa) <= 1e-13 * fabs(ds))
                 conv = 1;
             st = ss;
             v = NAN;
