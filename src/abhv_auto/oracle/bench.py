@@ -35,8 +35,8 @@ engines run the same constants file with the same C equations file:
 
 No compilation is timed: every job runs once on each engine first, which fills both build
 caches and writes the s. files that restarts read (each engine restarts from its own).
-Each job is then run ``repeat`` times, ours and AUTO alternately, and the medians are
-compared as ours / AUTO.  AUTO runs single-threaded (OMP_NUM_THREADS=1, like our kernel;
+Each job is then run ``repeat`` times, ours and AUTO alternately (2 repeat + 1 times
+when AUTO's runs take under 0.1 s), and the medians are compared as ours / AUTO.  AUTO runs single-threaded (OMP_NUM_THREADS=1, like our kernel;
 see compare.AUTO_THREADS); its solver time with OpenMP on all cores is reported beside,
 for reference ('AUTO omp').  The machine's load is recorded: on a shared machine the
 numbers move, which is why medians of alternating runs are used.
@@ -69,6 +69,8 @@ NTST_SERIES = (25, 50, 100, 200, 400)
 SCALING_JOB = "case2po"
 SCALING_NMX = 20
 SCALING_LIMIT = 20.0
+#: jobs whose AUTO runs take less than this (seconds) get short_repeat(repeat) runs
+SHORT_JOB = 0.1
 # per AUTO run: on a loaded shared machine the Case 2 periodic branch can exceed the
 # oracle's default 120 s
 RUN_TIMEOUT = 900.0
@@ -90,14 +92,25 @@ def _ratio(a: Optional[float], b: Optional[float]) -> Optional[float]:
     return a / b if a is not None and b else None
 
 
+def short_repeat(repeat: int) -> int:
+    """Alternating runs of a job whose runs take under SHORT_JOB seconds."""
+    return 2 * repeat + 1
+
+
 def bench_job(session: Session, job: Job, repeat: int, scratch: Path,
               ours_ok: bool) -> Dict[str, Timing]:
-    """Alternate ours / AUTO ``repeat`` times on one job (after the session's warm-up run)."""
+    """Alternate ours / AUTO ``repeat`` times on one job (after the session's warm-up run),
+    ``short_repeat(repeat)`` times when AUTO's median run is under SHORT_JOB seconds: a
+    run of a few milliseconds is moved by one scheduling hiccup of the machine, and the
+    extra runs cost almost nothing."""
     timings = {"ours": Timing(), "auto": Timing(), "auto_omp": Timing()}
     equations = session.equations_for(job)
     restarts = {e: session.run(e, session.jobs[job.restart]).s if job.restart else None
                 for e in (("ours", "auto") if ours_ok else ("auto",))}
-    for k in range(repeat):
+    k = 0
+    while k < repeat or (k < short_repeat(repeat) and
+                         (timings["auto"].median("solver") or 0.0) < SHORT_JOB):
+        k += 1
         if ours_ok:
             solver, wall, _ = ours_process(job.constants, equations, restarts["ours"],
                                            scratch / "ours")
@@ -192,7 +205,8 @@ def format_table(report: dict) -> str:
                      f"{_fmt(r['ours']['e2e_median'], '10.4f')}{_fmt(r['auto']['e2e_median'], '10.4f')}"
                      f"{_fmt(r['e2e_over_bare_exe'], '8.2f')}   {_fmt(r['auto_omp']['solver_median'], '9.4f')}"
                      f"{_fmt(r['ratio_solver_omp'], '7.2f')}")
-    lines.append(f"(seconds, medians of {report['repeat']} alternating runs; ratio = ours / AUTO; AUTO "
+    lines.append(f"(seconds, medians of {report['repeat']} alternating runs, "
+                 f"{short_repeat(report['repeat'])} for jobs under {SHORT_JOB:g} s; ratio = ours / AUTO; AUTO "
                  f"single-threaded (OMP_NUM_THREADS={AUTO_THREADS}), 'AUTO omp' = its solver time "
                  f"with OpenMP on all {report['machine']['cpus']} cores, for reference; 'ours proc' "
                  f"/ 'AUTO exe' = our whole Python process over AUTO's bare executable, information "
