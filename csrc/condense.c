@@ -388,8 +388,6 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
     const int n = S->n, m = S->m, N = S->N, np = S->np, K = S->K, nr = S->nr, nc = S->nc;
     const int ne = S->ne, nx = S->nx, nf = S->nf, n2 = 2 * n;
     int info = 0;
-    int fsign = 1, rsign = 1, bsign = 1;
-    logdet flog = {1.0, 0, 0}, rlog = {1.0, 0, 0}, blog = {1.0, 0, 0};
     S->singular = 0;
     S->have_b = 0;
 
@@ -405,7 +403,6 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
         if (K > 0) {
             memcpy(lu, bj + (size_t)nr * n, sizeof(double) * nr * K);
             if (abk_dk_lu(nr, K, lu, nr, ip) != 0) { S->singular = 1; return 1; }
-            if (want_b) lu_det(K, lu, nr, ip, &fsign, &flog);
             swap_rows(ne, ex, nr, K, ip);
             lower_solve(K, ne, lu, nr, ex, nr);
             sub_mul(n, ne, K, lu + K, nr, ex, nr, ex + K, nr);
@@ -420,21 +417,8 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
                 memset(row + (size_t)(j * m + 1) * n, 0, sizeof(double) * K);
             }
         }
-        if (want_b) {
-            double *bl = S->blu + (size_t)j * n * n;
-            int *ib = S->ipb + (size_t)j * n;
-            for (int c = 0; c < n; c++)
-                memcpy(bl + (size_t)c * n, ex + (size_t)(n + c) * nr + K, sizeof(double) * n);
-            if (abk_dk_lu(n, n, bl, n, ib) != 0) {
-                /* an exactly singular B_j: mark the transfer matrix as missing */
-                for (int k = 0; k < n; k++) if (ib[k] == 0) ib[k] = k + 1;
-                blog.zero = 1;
-            } else {
-                lu_det(n, bl, n, ib, &bsign, &blog);
-            }
-        }
     }
-    S->have_b = want_b ? 1 : 0;
+    S->have_b = 0;
 
     /* ---- 2. block elimination of u_1 .. u_N-1 ---- */
     for (int c = 0; c < ne; c++)
@@ -458,7 +442,6 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
         }
         int *ip = S->ipr + (size_t)(k - 1) * n;
         if (abk_dk_lu(n2, n, stk, n2, ip) != 0) { S->singular = 1; return 1; }
-        if (want_b) lu_det(n, stk, n2, ip, &rsign, &rlog);
         swap_rows(ne, O, n2, n, ip);
         lower_solve(n, ne, stk, n2, O, n2);
         sub_mul(n, ne, n, stk + n, n2, O, n2, O + n, n2);
@@ -497,26 +480,51 @@ int abk_bsys_factor(abk_bsys *S, int want_b)
         }
     }
     info = abk_dk_lu(nf, nf, F, nf, S->ipf);
-    if (info == 0) { if (want_b) lu_det(nf, F, nf, S->ipf, &rsign, &rlog); }
-    else rlog.zero = 1;
+    S->fin_info = info;
+    S->det_sign = S->sdet_sign = 0;
+    S->det_log = S->sdet_log = NAN;
+    if (info > 0) { S->singular = 1; return 1; }
+    return want_b ? abk_bsys_dets(S) : 0;
+}
 
-    /* determinants only on request (want_b): the Newton iterations never read
-     * them, and their logarithms are a noticeable part of a factorisation */
-    if (want_b) {
-        S->det_sign = fsign * rsign;
-        S->det_log = logdet_value(&flog) + logdet_value(&rlog);
-    } else {
-        S->det_sign = 0;
-        S->det_log = NAN;
+/* The determinants and the B_j factors of the last factorisation, from what it
+ * kept (the pivots of the interior, reduction and final LUs; the B_j blocks in
+ * ext): asked once per converged point, not on every Newton iteration. */
+int abk_bsys_dets(abk_bsys *S)
+{
+    const int n = S->n, N = S->N, K = S->K, nr = S->nr, ne = S->ne, nf = S->nf, n2 = 2 * n;
+    int fsign = 1, rsign = 1, bsign = 1;
+    logdet flog = {1.0, 0, 0}, rlog = {1.0, 0, 0}, blog = {1.0, 0, 0};
+    S->have_b = 0;
+    S->det_sign = S->sdet_sign = 0;
+    S->det_log = S->sdet_log = NAN;
+    if (S->singular) return 1;
+    for (int j = 0; j < N; j++) {
+        if (K > 0) lu_det(K, S->lui + (size_t)j * nr * K, nr, S->ipi + (size_t)j * K, &fsign, &flog);
+        const double *ex = S->ext + (size_t)j * nr * ne;
+        double *bl = S->blu + (size_t)j * n * n;
+        int *ib = S->ipb + (size_t)j * n;
+        for (int c = 0; c < n; c++)
+            memcpy(bl + (size_t)c * n, ex + (size_t)(n + c) * nr + K, sizeof(double) * n);
+        if (abk_dk_lu(n, n, bl, n, ib) != 0) {
+            /* an exactly singular B_j: mark the transfer matrix as missing */
+            for (int k = 0; k < n; k++) if (ib[k] == 0) ib[k] = k + 1;
+            blog.zero = 1;
+        } else {
+            lu_det(n, bl, n, ib, &bsign, &blog);
+        }
     }
-    if (want_b && !blog.zero) {
+    S->have_b = 1;
+    for (int k = 1; k < N; k++)
+        lu_det(n, S->lur + (size_t)(k - 1) * n2 * n, n2, S->ipr + (size_t)(k - 1) * n, &rsign, &rlog);
+    if (S->fin_info == 0) lu_det(nf, S->fin, nf, S->ipf, &rsign, &rlog);
+    else rlog.zero = 1;
+    S->det_sign = fsign * rsign;
+    S->det_log = logdet_value(&flog) + logdet_value(&rlog);
+    if (!blog.zero) {
         S->sdet_sign = rsign * bsign;
         S->sdet_log = logdet_value(&rlog) - logdet_value(&blog);
-    } else {
-        S->sdet_sign = 0;
-        S->sdet_log = NAN;
     }
-    if (info > 0) { S->singular = 1; return 1; }
     return 0;
 }
 

@@ -74,6 +74,7 @@ typedef struct {
     int sdet_sign;     /* sign of det(full)/prod det(G_j) (needs want_b) */
     double sdet_log;
     int singular;      /* 1: an exactly zero pivot was met */
+    int fin_info;      /* the final dense LU's info */
 
     /* ---- solve scratch ---- */
     double *rcw;       /* N * nr */
@@ -92,6 +93,9 @@ void abk_bsys_free(abk_bsys *S);
  * (det_*, sdet_*); without it they are not computed.
  * Returns 0, or 1 if the system is singular (an exactly zero pivot). */
 int abk_bsys_factor(abk_bsys *S, int want_b);
+/* What want_b adds, afterwards, from the factors the last abk_bsys_factor kept.
+ * Returns 0, or 1 if that factorisation was singular. */
+int abk_bsys_dets(abk_bsys *S);
 
 /* Solve with the last factorisation.  rc: N*nr collocation right-hand sides
  * (interval-major), rbc: n, rb: np.  x: nx.  The inputs are not changed.

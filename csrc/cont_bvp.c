@@ -311,11 +311,11 @@ int bvp_newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *nit
         int rc = bvp_build(B, X->u, X->par, base->u, base->upold, arc, full);
         if (rc != 0) return bvp_user_error(B, rc);
         if (full) {
-            rc = abk_bsys_factor(B->S, B->newton_b);
+            rc = abk_bsys_factor(B->S, 0);
             if (rc < 0) return abk_fail(B->w, ABK_ERR_LAPACK, "LAPACK argument error in the BVP solver");
             if (rc > 0) return 1;
             have_fact = 1;
-            B->newton_fresh = B->newton_b;
+            B->newton_fresh = 1;
         }
         for (size_t k = 0; k < (size_t)B->N * B->nr; k++) B->res[k] = -B->res[k];
         for (int c = 0; c < n; c++) B->rbc[c] = -B->rbc[c];
@@ -442,8 +442,8 @@ int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
     return analyse_factored(B, X, want_ev);
 }
 
-/* The same after bvp_newton with B->newton_b set, from the factorisation of
- * its last iteration when that one refactored (as AUTO does: its tangent,
+/* The same after bvp_newton, from the factorisation of its last iteration
+ * when that one refactored (as AUTO does: its tangent,
  * fold test and multipliers come from the last Newton system).  That
  * Jacobian is within EPSU of X's, its phase row is the step base's, which
  * changes the tangent only along the orbit's time shift (no parameter
@@ -455,6 +455,7 @@ int bvp_analyse_newton(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
     if (!B->newton_fresh) return bvp_analyse(B, X, arc, want_ev);
     int rc = bvp_eval_upold(B, X);
     if (rc != 0) return bvp_user_error(B, rc);
+    if (abk_bsys_dets(B->S) != 0) return 1;   /* the determinants, once, here */
     return analyse_factored(B, X, want_ev);
 }
 
@@ -629,9 +630,7 @@ static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X, int want_ev
     for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds * base->tau[nu + l];
     arc_t arc = {base->u, base->par, base->tau, ds, ARC_STEP};
     int nit = 0;
-    B->newton_b = 1;
     int rc = bvp_newton(B, X, base, &arc, &nit);
-    B->newton_b = 0;
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP};

@@ -28,9 +28,7 @@ static int solve_at(bvp *B, const bvp_pt *A, double st, const bvp_pt *la, double
     }
     arc_t arc = {A->u, A->par, A->tau, st, ARC_STEP};
     int nit = 0;
-    B->newton_b = 1;
     int rc = bvp_newton(B, X, A, &arc, &nit);
-    B->newton_b = 0;
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};

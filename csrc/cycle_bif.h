@@ -68,9 +68,8 @@ typedef struct {
     /* saved non-finite diagnosis */
     int nonfinite;
     char nf_msg[512];
-    /* Newton's factorisations: with the determinants and the B_j blocks
-     * (newton_b), and whether the last iteration refactored (newton_fresh) */
-    int newton_b, newton_fresh;
+    /* whether bvp_newton's last iteration refactored (its factors are X's) */
+    int newton_fresh;
     /* ISW = 2: a locus of LPC / PD / TR (cont_cycloci.c); lk = 0 on a plain periodic branch */
     int lk;             /* ABK_TY_LPC, ABK_TY_PD or ABK_TY_TR */
     int nu;             /* the user's NDIM; n = 2 nu (LPC, PD) or 3 nu (TR) */
