@@ -442,6 +442,27 @@ int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
     return analyse_factored(B, X, want_ev);
 }
 
+/* Newton's phase row is the step base's, T f(u) there.  The determinant is
+ * linear in that row, through the orbit's time-shift direction (the null
+ * vector of the other rows, about T f(u) at X): its sign is X's own only
+ * while the two phase directions point the same way.  They do not when two
+ * consecutive orbits' fast pulses hardly overlap (long periods near a
+ * homoclinic orbit on a coarse mesh): there the sign flips for nothing, a
+ * spurious BP.  cos > 0.9 in the phase condition's inner product. */
+static int phase_rows_agree(const bvp *B, const double *a, const double *b)
+{
+    const int nc = B->lk ? B->nu : B->n, ld = B->n;
+    double ab = 0.0, aa = 0.0, bb = 0.0;
+    for (int q = 0; q < B->ntpl; q++)
+        for (int c = 0; c < nc; c++) {
+            const double x = a[(size_t)q * ld + c], y = b[(size_t)q * ld + c], w = B->wq[q];
+            ab += w * x * y;
+            aa += w * x * x;
+            bb += w * y * y;
+        }
+    return ab > 0.9 * sqrt(aa * bb);
+}
+
 /* The same after bvp_newton, from the factorisation of its last iteration
  * when that one refactored (as AUTO does: its tangent,
  * fold test and multipliers come from the last Newton system).  That
@@ -450,11 +471,15 @@ int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
  * component: the fold test is the same), and the ODE blocks the multipliers
  * are made of do not see the phase row.  Falls back to bvp_analyse after a
  * chord iteration. */
-int bvp_analyse_newton(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev)
+int bvp_analyse_newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int want_ev)
 {
     if (!B->newton_fresh) return bvp_analyse(B, X, arc, want_ev);
     int rc = bvp_eval_upold(B, X);
     if (rc != 0) return bvp_user_error(B, rc);
+    if (!phase_rows_agree(B, X->upold, base->upold)) {
+        B->newton_fresh = 0;
+        return bvp_analyse(B, X, arc, want_ev);
+    }
     if (abk_bsys_dets(B->S) != 0) return 1;   /* the determinants, once, here */
     return analyse_factored(B, X, want_ev);
 }
@@ -634,7 +659,7 @@ static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X, int want_ev
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP};
-    rc = bvp_analyse_newton(B, X, &arc0, want_ev);
+    rc = bvp_analyse_newton(B, X, base, &arc0, want_ev);
     return rc;
 }
 

@@ -32,7 +32,7 @@ static int solve_at(bvp *B, const bvp_pt *A, double st, const bvp_pt *la, double
     if (rc != 0) return rc;
     X->niter = nit;
     arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
-    return bvp_analyse_newton(B, X, &arc0, want_ev);
+    return bvp_analyse_newton(B, X, A, &arc0, want_ev);
 }
 
 /* At a branch point every bordered system is singular, so the tangent that
@@ -230,7 +230,17 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
         const double rel = fmin(0.1, fmax(1e-6, 100.0 * s->epss));
         int ok = (failed || !conv) && ev == EV_BP ? 1 : fabs(v) <= rel * scale;
         if (ev == EV_PD || ev == EV_TR) ok = ok && fabs(v) <= 0.05;
-        if (ev == EV_BP && ok && B->trial.have_ev && !B->trial.ev_bad) {
+        if (ev == EV_BP && ok && B->trial.have_ev && B->trial.ev_bad) {
+            /* the mesh does not resolve this orbit (its multipliers miss the
+             * trivial +1 or Liouville's product): the collocation determinant
+             * then changes sign for the discretisation, not for the orbit
+             * (ab's long orbits at NTST 20, a planar system, which has no BP
+             * of cycles) */
+            abk_msg(B->w, 1, "Possible special point (BP test function changes sign where the mesh "
+                    "does not resolve the orbit's multipliers: rejected)");
+            return 0;
+        }
+        if (ev == EV_BP && ok && B->trial.have_ev) {
             /* a BP of cycles has a second multiplier at +1 (looser when the
              * location did not converge and the point is only near it) */
             const double lim = conv ? BVP_EV_TOL : 4.0 * BVP_EV_TOL;

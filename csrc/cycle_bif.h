@@ -90,7 +90,7 @@ typedef struct {
 /* cont_bvp.c */
 int bvp_newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int *niter);
 int bvp_analyse(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev);
-int bvp_analyse_newton(bvp *B, bvp_pt *X, const arc_t *arc, int want_ev);
+int bvp_analyse_newton(bvp *B, bvp_pt *X, const bvp_pt *base, const arc_t *arc, int want_ev);
 void bvp_multipliers(bvp *B, bvp_pt *X);
 double bvp_event_value(const bvp_pt *X, int ev, double bpref);
 double bvp_bp_value(const bvp_pt *X, double ref);
