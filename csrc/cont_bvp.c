@@ -1248,6 +1248,13 @@ static int run(bvp *B)
                     continue;
             }
             if (!crosses(B, e, cur, nxt)) continue;
+            if (e == EV_BP && cur->have_ev && cur->ev_bad && nxt->have_ev && nxt->ev_bad) {
+                /* the location would be rejected (cycle_bif.c): the mesh resolves
+                 * neither end's multipliers */
+                abk_msg(w, 1, "Possible special point (BP test function changes sign where the "
+                        "mesh does not resolve the orbit's multipliers: rejected)");
+                continue;
+            }
             double fa = bvp_event_value(cur, e, fmax(cur->bp_log, nxt->bp_log));
             double fb = bvp_event_value(nxt, e, fmax(cur->bp_log, nxt->bp_log));
             double sfrac = (isfinite(fa) && isfinite(fb) && fa != fb) ? fa / (fa - fb) : 0.5;
