@@ -36,7 +36,8 @@ engines run the same constants file with the same C equations file:
 No compilation is timed: every job runs once on each engine first, which fills both build
 caches and writes the s. files that restarts read (each engine restarts from its own).
 Each job is then run ``repeat`` times, ours and AUTO alternately (2 repeat + 1 times
-when AUTO's runs take under 0.1 s), and the medians are compared as ours / AUTO.  AUTO runs single-threaded (OMP_NUM_THREADS=1, like our kernel;
+when AUTO's runs take under 0.1 s), in rounds over all the jobs (one run of each job per
+round), and the medians are compared as ours / AUTO.  AUTO runs single-threaded (OMP_NUM_THREADS=1, like our kernel;
 see compare.AUTO_THREADS); its solver time with OpenMP on all cores is reported beside,
 for reference ('AUTO omp').  The machine's load is recorded: on a shared machine the
 numbers move, which is why medians of alternating runs are used.
@@ -97,36 +98,56 @@ def short_repeat(repeat: int) -> int:
     return 2 * repeat + 1
 
 
-def bench_job(session: Session, job: Job, repeat: int, scratch: Path,
-              ours_ok: bool) -> Dict[str, Timing]:
-    """Alternate ours / AUTO ``repeat`` times on one job (after the session's warm-up run),
-    ``short_repeat(repeat)`` times when AUTO's median run is under SHORT_JOB seconds: a
-    run of a few milliseconds is moved by one scheduling hiccup of the machine, and the
-    extra runs cost almost nothing."""
-    timings = {"ours": Timing(), "auto": Timing(), "auto_omp": Timing()}
-    equations = session.equations_for(job)
-    restarts = {e: session.run(e, session.jobs[job.restart]).s if job.restart else None
-                for e in (("ours", "auto") if ours_ok else ("auto",))}
-    k = 0
-    while k < repeat or (k < short_repeat(repeat) and
-                         (timings["auto"].median("solver") or 0.0) < SHORT_JOB):
-        k += 1
-        if ours_ok:
-            solver, wall, _ = ours_process(job.constants, equations, restarts["ours"],
-                                           scratch / "ours")
-            timings["ours"].solver.append(solver)
-            timings["ours"].e2e.append(wall)
-        r = run_auto(job.constants, equations, restart=restarts["auto"],
-                     workdir=scratch / "auto", name=job.name, timeout=RUN_TIMEOUT)
+class JobBench:
+    """One job's timings, gathered one round at a time (bench_rounds)."""
+
+    def __init__(self, session: Session, job: Job, scratch: Path, ours_ok: bool):
+        self.job, self.scratch, self.ours_ok = job, scratch, ours_ok
+        self.error: Optional[str] = None   # a timed run failed: no more rounds
+        self.timings = {"ours": Timing(), "auto": Timing(), "auto_omp": Timing()}
+        self.equations = session.equations_for(job)
+        self.restarts = {e: session.run(e, session.jobs[job.restart]).s if job.restart else None
+                         for e in (("ours", "auto") if ours_ok else ("auto",))}
+
+    def wants(self, k: int, repeat: int) -> bool:
+        """Round k (0-based): every job has ``repeat`` rounds, a short one (AUTO's median
+        under SHORT_JOB s) ``short_repeat(repeat)``: a run of a few milliseconds is moved
+        by one scheduling hiccup, and its extra runs cost almost nothing."""
+        if k < repeat:
+            return True
+        return k < short_repeat(repeat) and (self.timings["auto"].median("solver") or 0.0) < SHORT_JOB
+
+    def round(self) -> None:
+        """One run of each engine: ours, AUTO single-threaded, AUTO with OpenMP."""
+        job, t = self.job, self.timings
+        if self.ours_ok:
+            solver, wall, _ = ours_process(job.constants, self.equations, self.restarts["ours"],
+                                           self.scratch / "ours")
+            t["ours"].solver.append(solver)
+            t["ours"].e2e.append(wall)
+        r = run_auto(job.constants, self.equations, restart=self.restarts["auto"],
+                     workdir=self.scratch / "auto", name=job.name, timeout=RUN_TIMEOUT)
         if r.solver_seconds is not None:
-            timings["auto"].solver.append(r.solver_seconds)
-        timings["auto"].e2e.append(r.elapsed)
-        r = run_auto(job.constants, equations, restart=restarts["auto"], threads=None,
-                     workdir=scratch / "auto_omp", name=job.name, timeout=RUN_TIMEOUT)
+            t["auto"].solver.append(r.solver_seconds)
+        t["auto"].e2e.append(r.elapsed)
+        r = run_auto(job.constants, self.equations, restart=self.restarts["auto"], threads=None,
+                     workdir=self.scratch / "auto_omp", name=job.name, timeout=RUN_TIMEOUT)
         if r.solver_seconds is not None:
-            timings["auto_omp"].solver.append(r.solver_seconds)
-        timings["auto_omp"].e2e.append(r.elapsed)
-    return timings
+            t["auto_omp"].solver.append(r.solver_seconds)
+        t["auto_omp"].e2e.append(r.elapsed)
+
+
+def bench_rounds(benches: List[JobBench], repeat: int) -> None:
+    """Round-robin over the jobs: round k runs every job that wants it once per engine.
+    A slow spell of a shared machine (seconds) then costs each job one sample of its
+    median, where running a job's repeats back to back let it take them all."""
+    for k in range(short_repeat(repeat)):
+        for b in benches:
+            if b.error is None and b.wants(k, repeat):
+                try:
+                    b.round()
+                except (CompareError, AbhvAutoError) as exc:
+                    b.error = str(exc)
 
 
 def _count_steps(b_path: Path) -> int:
@@ -283,23 +304,32 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
               "load_average": list(os.getloadavg()), "ours_unavailable": reason, "runs": []}
     try:
         session = Session(tmp / "warm", jobs(), timeout=RUN_TIMEOUT)
-        for job in job_list:
+        entries, benches = [], []
+        for job in job_list:   # warm-up: builds, restart files
             entry = {"job": job.name, "constants": str(job.constants)}
+            entries.append(entry)
             try:
                 for engine in (("ours", "auto") if ours_ok else ("auto",)):
-                    session.run(engine, job)  # warm-up: builds, restart files
-                scratch = tmp / "runs"
-                t = bench_job(session, job, repeat, scratch, ours_ok)
+                    session.run(engine, job)
+                benches.append(JobBench(session, job, tmp / "runs", ours_ok))
             except SkipJob as exc:
                 entry["skipped"] = str(exc)
-                report["runs"].append(entry)
                 log(f"bench: {job.name}: skipped: {exc}")
-                continue
             except (CompareError, AbhvAutoError) as exc:
                 entry["error"] = str(exc)
-                report["runs"].append(entry)
                 log(f"bench: {job.name}: FAILED: {exc}")
+        bench_rounds(benches, repeat)
+        by_name = {b.job.name: b for b in benches}
+        for entry in entries:
+            report["runs"].append(entry)
+            b = by_name.get(entry["job"])
+            if b is None:
                 continue
+            if b.error is not None:
+                entry["error"] = b.error
+                log(f"bench: {entry['job']}: FAILED: {b.error}")
+                continue
+            job, t = b.job, b.timings
             for engine in ("ours", "auto", "auto_omp"):
                 entry[engine] = {"solver": t[engine].solver, "e2e": t[engine].e2e,
                                  "solver_median": t[engine].median("solver"),
@@ -308,7 +338,6 @@ def run_bench(out_json: Path, repeat: int = 5, only: Optional[List[str]] = None,
             entry["e2e_over_bare_exe"] = _ratio(entry["ours"]["e2e_median"], entry["auto"]["e2e_median"])
             entry["ratio_solver_omp"] = _ratio(entry["ours"]["solver_median"],
                                                entry["auto_omp"]["solver_median"])
-            report["runs"].append(entry)
             log(f"bench: {job.name}: solver ours/AUTO {_fmt(entry['ratio_solver'], '.2f')}, "
                 f"process vs AUTO's bare executable {_fmt(entry['e2e_over_bare_exe'], '.2f')}")
         if scaling and SCALING_JOB in session.jobs and session.jobs[SCALING_JOB].constants.is_file():
