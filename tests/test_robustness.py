@@ -589,3 +589,24 @@ def test_failing_progress_callback_stops_the_run_with_readable_files(ab, tmp_pat
     res = info.value.result
     assert res.points[19].ntot == 20
     assert readable(res.files) >= 20
+
+
+def test_a_deferring_parent_drains_more_than_a_pipe_holds_in_order():
+    """With defer (the CLI's runs) the parent reads the pipe on a timer, not on every
+    write, and learns of the child's end from a second pipe: a child that sends three
+    times the pipe's capacity must neither block for good nor lose or reorder a frame,
+    and its result must still arrive."""
+    from abhv_auto.engine import isolation
+
+    n = 3 * isolation.PIPE_BYTES // 200
+
+    def compute(link):
+        for i in range(n):
+            link.message(1, 1, i, f"note {i:08d} " + "x" * 150)
+        return "done"
+
+    seen = []
+    out = isolation.run_isolated(compute, seen.append, defer=True)
+    assert out.kind == "done" and out.value == "done"
+    assert [ev[1][2] for ev in seen] == list(range(n))
+    assert all(ev[0] == "M" and ev[1][3].startswith(f"note {k:08d}") for k, ev in enumerate(seen))

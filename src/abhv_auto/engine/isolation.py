@@ -56,6 +56,8 @@ _F_SETPIPE_SZ = 1031
 #: pipe capacity asked for, and how long the parent lets points accumulate per read
 PIPE_BYTES = 1 << 20
 BATCH_SECONDS = 0.001
+#: how often a deferring parent drains the pipe while the child runs (and checks stops)
+DRAIN_SECONDS = 0.02
 _PR_SET_PDEATHSIG = 1
 
 
@@ -397,7 +399,11 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     turned into Points and handed to on_event, in order, only once the child has
     ended (also after a crash) -- for a caller that looks at nothing before the run
     returns.  On a busy machine the decoding then does not take CPU from the
-    child, whose solve is what the kernel's clock measures."""
+    child, whose solve is what the kernel's clock measures.  Nor do the wake-ups:
+    the pipe is drained every DRAIN_SECONDS, and the child's exit is seen on a
+    second pipe that only it holds open, so its writes wake nobody.  Woken on
+    every point, the parent was pulled onto the child's CPU by the scheduler and
+    preempted it there (lor.2: 75 involuntary switches, a quarter more time)."""
     _warm_cffi()
     _reap_exited()
     shared = _Shared()
@@ -406,13 +412,20 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
         fcntl.fcntl(wfd, _F_SETPIPE_SZ, PIPE_BYTES)
     except OSError:
         pass
+    xfd_r, xfd_w = os.pipe() if defer else (-1, -1)   # EOF when the child is gone
     t0 = time.perf_counter()
     pid = os.fork()
     if pid == 0:
         os.close(rfd)
+        if defer:
+            os.close(xfd_r)
         _child_main(compute, shared, wfd)
     fork_seconds = time.perf_counter() - t0
     os.close(wfd)
+    if defer:
+        os.close(xfd_w)
+        os.set_blocking(rfd, False)
+    child_running = defer
     buf = bytearray()
     deferred: list = []   # with `defer`: record frames and events, in order
     final: Optional[tuple] = None
@@ -437,15 +450,26 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
             if deadline is not None and now >= deadline:
                 kind_forced = "timeout"
                 break
-            r, _, _ = select.select([rfd], [], [], 0.05)
-            if not r:
-                continue
-            if not defer:   # let points pile up: one wake-up and one read for many of them
-                time.sleep(BATCH_SECONDS)
-            try:
-                data = os.read(rfd, 1 << 20)
-            except InterruptedError:
-                continue
+            if child_running:
+                # a timer, not the writes, wakes the parent (see above)
+                r, _, _ = select.select([xfd_r], [], [], DRAIN_SECONDS)
+                if r:
+                    child_running = False
+                    os.set_blocking(rfd, True)
+                try:
+                    data = os.read(rfd, 1 << 20)
+                except (BlockingIOError, InterruptedError):
+                    continue
+            else:
+                r, _, _ = select.select([rfd], [], [], 0.05)
+                if not r:
+                    continue
+                if not defer:   # let points pile up: one wake-up and one read for many of them
+                    time.sleep(BATCH_SECONDS)
+                try:
+                    data = os.read(rfd, 1 << 20)
+                except (BlockingIOError, InterruptedError):
+                    continue
             if not data:
                 eof = True
             buf += data
@@ -504,6 +528,8 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                 break
     finally:
         os.close(rfd)
+        if defer:
+            os.close(xfd_r)
         if not reaped:
             try:
                 os.kill(pid, signal.SIGKILL)
