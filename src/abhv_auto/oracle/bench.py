@@ -49,6 +49,7 @@ This is a benchmark, not a test: nothing here asserts on time.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
@@ -117,16 +118,18 @@ class JobBench:
             return True
         return k < short_repeat(repeat) and (self.timings["auto"].median("solver") or 0.0) < SHORT_JOB
 
-    def round(self) -> None:
-        """One run of each engine: ours, AUTO single-threaded, AUTO with OpenMP."""
+    def round(self, cpu: Optional[int] = None) -> None:
+        """One run of each engine: ours and AUTO single-threaded, both on ``cpu`` (see
+        bench_rounds), then AUTO with OpenMP on every CPU."""
         job, t = self.job, self.timings
-        if self.ours_ok:
-            solver, wall, _ = ours_process(job.constants, self.equations, self.restarts["ours"],
-                                           self.scratch / "ours")
-            t["ours"].solver.append(solver)
-            t["ours"].e2e.append(wall)
-        r = run_auto(job.constants, self.equations, restart=self.restarts["auto"],
-                     workdir=self.scratch / "auto", name=job.name, timeout=RUN_TIMEOUT)
+        with _on_cpu(cpu):
+            if self.ours_ok:
+                solver, wall, _ = ours_process(job.constants, self.equations,
+                                               self.restarts["ours"], self.scratch / "ours")
+                t["ours"].solver.append(solver)
+                t["ours"].e2e.append(wall)
+            r = run_auto(job.constants, self.equations, restart=self.restarts["auto"],
+                         workdir=self.scratch / "auto", name=job.name, timeout=RUN_TIMEOUT)
         if r.solver_seconds is not None:
             t["auto"].solver.append(r.solver_seconds)
         t["auto"].e2e.append(r.elapsed)
@@ -137,15 +140,36 @@ class JobBench:
         t["auto_omp"].e2e.append(r.elapsed)
 
 
+@contextlib.contextmanager
+def _on_cpu(cpu: Optional[int]):
+    """This process, and so every process it starts, on one CPU for the block."""
+    if cpu is None or not hasattr(os, "sched_setaffinity"):
+        yield
+        return
+    old = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, old)
+
+
 def bench_rounds(benches: List[JobBench], repeat: int) -> None:
     """Round-robin over the jobs: round k runs every job that wants it once per engine.
     A slow spell of a shared machine (seconds) then costs each job one sample of its
-    median, where running a job's repeats back to back let it take them all."""
+    median, where running a job's repeats back to back let it take them all.
+
+    In round k both single-threaded engines run on the same CPU, the k-th of this
+    process's CPUs in turn.  Left to the scheduler, our kernel (the child of a CLI
+    process) and AUTO's executable (a child of this process) landed on different
+    CPUs, and the two vCPUs of the development machine differ in speed by up to
+    1.7x at times (their host is shared): the comparison then measured the CPUs."""
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [None]
     for k in range(short_repeat(repeat)):
         for b in benches:
             if b.error is None and b.wants(k, repeat):
                 try:
-                    b.round()
+                    b.round(cpus[k % len(cpus)])
                 except (CompareError, AbhvAutoError) as exc:
                     b.error = str(exc)
 
