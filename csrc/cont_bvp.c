@@ -653,12 +653,12 @@ static int step_to(bvp *B, const bvp_pt *base, double ds, bvp_pt *X, int want_ev
     memcpy(X->par, base->par, sizeof(double) * B->npa);
     for (size_t k = 0; k < nu; k++) X->u[k] = base->u[k] + ds * base->tau[k];
     for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds * base->tau[nu + l];
-    arc_t arc = {base->u, base->par, base->tau, ds, ARC_STEP};
+    arc_t arc = {base->u, base->par, base->tau, ds, ARC_STEP, 0};
     int nit = 0;
     int rc = bvp_newton(B, X, base, &arc, &nit);
     if (rc != 0) return rc;
     X->niter = nit;
-    arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP};
+    arc_t arc0 = {base->u, base->par, base->tau, 0.0, ARC_STEP, 0};
     rc = bvp_analyse_newton(B, X, base, &arc0, want_ev);
     return rc;
 }
@@ -810,7 +810,7 @@ static int correct_start(bvp *B, bvp_pt *X, int have_dir)
         return rc;
     }
     bvp_pt_copy(B, &B->keep, X);
-    arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, have_dir ? ARC_STEP : ARC_FIXP};
+    arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, have_dir ? ARC_STEP : ARC_FIXP, 0};
     int nit = 0;
     rc = bvp_newton(B, X, &B->keep, &arc, &nit);
     if (rc < 0) return rc;
@@ -969,7 +969,7 @@ static int adapt_mesh(bvp *B, bvp_pt *X)
     bvp_wnormalize(B, X->tau);
     /* re-linearise on the new mesh: tangent and determinant sign there */
     bvp_pt_copy(B, &B->keep, X);
-    arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, ARC_STEP};
+    arc_t arc = {B->keep.u, B->keep.par, B->keep.tau, 0.0, ARC_STEP, 0};
     const int have_ev = X->have_ev, nins = X->nins, stable = X->stable, bad = X->ev_bad;
     double pd = X->fn[EV_PD], tr = X->fn[EV_TR], ang = X->tr_angle;
     int rc = bvp_analyse(B, X, &arc, 0);

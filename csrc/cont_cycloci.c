@@ -331,7 +331,7 @@ static int null_function(bvp *B)
     int rc = bvp_eval_upold(B, X);
     if (rc != 0) return rc;
     memset(X->tau, 0, sizeof(double) * B->nx);
-    arc_t arc = {X->u, X->par, X->tau, 0.0, ARC_STEP};
+    arc_t arc = {X->u, X->par, X->tau, 0.0, ARC_STEP, 0};
     rc = bvp_build(B, X->u, X->par, X->u, X->upold, &arc, 1);
     if (rc != 0) return rc;
     abk_bsys *S1 = abk_bsys_new(nv, m, N, np1);

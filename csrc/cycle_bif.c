@@ -26,12 +26,12 @@ static int solve_at(bvp *B, const bvp_pt *A, double st, const bvp_pt *la, double
         const int f = B->ifree[l];
         X->par[f] = la->par[f] + a * (lb->par[f] - la->par[f]);
     }
-    arc_t arc = {A->u, A->par, A->tau, st, ARC_STEP};
+    arc_t arc = {A->u, A->par, A->tau, st, ARC_STEP, 0};
     int nit = 0;
     int rc = bvp_newton(B, X, A, &arc, &nit);
     if (rc != 0) return rc;
     X->niter = nit;
-    arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
+    arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP, 0};
     return bvp_analyse_newton(B, X, A, &arc0, want_ev);
 }
 
@@ -94,7 +94,7 @@ static int locate_uz_direct(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, do
     int nit = 0;
     int rc = bvp_newton(B, X, A, &fix, &nit);
     if (rc != 0) return rc < 0 ? rc : 0;
-    arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
+    arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP, 0};
     const double s = bvp_arclength(B, X->u, X->par, &arc0);
     if (!(s / ds >= -0.05 && s / ds <= 1.05)) return 0;
     X->niter = nit;
@@ -218,7 +218,7 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
     v = bvp_event_value(&B->trial, ev, ref);
     if (!ev_each && B->isp != 0) {
         /* the factorisation in B->S is the last solve's: redo the best point's */
-        arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP};
+        arc_t arc0 = {A->u, A->par, A->tau, 0.0, ARC_STEP, 0};
         int rc = bvp_analyse(B, &B->trial, &arc0, 1);
         if (rc < 0) return rc;
         v = bvp_event_value(&B->trial, ev, ref);
@@ -285,7 +285,7 @@ int bvp_location_iterations(bvp *B, const bvp_pt *A, const bvp_pt *E, double ds_
     memcpy(X->par, E->par, sizeof(double) * B->npa);
     for (size_t k = 0; k < nu; k++) X->u[k] = E->u[k] + ds_back * sec[k];
     for (int l = 0; l < B->np; l++) X->par[B->ifree[l]] += ds_back * sec[nu + l];
-    arc_t arc = {E->u, E->par, sec, ds_back, ARC_STEP};
+    arc_t arc = {E->u, E->par, sec, ds_back, ARC_STEP, 0};
     int nit = 0;
     int rc = bvp_newton(B, X, E, &arc, &nit);
     if (rc < 0) return rc;
@@ -321,7 +321,7 @@ int bvp_start_from_bpc(bvp *B, const abk_solution *st, int rn, int rm, const dou
         if (bvp_user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
         return rc;
     }
-    arc_t arc = {X->u, X->par, t1, 0.0, ARC_STEP};
+    arc_t arc = {X->u, X->par, t1, 0.0, ARC_STEP, 0};
     rc = bvp_build(B, X->u, X->par, X->u, X->upold, &arc, 1);
     if (rc != 0) {
         if (bvp_user_error(B, rc) == 1) rc = abk_fail(w, ABK_ERR_NONFINITE, "%s", B->nf_msg);
