@@ -142,9 +142,10 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
     bvp_pt_copy(B, &B->lb, E);
     double sa = 0.0, sb = ds;
     double sprev = NAN, vprev = NAN, v = NAN, best = INFINITY;
-    int conv = 0, have = 0, failed = 0, stalls = 0;
+    int conv = 0, have = 0, failed = 0, stalls = 0, lp_stalls = 0;
     const int itmx = (s->itmx > 0 ? s->itmx : 1) + 4;
     for (int it = 0; it < itmx && !conv; it++) {
+        const double best_it = best;
         double st = abk_bracket_next(&br);
         int rc = solve_at(B, A, st, &B->la, sa, &B->lb, sb, &B->trial, ev_each);
         if (rc > 0) {   /* try the middle of the bracket once */
@@ -162,6 +163,15 @@ int bvp_locate(bvp *B, int ev, const bvp_pt *A, const bvp_pt *E, double ds, int 
             have = 1;
         }
         if (v == 0.0) { conv = 1; break; }
+        /* LP: two iterations in a row without a factor 10 on the value, and it is at
+         * its noise (the parameter component of the tangent along a flat stretch):
+         * the arclength is as good as it gets (and the point is rejected below when
+         * the value never came down at all).  A BP's determinant is smooth: its
+         * location goes on (bpc's BP to 1e-9 of the closed form). */
+        if (ev == EV_LP) {
+            lp_stalls = best > 0.1 * best_it ? lp_stalls + 1 : 0;
+            if (lp_stalls >= 2 && it >= 2) { conv = 1; break; }
+        }
         abk_bracket_update(&br, st, v);
         if (br.side == 1) { bvp_pt_copy(B, &B->lb, &B->trial); sb = st; }
         else { bvp_pt_copy(B, &B->la, &B->trial); sa = st; }
