@@ -270,8 +270,8 @@ def test_points_the_kernel_writes_to_the_pipe_are_the_in_process_points(tmp_path
 
 
 def test_a_second_run_replaces_its_files_and_leaves_nothing_beside_them(tmp_path):
-    """The previous b./s./d. files are renamed away and deleted after the run:
-    the new files are complete, a symlinked b. file is written through
+    """The previous b./s./d. files are renamed away and deleted after the run
+    (a leftover of a killed run is replaced on the way): the new files are complete, a symlinked b. file is written through
     (not replaced), and no hidden leftovers stay in the directory."""
     ab = EXAMPLES / "ab.c"
     c1 = GOLDEN / "ab" / "c.ab.1"
@@ -282,6 +282,7 @@ def test_a_second_run_replaces_its_files_and_leaves_nothing_beside_them(tmp_path
     (out / "b.ab").unlink()
     (out / "b.ab").symlink_to(target)
     (out / "s.ab").write_text("stale\n")
+    (out / ".d.ab.old").write_text("left by a killed run\n")
     for isolate in (True, False):
         r = run(c1, ab, outdir=out, name="ab", quiet=True, isolate=isolate)
         assert (out / "b.ab").is_symlink()

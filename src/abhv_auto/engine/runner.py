@@ -677,7 +677,9 @@ def _retire_files(paths: dict) -> list:
         try:
             if not stat.S_ISREG(os.lstat(p).st_mode):
                 continue
-            old = p.with_name(f".{p.name}.{os.getpid()}.old")
+            # one fixed name per file: the run's OutputLock keeps other runs of this name
+            # out, and a file left by a killed run is replaced here by the next one
+            old = p.with_name(f".{p.name}.old")
             os.replace(p, old)
             retired.append(old)
         except OSError:
