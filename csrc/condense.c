@@ -46,24 +46,34 @@ static DK_BIG void lu_update(double *a, int lda, int m, int k0, int k1, int c0, 
     }
 }
 
+/* Column k's pivot (partial pivoting, as dgetf2): its row swapped with row k over
+ * all n columns, the multipliers below it scaled.  Returns 0, or 1 with nothing
+ * changed but ipiv[k] when the column is zero from row k down. */
+static inline int pivot_column(int m, int n, double *a, int lda, int *ipiv, int k)
+{
+    double *ck = a + (size_t)k * lda;
+    int p = k;
+    double amax = fabs(ck[k]);
+    for (int i = k + 1; i < m; i++)
+        if (fabs(ck[i]) > amax) { amax = fabs(ck[i]); p = i; }
+    ipiv[k] = p + 1;
+    if (amax == 0.0) return 1;
+    if (p != k)
+        for (int c = 0; c < n; c++) {
+            double *col = a + (size_t)c * lda;
+            const double t = col[k]; col[k] = col[p]; col[p] = t;
+        }
+    const double inv = 1.0 / ck[k];
+    for (int i = k + 1; i < m; i++) ck[i] *= inv;
+    return 0;
+}
+
 /* the plain right-looking loop, for blocks that fit in the caches anyway */
 static int dk_lu_plain(int m, int n, double *a, int lda, int *ipiv)
 {
     for (int k = 0; k < n; k++) {
-        double *ck = a + (size_t)k * lda;
-        int p = k;
-        double amax = fabs(ck[k]);
-        for (int i = k + 1; i < m; i++)
-            if (fabs(ck[i]) > amax) { amax = fabs(ck[i]); p = i; }
-        ipiv[k] = p + 1;
-        if (amax == 0.0) return k + 1;
-        if (p != k)
-            for (int c = 0; c < n; c++) {
-                double *col = a + (size_t)c * lda;
-                const double t = col[k]; col[k] = col[p]; col[p] = t;
-            }
-        const double inv = 1.0 / ck[k];
-        for (int i = k + 1; i < m; i++) ck[i] *= inv;
+        const double *ck = a + (size_t)k * lda;
+        if (pivot_column(m, n, a, lda, ipiv, k)) return k + 1;
         for (int c = k + 1; c < n; c++) {
             double *col = a + (size_t)c * lda;
             const double f = col[k];
@@ -98,25 +108,12 @@ static int dk_lu_blocked(int m, int n, double *a, int lda, int *ipiv, int stop_a
         const int j1 = j0 + DK_LU_NB < n ? j0 + DK_LU_NB : n;
         lu_update(a, lda, m, 0, j0, j0, j1);
         for (int k = j0; k < j1; k++) {
-            double *ck = a + (size_t)k * lda;
-            int p = k;
-            double amax = fabs(ck[k]);
-            for (int i = k + 1; i < m; i++)
-                if (fabs(ck[i]) > amax) { amax = fabs(ck[i]); p = i; }
-            ipiv[k] = p + 1;
-            if (amax == 0.0) {
+            if (pivot_column(m, n, a, lda, ipiv, k)) {
                 if (stop_at_zero) return k + 1;
                 /* as dgetf2: note the first zero pivot, leave the (zero) column */
                 if (!first_zero) first_zero = k + 1;
                 continue;
             }
-            if (p != k)
-                for (int c = 0; c < n; c++) {
-                    double *col = a + (size_t)c * lda;
-                    const double t = col[k]; col[k] = col[p]; col[p] = t;
-                }
-            const double inv = 1.0 / ck[k];
-            for (int i = k + 1; i < m; i++) ck[i] *= inv;
             lu_update(a, lda, m, k, k + 1, k + 1, j1);
         }
     }
