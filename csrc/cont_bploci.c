@@ -134,7 +134,6 @@ static int build_start(abk_work *w, bp_ws *ws, bp_pt *p)
 
 static double fval(const bp_pt *p, int k) { return k == 0 ? p->lp : p->uz[k - 1]; }
 
-static int sgn_change(double a, double b) { return isfinite(a) && isfinite(b) && (a > 0) != (b > 0); }
 
 /* the point at chord fraction t between a and b (interpolated from the
  * bracket ends pa, pb), corrected on the plane normal to the chord */
@@ -191,8 +190,7 @@ static int locate(abk_work *w, bp_ws *ws, const bp_pt *a, const bp_pt *b, int k,
 
 static int window_ok(const abk_work *w, const bp_ws *ws, const bp_pt *p)
 {
-    double pv = p->x[ws->N - 1];
-    return !(pv < w->s.rl0 || pv > w->s.rl1 || p->measure < w->s.a0 || p->measure > w->s.a1);
+    return abk_curve_in_window(&w->s, p->x[ws->N - 1], p->measure);
 }
 
 /* locate the LP / UZ events between cur and B and emit them in order along the chord */
@@ -202,7 +200,7 @@ static int analyse(abk_work *w, bp_ws *ws, double ds, int *stop)
     *stop = 0;
     for (int k = 0; k < 1 + ws->nuz && nloc < BPL_NEV; k++) {
         if (k == 0 && !abk_detect_enabled(w, ABK_TY_LP)) continue;
-        if (!sgn_change(fval(&ws->cur, k), fval(&ws->B, k))) continue;
+        if (!abk_curve_sign_change(fval(&ws->cur, k), fval(&ws->B, k))) continue;
         int found = 0;
         int rc = locate(w, ws, &ws->cur, &ws->B, k, &ws->ev[nloc], &found);
         if (rc != ABK_OK) return rc;
@@ -212,19 +210,14 @@ static int analyse(abk_work *w, bp_ws *ws, double ds, int *stop)
         }
         kinds[nloc++] = k;
     }
-    for (int done = 0; done < nloc; done++) {
-        int best = -1;
-        for (int j = 0; j < nloc; j++)
-            if (kinds[j] >= 0 && (best < 0 || ws->ev[j].t < ws->ev[best].t)) best = j;
+    double ts[BPL_NEV];
+    for (int j = 0; j < nloc; j++) ts[j] = ws->ev[j].t;
+    for (int best, k; (best = abk_curve_next_event(nloc, kinds, ts, &k)) >= 0;) {
         bp_pt *e = &ws->ev[best];
-        int k = kinds[best];
-        kinds[best] = -1;
         if (!window_ok(w, ws, e)) continue;
         int rc = emit(w, ws, e, k == 0 ? 12 : -14, 0, ds);
         if (rc != ABK_OK) return rc;
-        if (k > 0 && abk_uz_stops(w, k - 1)) *stop = 1;
-        if (w->stop_requested) *stop = 1;
-        if (*stop) return ABK_OK;
+        if ((*stop = abk_curve_stops_at(w, k - 1))) return ABK_OK;
     }
     return ABK_OK;
 }
@@ -281,26 +274,8 @@ static int run(abk_work *w, bp_ws *ws)
     /* first direction: the null vector of dR/dx, PAR(ICP(1)) increasing */
     rc = abk_bpl_jacobian(w, ws, cur->x, cur->par);
     if (rc != ABK_OK) return rc;
-    {
-        int lw = abk_svd_lwork(m, N);
-        double *a = calloc((size_t)m * N + (size_t)N * N + (size_t)N + (size_t)(lw > 1 ? lw : 1), sizeof(double));
-        if (!a) return abk_fail(w, ABK_ERR_NOMEM, "out of memory");
-        double *vt = a + (size_t)m * N, *sv = vt + (size_t)N * N, *wk = sv + N;
-        for (int j = 0; j < N; j++)
-            for (int i = 0; i < m; i++) a[i + (size_t)j * m] = ws->J[i + (size_t)j * N];
-        int info = abk_svd_right(m, N, a, m, sv, vt, wk, lw);
-        double *d = B->dir;   /* B is free until the first step */
-        int big = 0;
-        for (int j = 0; j < N; j++) {
-            d[j] = vt[(N - 1) + (size_t)j * N];
-            if (fabs(d[j]) > fabs(d[big])) big = j;
-        }
-        free(a);
-        if (info != 0) return abk_fail(w, ABK_ERR_LAPACK, "SVD failed for the first direction");
-        double sg = fabs(d[N - 1]) > 1e-12 ? d[N - 1] : d[big];
-        if (sg < 0)
-            for (int j = 0; j < N; j++) d[j] = -d[j];
-    }
+    rc = abk_curve_null_direction(w, m, N, ws->J, N - 1, B->dir);   /* B is free until the first step */
+    if (rc != ABK_OK) return rc;
     rc = abk_bpl_eval(w, ws, cur, B->dir);
     if (rc != ABK_OK) return rc;
 

@@ -612,11 +612,8 @@ static int build_start(abk_work *w, loc_ws *ws, loc_pt *p)
 
 static int window_ok(const abk_work *w, const loc_ws *ws, const loc_pt *p)
 {
-    double pv = p->x[ws->m];
-    return !(pv < w->s.rl0 || pv > w->s.rl1 || p->measure < w->s.a0 || p->measure > w->s.a1);
+    return abk_curve_in_window(&w->s, p->x[ws->m], p->measure);
 }
-
-static int sgn_change(double a, double b) { return isfinite(a) && isfinite(b) && (a > 0) != (b > 0); }
 
 /* Locate every event between cur and B and emit the genuine ones in order.
  * Returns 1 in *stop when a UZSTOP / STOP entry ends the run. */
@@ -628,7 +625,7 @@ static int analyse(abk_work *w, loc_ws *ws, double ds, int *nemit, int *stop)
     *stop = 0;
     for (int k = 0; k < nk; k++) {
         if (k < TF_N && !ws->on[k]) continue;
-        if (!sgn_change(fval(ws, &ws->cur, k), fval(ws, &ws->B, k))) continue;
+        if (!abk_curve_sign_change(fval(ws, &ws->cur, k), fval(ws, &ws->B, k))) continue;
         loc_pt *e = &ws->ev[nloc];
         int found = 0;
         int rc = locate(w, ws, &ws->cur, &ws->B, k, e, &found);
@@ -669,21 +666,15 @@ static int analyse(abk_work *w, loc_ws *ws, double ds, int *nemit, int *stop)
      * product jumps there */
     for (int i = 0; i < nloc && bt && ws->kind == LOC_FOLD; i++)
         if (kinds[i] == TF_ZH) kinds[i] = -1;
-    for (int done = 0; done < nloc; done++) {
-        int best = -1;
-        for (int j = 0; j < nloc; j++)
-            if (kinds[j] >= 0 && (best < 0 || ws->ev[j].t < ws->ev[best].t)) best = j;
-        if (best < 0) break;
+    double ts[TF_N + 2 * ABK_MAXLIST];
+    for (int j = 0; j < nloc; j++) ts[j] = ws->ev[j].t;
+    for (int best, k; (best = abk_curve_next_event(nloc, kinds, ts, &k)) >= 0;) {
         loc_pt *e = &ws->ev[best];
-        int k = kinds[best];
-        kinds[best] = -1;
         if (!window_ok(w, ws, e)) continue;
         int rc = emit(w, ws, e, event_itp(ws, k), 0, ds);
         if (rc != ABK_OK) return rc;
         (*nemit)++;
-        if (k >= TF_N && abk_uz_stops(w, k - TF_N)) *stop = 1;
-        if (w->stop_requested) *stop = 1;
-        if (*stop) return ABK_OK;
+        if ((*stop = abk_curve_stops_at(w, k - TF_N))) return ABK_OK;
     }
     return ABK_OK;
 }
@@ -740,28 +731,10 @@ static int run(abk_work *w, loc_ws *ws)
     cur->par[ws->ip1] = cur->x[m];
     cur->par[ws->ip2] = cur->x[m - 1];
     /* first direction: the null vector of dR/dx, PAR(ICP(1)) increasing */
-    {
-        rc = jacobian(w, ws, cur->x, cur->par);
-        if (rc != ABK_OK) return rc;
-        int lw = abk_svd_lwork(m, N);
-        double *a = calloc((size_t)m * N + (size_t)N * N + N + (lw > 1 ? lw : 1), sizeof(double));
-        if (!a) return abk_fail(w, ABK_ERR_NOMEM, "out of memory");
-        double *vt = a + (size_t)m * N, *sv = vt + (size_t)N * N, *wk = sv + N;
-        for (int j = 0; j < N; j++)
-            for (int i = 0; i < m; i++) a[i + (size_t)j * m] = ws->J[i + (size_t)j * N];
-        int info = abk_svd_right(m, N, a, m, sv, vt, wk, lw);
-        double *d = ws->sec;
-        for (int j = 0; j < N; j++) d[j] = vt[(N - 1) + (size_t)j * N];
-        free(a);
-        if (info != 0) return abk_fail(w, ABK_ERR_LAPACK, "SVD failed for the first direction");
-        int kbig = 0;
-        for (int j = 0; j < N; j++)
-            if (fabs(d[j]) > fabs(d[kbig])) kbig = j;
-        double sg = fabs(d[m]) > 1e-12 ? d[m] : d[kbig];
-        if (sg < 0)
-            for (int j = 0; j < N; j++) d[j] = -d[j];
-        memcpy(B->dir, d, sizeof(double) * N);   /* B is free until the first step */
-    }
+    rc = jacobian(w, ws, cur->x, cur->par);
+    if (rc != ABK_OK) return rc;
+    rc = abk_curve_null_direction(w, m, N, ws->J, m, B->dir);   /* B is free until the first step */
+    if (rc != ABK_OK) return rc;
     rc = eval(w, ws, cur, B->dir, NULL);
     if (rc != ABK_OK) return rc;
     rc = jac_u(w, ws, cur->x, cur->par);

@@ -9,6 +9,7 @@
 #include "linalg.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 int abk_curve_correct(const abk_settings *s, int N, double *J, int *ipiv, double *r,
@@ -155,4 +156,49 @@ int abk_curve_step(abk_work *w, double *ds, abk_curve_try try_step, void *ctx)
     abk_msg(w, 1, "No convergence using minimum step size");
     w->any_mx = 1;
     return 0;
+}
+
+int abk_curve_in_window(const abk_settings *s, double p, double measure)
+{
+    return !(p < s->rl0 || p > s->rl1 || measure < s->a0 || measure > s->a1);
+}
+
+int abk_curve_next_event(int nloc, int *kinds, const double *t, int *kind)
+{
+    int best = -1;
+    for (int j = 0; j < nloc; j++)
+        if (kinds[j] >= 0 && (best < 0 || t[j] < t[best])) best = j;
+    if (best >= 0) {
+        *kind = kinds[best];
+        kinds[best] = -1;
+    }
+    return best;
+}
+
+int abk_curve_stops_at(const abk_work *w, int uz)
+{
+    return (uz >= 0 && abk_uz_stops(w, uz)) || w->stop_requested;
+}
+
+int abk_curve_null_direction(abk_work *w, int m, int N, const double *J, int ip, double *d)
+{
+    int lw = abk_svd_lwork(m, N);
+    double *a = calloc((size_t)m * N + (size_t)N * N + (size_t)N + (size_t)(lw > 1 ? lw : 1),
+                       sizeof(double));
+    if (!a) return abk_fail(w, ABK_ERR_NOMEM, "out of memory");
+    double *vt = a + (size_t)m * N, *sv = vt + (size_t)N * N, *wk = sv + N;
+    for (int j = 0; j < N; j++)
+        for (int i = 0; i < m; i++) a[i + (size_t)j * m] = J[i + (size_t)j * N];
+    int info = abk_svd_right(m, N, a, m, sv, vt, wk, lw);
+    int big = 0;
+    for (int j = 0; j < N; j++) {
+        d[j] = vt[(N - 1) + (size_t)j * N];
+        if (fabs(d[j]) > fabs(d[big])) big = j;
+    }
+    free(a);
+    if (info != 0) return abk_fail(w, ABK_ERR_LAPACK, "SVD failed for the first direction");
+    double sg = fabs(d[ip]) > 1e-12 ? d[ip] : d[big];
+    if (sg < 0)
+        for (int j = 0; j < N; j++) d[j] = -d[j];
+    return ABK_OK;
 }

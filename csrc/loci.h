@@ -22,6 +22,8 @@
 
 #include "internal.h"
 
+#include <math.h>
+
 enum { LOC_FOLD = 2, LOC_HOPF = 3 };
 
 /* codimension-2 test functions */
@@ -132,5 +134,25 @@ void abk_curve_point(abk_work *w, const abk_curve_out *o, abk_point *q);
  * taken (*ds its size), 0 when even DSMIN fails (MX: noted, w->any_mx set), or the error. */
 typedef int (*abk_curve_try)(void *ctx, double ds);
 int abk_curve_step(abk_work *w, double *ds, abk_curve_try try_step, void *ctx);
+
+/* An event function changes sign from a to b (both finite). */
+static inline int abk_curve_sign_change(double a, double b)
+{
+    return isfinite(a) && isfinite(b) && (a > 0) != (b > 0);
+}
+/* PAR(ICP(1)) = p and the measure within RL0..RL1 and A0..A1. */
+int abk_curve_in_window(const abk_settings *s, double p, double measure);
+/* Of the events located on one step (t[j]: their place on the chord, kinds[j] < 0:
+ * taken or dropped), the next to emit: the nearest the step's start; its kind into
+ * *kind, and marked taken.  -1 when none is left.  So the events go out in their
+ * order along the branch. */
+int abk_curve_next_event(int nloc, int *kinds, const double *t, int *kind);
+/* After an event is emitted: does the run end there (its UZ entry uz >= 0 is a UZSTOP
+ * one, or a STOP entry was met)? */
+int abk_curve_stops_at(const abk_work *w, int uz);
+/* A curve's first direction: the null vector of the m x N rows of J (ld N) by SVD,
+ * into d (N), oriented so that its component ip (the principal parameter) grows, or
+ * its largest one when that component vanishes.  ABK_OK, or a failure set on w. */
+int abk_curve_null_direction(abk_work *w, int m, int N, const double *J, int ip, double *d);
 
 #endif
