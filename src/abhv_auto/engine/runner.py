@@ -113,6 +113,15 @@ class Result(Record):
         raise RestartError(f"label {key} not found in run {self.name!r}; labels: "
                            f"{[p.lab for p in self.labelled]}")
 
+    def point(self, tol: Optional[float] = None, **values) -> Point:
+        """The one labelled point with these values, e.g. ``res.point(de=12.5)`` or
+        ``res.point(de=8.79, alpha_deg=(-10, 10), TY='UZ')`` (a number within `tol`
+        relative, a (lo, hi) range; names of the constants, 'PAR(i)', 'U(i)'):
+        engine/selection.py.  PointNotFound when none or several match."""
+        from .selection import DEFAULT_TOL, select_point
+        return select_point(self.labelled, values, self.constants, where=f"run {self.name!r}",
+                            tol=DEFAULT_TOL if tol is None else tol)
+
     def column(self, name: str, which: str = "max") -> np.ndarray:
         """One quantity along the branch, one value per point (all of `points`).
 
@@ -308,6 +317,14 @@ def _select(records, irs, where: str):
     return hits[n - 1]
 
 
+def _pick_restart(records, irs, restart_at, c: Constants, where: str):
+    """IRS's record, or with `restart_at` the one record with those values."""
+    if restart_at is None:
+        return _select(records, irs, where)
+    from .selection import select_restart
+    return select_restart(records, irs, restart_at, c, where)
+
+
 class _Start(Record):
     t: np.ndarray
     u: np.ndarray
@@ -446,7 +463,7 @@ def _default_model(c: Constants, constants, params, ndim: int):
 def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] = None,
         name: Optional[str] = None, params=None, quiet: bool = True, progress=None,
         writer: Optional[str] = None, isolate: bool = True, timeout: Optional[float] = None,
-        **overrides) -> Result:
+        restart_at: Optional[dict] = None, **overrides) -> Result:
     """Run one AUTO constants file with the bundled kernel and return its `Result`.
 
     constants: a path to a c. file, its text, a `Constants` or a dict of keys.
@@ -458,6 +475,9 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         model (the generated ABHV model, NDIM 4 or 5, built with `params`).
     restart: where IRS != 0 finds its start: an s. file, a previous Result, or a
         list of solutions; IRS picks the record (a label, 'HB1', or -n).
+    restart_at: pick the restart record by its values instead of its position, e.g.
+        ``{'de': 12.5, 'alpha_deg': (-10, 10)}`` (engine/selection.py; among IRS's type
+        when IRS names one); exactly one labelled record must match, else PointNotFound.
     outdir: write b.NAME, s.NAME, d.NAME there as the points come (NAME: the c.NAME
         file's suffix, or `name`); None writes no files.
     params: the ABHV model's `Parameters` (or a dict of changes) for the default model.
@@ -508,8 +528,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     isw = int(c.get("ISW"))
     records, where = _restart_records(restart)
     fresh_start = False
-    if irs not in (0, "0", None):
-        rec = _select(records, irs, where or "the restart file")
+    if irs not in (0, "0", None) or restart_at is not None:
+        rec = _pick_restart(records, irs, restart_at, c, where or "the restart file")
         start = _start_of(rec)
         ty_override = c.get("TY")
         if ty_override:

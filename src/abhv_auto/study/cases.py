@@ -22,6 +22,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .restarts import CASE_STARTS
 
 DEG = 180.0 / math.pi
 
@@ -79,7 +80,11 @@ def run_case_runs(case: str, outdir: Path, results: dict) -> list:
             if n[0] % 500 == 0:
                 _log(f"    ... {cr.name}: {n[0]} points, {p.type_name or 'at'} PAR={p.par[0]:.4f}")
 
+        # a restart from a chosen Case 1 point (delta_e = 12.5, 8.79) takes it by value,
+        # verified unique (restarts.py); the constants' IRS is the same point for the
+        # nominal vehicle, for the stock AUTO-07p
         res = run(constants_dir() / f"c.{cr.name}", restart=results.get(cr.restart),
+                  restart_at=CASE_STARTS.get(cr.name) if cr.restart else None,
                   outdir=outdir, progress=progress)
         results[cr.name] = res
         kinds = ", ".join(f"{p.type_name}{p.lab}" for p in res.labelled)
