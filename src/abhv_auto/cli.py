@@ -60,7 +60,7 @@ def _cmd_sweep(a) -> int:
     client = "serial" if a.serial else a.scheduler
     try:
         res = sweep(a.study, client, workers=a.workers, outdir=a.out, resume=a.resume,
-                    limit=a.limit, progress=not a.quiet)
+                    limit=a.limit, progress=not a.quiet, timeout=a.timeout)
     except KeyboardInterrupt:
         return 130
     if not a.no_figures:
@@ -68,7 +68,10 @@ def _cmd_sweep(a) -> int:
     print(res.summary())
     for f in res.figures:
         print(f"figure: {f}")
-    return 0
+    if res.exit_code:
+        print(f"abhv-auto: every variant of the study failed (see {res.paths['variants']})",
+              file=sys.stderr)
+    return res.exit_code
 
 
 def _case_list(text: str) -> list:
@@ -256,6 +259,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     w.add_argument("--resume", action="store_true", help="keep the finished variants in --out "
                    "and run only the missing ones")
     w.add_argument("--limit", type=int, help="run at most this many new variants now")
+    w.add_argument("--timeout", type=float, help="seconds per variant (default: the study's "
+                   "'timeout', else 600); a longer variant is a failed row")
     w.add_argument("--no-figures", action="store_true", help="tables only")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(fn=_cmd_sweep)

@@ -15,18 +15,26 @@ workers repeatedly becomes a failed row.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Optional, Union
 
+from .preflight import check_study
 from .spec import Study, StudyError, load_study
 from .store import Store
 from .task import run_variant
+
+#: a Dask task that has not answered this long past its variant's timeout is written off
+#: (the kernel runs of a variant are killed at the timeout; this catches the rest)
+TIMEOUT_GRACE = 60.0
 
 __all__ = ["sweep", "SweepResult", "local_cluster"]
 
@@ -52,6 +60,22 @@ class SweepResult:
     def failed(self):
         return self.variants[self.variants["status"] != "ok"]
 
+    @property
+    def exit_code(self) -> int:
+        """The CLI's exit status: 1 when the study has variants and none of them is ok
+        (or MX: it computed, and ended at NMX), else 0."""
+        n = len(self.variants)
+        return 1 if n and not self.variants["status"].isin(["ok", "MX"]).any() else 0
+
+    def dropped(self) -> Dict[str, list]:
+        """{reason: [variant ids]} of the failed variants (what the statistics leave out)."""
+        out: Dict[str, list] = {}
+        failed = self.variants[self.variants["status"] == "failed"]
+        for r in failed.itertuples():
+            reason = getattr(r, "reason", "") or "error"
+            out.setdefault(str(reason), []).append(r.variant)
+        return out
+
     def summary(self) -> str:
         n = len(self.variants)
         counts = self.variants["status"].value_counts().to_dict() if n else {}
@@ -62,6 +86,11 @@ class SweepResult:
             lines.append(f"  {name} ~ {d.describe()}")
         for name, vals in self.study.grid.items():
             lines.append(f"  {name} on a grid of {len(vals)}: {min(vals):g} .. {max(vals):g}")
+        dropped = self.dropped()
+        if dropped:
+            lines.append("  dropped from the statistics: " + "; ".join(
+                f"{len(v)} {k} ({', '.join(v[:6])}{', ...' if len(v) > 6 else ''})"
+                for k, v in sorted(dropped.items(), key=lambda kv: -len(kv[1]))))
         for r in self.failed().head(5).itertuples():
             lines.append(f"  {r.variant}: {r.status}: {r.message}")
         lines.append(f"  tables: {self.paths['points']}, {self.paths['variants']}"
@@ -76,16 +105,67 @@ def local_cluster(workers: Optional[int] = None):
     pkg_parent = str(Path(__file__).resolve().parents[3])
     path = os.pathsep.join([pkg_parent] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
     n = workers or os.cpu_count() or 1
-    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                        dashboard_address=":0", silence_logs=logging.ERROR,
-                        env={"PYTHONPATH": path, "OMP_NUM_THREADS": "1",
-                             "OPENBLAS_NUM_THREADS": "1"})
+    with _workers_ignore_sigint():
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                            dashboard_address=":0", silence_logs=logging.ERROR,
+                            env={"PYTHONPATH": path, "OMP_NUM_THREADS": "1",
+                                 "OPENBLAS_NUM_THREADS": "1"})
+
+
+@contextlib.contextmanager
+def _workers_ignore_sigint():
+    """Worker processes started inside inherit SIGINT ignored (a Python started with
+    SIGINT ignored keeps it so): Ctrl-C at the terminal reaches the whole process group,
+    and the workers would each print a KeyboardInterrupt traceback.  This process alone
+    handles it and closes the cluster, which ends them quietly."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def _progress(total: int, desc: str, enabled: bool):
     from tqdm import tqdm
     return tqdm(total=total, desc=desc, unit="variant", file=sys.stderr, disable=not enabled,
                 dynamic_ncols=True, leave=True)
+
+
+def _failed_outcome(v, message: str, reason: str) -> Dict[str, Any]:
+    return {"variant": v.id, "values": v.as_dict(), "status": "failed", "reason": reason,
+            "message": message, "rows": [], "extra": {}, "seconds": math.nan}
+
+
+def _collect(client, futures: Dict[Any, Any], vt: Optional[float]):
+    """(variant, outcome) as the tasks finish.  When none finishes for the variant
+    timeout plus TIMEOUT_GRACE, the unfinished ones are written off as failed rows
+    (and cancelled) instead of stalling the study."""
+    from distributed import wait
+    pending = set(futures)
+    patience = None if not vt else vt + TIMEOUT_GRACE
+    while pending:
+        try:
+            done, pending = wait(pending, timeout=patience, return_when="FIRST_COMPLETED")
+        except Exception as exc:  # distributed.TimeoutError (a TimeoutError subclass)
+            if not isinstance(exc, TimeoutError) and "Timeout" not in type(exc).__name__:
+                raise
+            for fut in pending:
+                fut.cancel()
+                yield futures[fut], _failed_outcome(
+                    futures[fut], f"timeout: no result from its worker within {patience:g} s "
+                    f"(the variant timeout {vt:g} s + {TIMEOUT_GRACE:g} s)", "timeout")
+            return
+        for fut in done:
+            v = futures[fut]
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # the task itself died (KilledWorker, ...)
+                outcome = _failed_outcome(v, f"{type(exc).__name__}: {exc}".splitlines()[0],
+                                          "crash" if "Killed" in type(exc).__name__ else "error")
+            yield v, outcome
 
 
 def _finish(store: Store, study: Study, computed: int, skipped: int, t0: float,
@@ -101,13 +181,18 @@ def _finish(store: Store, study: Study, computed: int, skipped: int, t0: float,
 
 def sweep(study: Union[Study, str, os.PathLike], client=None, *, workers: Optional[int] = None,
           outdir: Union[str, os.PathLike] = "out/sweep", resume: bool = False,
-          limit: Optional[int] = None, progress: bool = True) -> SweepResult:
+          limit: Optional[int] = None, progress: bool = True,
+          timeout: Optional[float] = None) -> SweepResult:
     """Run every variant of `study` (a Study or a TOML path); see the module docstring.
 
     client: None (a LocalCluster of `workers` processes, closed at the end), a
     distributed.Client, a scheduler address, or 'serial'.  resume: keep what
     `outdir` holds of this study and run only the missing variants.  limit:
     run at most this many new variants in this call (the rest stay missing).
+    timeout: seconds per variant (default: the study's 'timeout', 600 s unless set); a
+    variant that takes longer is a failed row with reason 'timeout'.
+    A configuration error (a missing or broken constants or equations file, a bad
+    restart selection) raises StudyError before any variant runs.
     KeyboardInterrupt: the finished variants stay on disk; the exception carries
     the partial SweepResult as `.result`.
     """
@@ -116,6 +201,12 @@ def sweep(study: Union[Study, str, os.PathLike], client=None, *, workers: Option
         study = load_study(study)
     if limit is not None and limit < 0:
         raise StudyError("limit must be >= 0")
+    if timeout is not None and not (isinstance(timeout, (int, float)) and timeout > 0):
+        raise StudyError(f"timeout must be a positive number of seconds, not {timeout!r}")
+    check_study(study)       # a configuration error is one line, before any variant runs
+    for w in study.warnings():
+        print(f"abhv-auto: warning: {w}", file=sys.stderr)
+    vt = study.timeout if timeout is None else float(timeout)
     store = Store(Path(outdir), study, resume=resume)
     todo = [v for v in study.variants() if v.id not in store.done]
     skipped = len(study.variants()) - len(todo)
@@ -128,7 +219,7 @@ def sweep(study: Union[Study, str, os.PathLike], client=None, *, workers: Option
     try:
         if client == "serial":
             for v in todo:
-                store.add(run_variant(study, v, out))
+                store.add(run_variant(study, v, out, vt))
                 computed += 1
                 bar.update(1)
         elif todo:
@@ -138,17 +229,10 @@ def sweep(study: Union[Study, str, os.PathLike], client=None, *, workers: Option
                 client = own_client = Client(own_cluster)
             elif isinstance(client, str):
                 client = own_client = Client(client, timeout="20s")
-            futures = {client.submit(run_variant, study, v, out, pure=False,
+            futures = {client.submit(run_variant, study, v, out, vt, pure=False,
                                      key=f"abhv-sweep-{study.name}-{v.id}-{os.getpid()}-{t0:.0f}"): v
                        for v in todo}
-            for fut in as_completed(futures):
-                v = futures[fut]
-                try:
-                    outcome = fut.result()
-                except Exception as exc:  # the task itself died (KilledWorker, ...)
-                    outcome = {"variant": v.id, "values": v.as_dict(), "status": "failed",
-                               "message": f"{type(exc).__name__}: {exc}".splitlines()[0],
-                               "rows": [], "extra": {}, "seconds": math.nan}
+            for v, outcome in _collect(client, futures, vt):
                 store.add(outcome)
                 computed += 1
                 bar.update(1)

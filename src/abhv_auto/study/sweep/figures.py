@@ -3,9 +3,11 @@ the EBA schedule for a family of flight-path angles."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List, Optional
+from typing import Dict, Iterable, List, Optional
 
 import numpy as np
+
+from ..restarts import CASE_STARTS
 
 __all__ = ["first_point", "make_figures"]
 
@@ -29,8 +31,48 @@ def _uncertainty_text(study) -> str:
     return "; ".join(parts)
 
 
+#: the words a figure uses for a dropped variant's reason (variants.csv 'reason')
+REASON_TEXT = {"no level trim": "no level flight at the start phi exists for them",
+               "no restart point": "the Case 1 point the run restarts from does not exist",
+               "timeout": "timed out", "crash": "the run crashed", "MX": "ended in MX",
+               "error": "failed (see variants.csv)",
+               "no such point": "the run computed no such point",
+               "wrong point": "their point is not at the case's delta_e"}
+
+#: delta_e [deg] of Case 2 (where case2a restarts: study/restarts.py)
+CASE2_DE = float(CASE_STARTS["case2a"]["de"])
+
+
+def dropped_text(dropped: Dict[str, int], total: int) -> str:
+    """'3 of 16 samples dropped: 3 no level flight ... exists for them'."""
+    n = sum(dropped.values())
+    if not n:
+        return ""
+    parts = [f"{k} {REASON_TEXT.get(r, r)}" for r, k in sorted(dropped.items(), key=lambda kv: -kv[1])]
+    return f"{n} of {total} samples dropped: " + "; ".join(parts)
+
+
+def _dropped(res, have: Iterable[str], bad: Iterable[str] = ()) -> Dict[str, int]:
+    """{reason: count} of the non-nominal variants without a value in `have` (or in
+    `bad`: a value the figure refuses): a failed variant by its reason, an ok one as
+    'no such point'."""
+    have, bad = set(have) - set(bad), set(bad)
+    out: Dict[str, int] = {}
+    for r in res.variants.itertuples():
+        if r.variant == "nominal" or r.variant in have:
+            continue
+        if r.variant in bad:
+            reason = "wrong point"
+        elif r.status == "ok":
+            reason = "no such point"
+        else:
+            reason = str(getattr(r, "reason", "") or ("MX" if r.status == "MX" else "error"))
+        out[reason] = out.get(reason, 0) + 1
+    return out
+
+
 def _histogram(values: dict, nominal: Optional[float], xlabel: str, title: str, study,
-               path: Path, fmt: str, failed: int = 0) -> Optional[Path]:
+               path: Path, fmt: str, dropped: str = "") -> Optional[Path]:
     vals = np.array([v for k, v in values.items() if k != "nominal" and np.isfinite(v)])
     if vals.size < 2:
         return None
@@ -48,8 +90,8 @@ def _histogram(values: dict, nominal: Optional[float], xlabel: str, title: str, 
     ax.set_ylabel("variants [count]")
     ax.set_title(title, fontsize=10)
     txt = _uncertainty_text(study)
-    if failed:
-        txt += f"\n{failed} of the variants have no such point (failed runs, see variants.csv)"
+    if dropped:
+        txt += "\n" + dropped
 
     if txt:
         fig.text(0.5, -0.02, txt, ha="center", va="top", fontsize=7, wrap=True)
@@ -112,14 +154,19 @@ def make_figures(res, outdir, fmt: str = "png") -> List[Path]:
             f = _histogram(lp, lp.get("nominal"), r"fold (LP) elevator $\delta_e$ [deg]",
                            "Case 1 fold under coefficient uncertainty", study,
                            outdir / f"{study.name}_fold_de", fmt,
-                           failed=n_var - sum(1 for k in lp if k != "nominal"))
+                           dropped=dropped_text(_dropped(res, lp), n_var))
             figs.append(f)
         hb = first_point(pts, "case2a", "HB", "phi") if "phi" in pts else {}
         if hb:
-            f = _histogram(hb, hb.get("nominal"), r"Hopf (HB) fuel-equivalence ratio $\phi$ [-]",
+            # Case 2 is delta_e = 12.5 deg: a Hopf point anywhere else is not a sample of it
+            de = first_point(pts, "case2a", "HB", "de_deg")
+            wrong = [k for k, v in de.items() if not abs(v - CASE2_DE) <= 1e-6 * CASE2_DE]
+            drop = _dropped(res, hb, wrong)
+            f = _histogram({k: v for k, v in hb.items() if k not in wrong}, hb.get("nominal"),
+                           r"Hopf (HB) fuel-equivalence ratio $\phi$ [-]",
                            r"Case 2 Hopf point ($\delta_e$ = 12.5 deg) under coefficient "
                            "uncertainty", study, outdir / f"{study.name}_hopf_phi", fmt,
-                           failed=n_var - sum(1 for k in hb if k != "nominal"))
+                           dropped=dropped_text(drop, n_var))
             figs.append(f)
     f = _eba_family(res, outdir / f"{study.name}_eba_schedules", fmt)
     figs.append(f)

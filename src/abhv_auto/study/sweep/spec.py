@@ -44,15 +44,65 @@ import numpy as np
 from ...engine.errors import AbhvAutoError
 
 __all__ = ["StudyError", "RunSpec", "Distribution", "Study", "Variant", "load_study",
-           "BASES"]
+           "BASES", "DEFAULT_TIMEOUT"]
 
-#: The built-in run sequences: name -> list of (constants name, restart run name).
-BASES: Dict[str, List[Tuple[str, Optional[str]]]] = {
-    "case1": [("case1a", None)],
-    "case2": [("case1a", None), ("case2a", "case1a")],
-    "case3": [("case1a", None), ("case3a", "case1a")],
-    "eba": [],
-}
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sequence.
+
+    restart: the name of an earlier run (its s. records), or a tuple of names: the first
+    that holds the `restart_at` point.  restart_at: ((name, value), ...): the restart point
+    chosen by its values (a number, or a (lo, hi) range), verified to be the only one
+    (engine/selection.py); None: the constants' IRS by position.  overrides: ((key,
+    value), ...) set on top of the constants file.
+    """
+    constants: str
+    restart: Union[None, str, Tuple[str, ...]] = None
+    equations: Optional[str] = None
+    restart_at: Optional[Tuple[Tuple[str, Any], ...]] = None
+    overrides: Tuple[Tuple[str, Any], ...] = ()
+
+    @property
+    def name(self) -> str:
+        n = Path(self.constants).name
+        return n[2:] if n.startswith("c.") else n
+
+    @property
+    def sources(self) -> Tuple[str, ...]:
+        """The runs it may restart from, in order."""
+        if self.restart is None:
+            return ()
+        return (self.restart,) if isinstance(self.restart, str) else tuple(self.restart)
+
+
+def _frozen(d: Dict[str, Any]) -> Tuple[Tuple[str, Any], ...]:
+    return tuple((k, tuple(v) if isinstance(v, (list, tuple)) else v) for k, v in d.items())
+
+
+def _builtin_bases() -> Dict[str, List[RunSpec]]:
+    # Case 2 starts from the Case 1 point at delta_e = 12.5 deg on the level-trim branch,
+    # Case 3 from the one at 8.79 (study/restarts.py): by value, never by UZ position.  A
+    # vehicle whose level trim lies below 12.5 deg reaches 12.5 going UP from its trim, so
+    # case1b runs too, with those values among its UZR (the nominal trim, 12.5466, lies
+    # above both: its case1b labels are the shipped file's)
+    from ..restarts import CASE_STARTS
+    up = RunSpec("case1b", overrides=(("UZR", {"de": [8.79, 12.5, 15.0, 25.0]}),))
+    return {
+        "case1": [RunSpec("case1a")],
+        "case2": [RunSpec("case1a"), up,
+                  RunSpec("case2a", ("case1a", "case1b"), restart_at=_frozen(CASE_STARTS["case2a"]))],
+        "case3": [RunSpec("case1a"), up,
+                  RunSpec("case3a", ("case1a", "case1b"), restart_at=_frozen(CASE_STARTS["case3a"]))],
+        "eba": [],
+    }
+
+
+#: The built-in run sequences: name -> list of RunSpec (constants by name, in constants/).
+BASES: Dict[str, List[RunSpec]] = _builtin_bases()
+
+#: seconds a variant may take (study key 'timeout'): a variant that loops forever is a
+#: failed row after this, not a stalled study; the demo variants take about 1 s
+DEFAULT_TIMEOUT = 600.0
 
 #: PAR names of the vehicle's constants files (PAR(i), 1-based).
 _ABHV_PARS = {"de": 1, "phi": 2, "gamma_c": 3}
@@ -60,19 +110,6 @@ _ABHV_PARS = {"de": 1, "phi": 2, "gamma_c": 3}
 
 class StudyError(AbhvAutoError):
     """A bad study description; the message names the file and the key."""
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run of a custom sequence."""
-    constants: str
-    restart: Optional[str] = None
-    equations: Optional[str] = None
-
-    @property
-    def name(self) -> str:
-        n = Path(self.constants).name
-        return n[2:] if n.startswith("c.") else n
 
 
 @dataclass(frozen=True)
@@ -115,6 +152,7 @@ class Study:
     nominal: bool = True
     keep_files: bool = False
     source: Optional[str] = None   # the file it was read from
+    timeout: Optional[float] = DEFAULT_TIMEOUT   # seconds per variant; None: no limit
 
     def __post_init__(self):
         where = self.source or "study"
@@ -137,9 +175,24 @@ class Study:
         if self.samples < 0 or self.samples > 1_000_000:
             raise StudyError(f"{where}: key 'monte_carlo.samples': {self.samples} is out of "
                              "range 0..1000000")
+        if self.timeout is not None and not (isinstance(self.timeout, (int, float))
+                                             and 0 < self.timeout < math.inf):
+            raise StudyError(f"{where}: key 'timeout': seconds per variant must be a "
+                             f"positive number, not {self.timeout!r}")
         clash = set(self.grid) & set(self.distributions)
         if clash:
             raise StudyError(f"{where}: {sorted(clash)} both on the grid and sampled")
+
+    def warnings(self) -> List[str]:
+        """What the study asks for but will not do (printed before it runs)."""
+        where = self.source or "study"
+        out = []
+        if self.samples > 0 and not self.distributions:
+            out.append(f"{where}: key 'monte_carlo.samples': {self.samples} samples asked, "
+                       "but [monte_carlo.parameters] names nothing to sample: "
+                       + ("only the grid and the nominal run" if self.grid else
+                          "only the nominal run" if self.nominal else "nothing runs"))
+        return out
 
     # ---------------------------------------------------------------- names
     @property
@@ -197,7 +250,9 @@ class Study:
     def content_hash(self) -> str:
         """Identifies the variants and the base: a resumed study must have the same."""
         base = self.base if isinstance(self.base, str) else [dataclasses.astuple(r) for r in self.base]
-        payload = json.dumps({"base": base, "variants": [(v.id, [(n, repr(x)) for n, x in v.values])
+        runs = BASES[self.base] if isinstance(self.base, str) else []
+        payload = json.dumps({"base": base, "runs": repr([dataclasses.astuple(r) for r in runs]),
+                              "variants": [(v.id, [(n, repr(x)) for n, x in v.values])
                                                           for v in self.variants()]})
         return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
@@ -274,7 +329,32 @@ def _distribution(name: str, spec: Any, where: str) -> Distribution:
     raise StudyError(f"{where}: unknown distribution {kind!r}: use normal or uniform")
 
 
-_TOP_KEYS = {"name", "base", "runs", "grid", "monte_carlo", "nominal", "keep_files"}
+_TOP_KEYS = {"name", "base", "runs", "grid", "monte_carlo", "nominal", "keep_files",
+             "timeout"}
+_RUN_KEYS = {"constants", "restart", "restart_at", "equations"}
+
+
+def _restart_at(spec: Any, where: str) -> Optional[Tuple[Tuple[str, Any], ...]]:
+    """A [[runs]] table's restart_at: {name = number or [lo, hi], TY = "UZ"}."""
+    if spec is None:
+        return None
+    if not isinstance(spec, dict) or not spec:
+        raise StudyError(f"{where}: restart_at is a table of values, e.g. "
+                         "{ de = 12.5, alpha_deg = [-10.0, 10.0] }")
+    out = []
+    for k, v in spec.items():
+        num = (lambda x: isinstance(x, (int, float)) and not isinstance(x, bool)
+               and math.isfinite(x))
+        if k == "TY" and isinstance(v, str):
+            out.append((k, v))
+        elif num(v):
+            out.append((k, float(v)))
+        elif isinstance(v, list) and len(v) == 2 and all(num(x) for x in v) and v[0] <= v[1]:
+            out.append((k, (float(v[0]), float(v[1]))))
+        else:
+            raise StudyError(f"{where}.{k}: a number or a range [lo, hi] with lo <= hi, "
+                             f"not {v!r}")
+    return tuple(out)
 
 
 def study_from_dict(d: Dict[str, Any], source: Optional[str] = None,
@@ -293,17 +373,32 @@ def study_from_dict(d: Dict[str, Any], source: Optional[str] = None,
             raise StudyError(f"{src}: key 'runs': use [[runs]] tables")
         specs = []
         for k, r in enumerate(runs, 1):
-            if not isinstance(r, dict) or "constants" not in r or set(r) - {"constants", "restart", "equations"}:
+            if not isinstance(r, dict) or "constants" not in r or set(r) - _RUN_KEYS:
                 raise StudyError(f"{src}: runs[{k}]: a run has 'constants' and optional "
-                                 "'restart', 'equations'")
+                                 "'restart', 'restart_at', 'equations'")
+            for key in ("constants", "equations"):
+                if key in r and not (isinstance(r[key], str) and r[key].strip()):
+                    raise StudyError(f"{src}: key 'runs[{k}].{key}': a file name, not "
+                                     f"{r[key]!r}")
+            restart = r.get("restart")
+            if isinstance(restart, list) and restart and all(isinstance(x, str) for x in restart):
+                restart = tuple(restart)
+            elif restart is not None and not isinstance(restart, str):
+                raise StudyError(f"{src}: key 'runs[{k}].restart': the name of an earlier "
+                                 f"run (or a list of names), not {restart!r}")
+            at = _restart_at(r.get("restart_at"), f"{src}: key 'runs[{k}].restart_at'")
+            if at is not None and restart is None:
+                raise StudyError(f"{src}: key 'runs[{k}].restart_at': needs 'restart' (the "
+                                 "run whose points it chooses from)")
             resolve = (lambda p: str((root / p).resolve()) if root is not None and p else p)
-            specs.append(RunSpec(resolve(r["constants"]), r.get("restart"),
-                                 resolve(r.get("equations"))))
+            specs.append(RunSpec(resolve(r["constants"]), restart,
+                                 resolve(r.get("equations")), restart_at=at))
         names = [s.name for s in specs]
         for s in specs:
-            if s.restart is not None and s.restart not in names[:names.index(s.name)]:
-                raise StudyError(f"{src}: run {s.name!r} restarts from {s.restart!r}, which is "
-                                 "not an earlier run of the list")
+            for earlier in s.sources:
+                if earlier not in names[:names.index(s.name)]:
+                    raise StudyError(f"{src}: run {s.name!r} restarts from {earlier!r}, which "
+                                     "is not an earlier run of the list")
         base = specs
     elif not isinstance(base, str):
         raise StudyError(f"{src}: key 'base' must be a string")
@@ -323,9 +418,14 @@ def study_from_dict(d: Dict[str, Any], source: Optional[str] = None,
     for k in ("nominal", "keep_files"):
         if k in d and not isinstance(d[k], bool):
             raise StudyError(f"{src}: key '{k}' must be true or false")
+    timeout = d.get("timeout", DEFAULT_TIMEOUT)
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)):
+        raise StudyError(f"{src}: key 'timeout': seconds per variant (a number), not "
+                         f"{timeout!r}")
     return Study(name=str(name), base=base, grid=grid, samples=samples, seed=seed,
                  distributions=dists, nominal=d.get("nominal", True),
-                 keep_files=d.get("keep_files", False), source=source)
+                 keep_files=d.get("keep_files", False), source=source,
+                 timeout=float(timeout))
 
 
 def load_study(path: Union[str, Path]) -> Study:

@@ -26,7 +26,7 @@ from .task import POINT_COLUMNS, VEHICLE_COLUMNS
 
 __all__ = ["Store"]
 
-VARIANT_COLUMNS = ["variant", "status", "message", "seconds", "n_points"]
+VARIANT_COLUMNS = ["variant", "status", "reason", "message", "seconds", "n_points"]
 
 
 def _cell(v: Any) -> Any:
@@ -135,6 +135,7 @@ class Store:
             self._ef.write(json.dumps({"variant": vid, **outcome["extra"]}) + "\n")
             self._ef.flush()
         self._vw.writerow({"variant": vid, "status": outcome["status"],
+                           "reason": outcome.get("reason", ""),
                            "message": outcome["message"].splitlines()[0] if outcome["message"] else "",
                            "seconds": f"{outcome.get('seconds', math.nan):.4f}",
                            "n_points": len(outcome["rows"]), **values})
@@ -153,8 +154,11 @@ class Store:
         import pandas as pd
         order = {v.id: k for k, v in enumerate(self.study.variants())}
         pts = pd.read_csv(self.paths["points"])
-        var = pd.read_csv(self.paths["variants"], dtype={"message": str, "status": str})
+        var = pd.read_csv(self.paths["variants"], dtype={"message": str, "status": str,
+                                                          "reason": str})
         var["message"] = var["message"].fillna("")
+        if "reason" in var:
+            var["reason"] = var["reason"].fillna("").astype(str)
 
         pts, var = (df.assign(_o=df["variant"].map(order)).sort_values("_o", kind="stable")
                     .drop(columns="_o").reset_index(drop=True) if len(df) else df
