@@ -233,3 +233,27 @@ def test_ctrl_c_on_dask_stops_quietly(tmp_path):
     assert p.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert "sweep interrupted" in err
+
+
+def test_histograms_state_what_they_drop_and_why(tmp_path):
+    import pandas as pd
+
+    from abhv_auto.study.sweep.driver import SweepResult
+    from abhv_auto.study.sweep.figures import _dropped, dropped_text, first_point
+    study = load_study(ROOT / "examples" / "studies" / "demo_aero.toml")
+    rows = [("nominal", 12.5, 0.8035), ("v00000", 12.5, 0.79), ("v00001", 8.79, 1.9),
+            ("v00002", 12.5, 0.81)]
+    points = pd.DataFrame([{"variant": v, "run": "case2a", "TY": "HB", "LAB": 10, "de_deg": de,
+                            "phi": phi} for v, de, phi in rows])
+    variants = pd.DataFrame([{"variant": v, "status": s, "reason": r, "message": ""} for v, s, r in
+                             [("nominal", "ok", ""), ("v00000", "ok", ""), ("v00001", "ok", ""),
+                              ("v00002", "ok", ""), ("v00003", "failed", "no level trim"),
+                              ("v00004", "ok", "")]])
+    res = SweepResult(study, points, variants, {}, {}, 6, 0, 0.0)
+    hb = first_point(points, "case2a", "HB", "phi")
+    drop = _dropped(res, hb, ["v00001"])
+    assert drop == {"wrong point": 1, "no level trim": 1, "no such point": 1}
+    text = dropped_text(drop, 5)
+    assert text.startswith("3 of 5 samples dropped: ") and "1 have no level flight" in text
+    assert "1 have it away from the case's delta_e" in text and "1 computed no such point" in text
+    assert res.dropped() == {"no level trim": ["v00003"]}

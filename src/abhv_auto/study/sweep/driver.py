@@ -223,7 +223,7 @@ def sweep(study: Union[Study, str, os.PathLike], client=None, *, workers: Option
                 computed += 1
                 bar.update(1)
         elif todo:
-            from distributed import Client, as_completed
+            from distributed import Client
             if client is None:
                 own_cluster = local_cluster(workers)
                 client = own_client = Client(own_cluster)

@@ -32,12 +32,13 @@ def _uncertainty_text(study) -> str:
 
 
 #: the words a figure uses for a dropped variant's reason (variants.csv 'reason')
-REASON_TEXT = {"no level trim": "no level flight at the start phi exists for them",
-               "no restart point": "the Case 1 point the run restarts from does not exist",
-               "timeout": "timed out", "crash": "the run crashed", "MX": "ended in MX",
+REASON_TEXT = {"no level trim": "have no level flight at their start phi (its minimum "
+                                 "phi lies above; variants.csv)",
+               "no restart point": "lack the Case 1 point the run restarts from",
+               "timeout": "timed out", "crash": "crashed", "MX": "ended in MX",
                "error": "failed (see variants.csv)",
-               "no such point": "the run computed no such point",
-               "wrong point": "their point is not at the case's delta_e"}
+               "no such point": "computed no such point",
+               "wrong point": "have it away from the case's delta_e"}
 
 #: delta_e [deg] of Case 2 (where case2a restarts: study/restarts.py)
 CASE2_DE = float(CASE_STARTS["case2a"]["de"])
