@@ -257,3 +257,22 @@ def test_histograms_state_what_they_drop_and_why(tmp_path):
     assert text.startswith("3 of 5 samples dropped: ") and "1 have no level flight" in text
     assert "1 have it away from the case's delta_e" in text and "1 computed no such point" in text
     assert res.dropped() == {"no level trim": ["v00003"]}
+
+
+def test_a_dask_task_silent_past_its_timeout_is_written_off(monkeypatch):
+    """The backstop behind the kernel runs' own timeouts: a task that never answers (here a
+    plain sleep, no kernel run to kill) is a failed 'timeout' row, the study goes on."""
+    from distributed import Client, LocalCluster
+
+    from abhv_auto.study.sweep import driver
+    from abhv_auto.study.sweep.spec import Variant
+    monkeypatch.setattr(driver, "TIMEOUT_GRACE", 0.5)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
+        quick, stuck = Variant("v00000", (("x", 1.0),)), Variant("v00001", (("x", 2.0),))
+        futures = {client.submit(lambda: {"variant": "v00000", "status": "ok"}, pure=False): quick,
+                   client.submit(time.sleep, 5, pure=False): stuck}
+        got = {v.id: out for v, out in driver._collect(client, futures, 1.0)}
+    assert got["v00000"]["status"] == "ok"
+    assert got["v00001"]["status"] == "failed" and got["v00001"]["reason"] == "timeout"
+    assert "within 1.5 s" in got["v00001"]["message"]
