@@ -92,6 +92,8 @@ def test_case2_of_a_vehicle_trimmed_below_12_5_deg_starts_at_12_5(tmp_path):
     res = sweep(f, "serial", outdir=tmp_path / "o", progress=False)
     assert list(res.variants["status"]) == ["ok"], res.variants["message"].tolist()
     pts = res.points
+    start_trim = pts[(pts.run == "case1a") & (pts.TY == "EP")].sort_values("LAB")
+    assert start_trim["de_deg"].iloc[0] == pytest.approx(12.026, abs=1e-3)   # below 12.5
     uz = pts[(pts.run == "case1a") & (pts.TY == "UZ")].sort_values("LAB")
     assert uz["de_deg"].iloc[0] == pytest.approx(8.79)      # what 'UZ1' would have taken
     c2 = pts[pts.run == "case2a"]
