@@ -131,3 +131,122 @@ def test_same_labelled_points_as_stock_auto(ours, theirs, name):
         assert p.par[icp0 - 1] == pytest.approx(r[cols[0]], rel=1e-6)
         for k, col in enumerate(cols[2:6]):
             assert p.u[0, k] == pytest.approx(r[col], rel=1e-6, abs=1e-9), (p.type_name, col)
+
+
+# ------------------------------------------------------------------ the second Case 3 branch
+# Paper Fig 11: a pair of equilibrium branches at delta_e = 8.79 deg.  The second starts at
+# the Case 1 trim at delta_e = 8.79 on the lower sheet (alpha ~ -15.8 deg).  Truth: the trim
+# solver (vehicle/trim.py, plain Newton on the model equations, no continuation) along the
+# branch parametrised by the Mach number, numpy eigenvalues of the model Jacobian there, and
+# a scalar root-finder (brentq, Ma to 1e-14) on the Hopf test (largest real part of a
+# complex pair) and on det(A) (a fold in phi).  The engine's points reach ~1e-15 of it; the
+# tests ask for 1e-9, the truth being good to ~1e-13.
+CASE3_DE = 8.79
+
+
+@pytest.fixture(scope="module")
+def second(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ours3")
+    res = {"case3s": run(constants_dir() / "c.case3s", outdir=out)}
+    for n in ("case3c", "case3d"):
+        res[n] = run(constants_dir() / f"c.{n}", restart=res["case3s"], outdir=out)
+    return res
+
+
+def _trim_at_mach(ma: float, guess):
+    from abhv_auto.vehicle.trim import trim
+    t = trim(de=CASE3_DE, Ma=ma, guess=guess, check_validity=False, tol=1e-14)
+    par = np.zeros(36)
+    par[0], par[1] = t.de_deg, t.phi
+    _, A, _ = t.equations.func(t.state, par, 2)
+    return t, A
+
+
+def _guess(ma, alpha_deg, theta_deg, phi):
+    return [ma, alpha_deg / DEG, theta_deg / DEG, 0.0, CASE3_DE, phi]
+
+
+def _truth_hopf():
+    from scipy.optimize import brentq
+    g = _guess(4.2, -9.3, 156.0, 1.68)
+
+    def re_pair(ma):
+        ev = np.linalg.eigvals(_trim_at_mach(ma, g)[1])
+        return max(z.real for z in ev if abs(z.imag) > 1e-6)
+    ma = brentq(re_pair, 4.15, 4.25, xtol=1e-14, rtol=4 * np.finfo(float).eps)
+    t, A = _trim_at_mach(ma, g)
+    return t, np.linalg.eigvals(A)
+
+
+def _truth_folds():
+    from scipy.optimize import brentq
+    out = []
+    for ma0, lo, hi in ((5.06, 4.8, 5.3), (6.59, 6.3, 6.9)):
+        g = _guess(ma0, -5.0, 150.0, 1.9)
+        ma = brentq(lambda m: np.linalg.det(_trim_at_mach(m, g)[1]), lo, hi,
+                    xtol=1e-14, rtol=4 * np.finfo(float).eps)
+        out.append(_trim_at_mach(ma, g)[0])
+    return out
+
+
+def test_case3_second_branch_starts_on_the_lower_case1_sheet(second):
+    from abhv_auto.vehicle.trim import trim
+    uz = [p for p in second["case3s"].labelled if p.type_name == "UZ"]
+    assert [round(p.par[0], 9) for p in uz] == [CASE3_DE, CASE3_DE]   # exactly two: 'UZ2' is the second
+    assert abs(uz[0].u[0, 1]) * DEG < 0.01                            # the Case 3a/b start
+    start = second["case3c"].points[0]
+    assert start.par[0] == pytest.approx(CASE3_DE, rel=1e-12) and start.par[1] == pytest.approx(0.268)
+    truth = trim(de=CASE3_DE, phi=0.268, guess=_guess(3.2, -15.8, 175.0, 0.268),
+                 check_validity=False, tol=1e-14)
+    assert start.u[0, 0] == pytest.approx(truth.Ma, rel=1e-9)
+    assert start.u[0, 1] * DEG == pytest.approx(truth.alpha_deg, rel=1e-9)      # -15.83 deg
+    assert truth.alpha_deg == pytest.approx(-15.828, abs=1e-3)
+    assert second["case3d"].points[0].u[0, 0] == pytest.approx(truth.Ma, rel=1e-9)
+    assert all(p.par[0] == pytest.approx(CASE3_DE) for r in second.values() if r is not second["case3s"]
+               for p in r.points)
+
+
+def test_case3_second_branch_hopf_and_two_folds(second):
+    c = second["case3c"]
+    special = [p for p in c.labelled if p.type_name in ("HB", "LP")]
+    assert [p.type_name for p in special] == ["HB", "LP", "LP"]
+    assert not [p for p in second["case3d"].labelled if p.type_name in ("HB", "LP")]
+    hb, lp1, lp2 = special
+    t, ev = _truth_hopf()
+    assert t.phi == pytest.approx(1.685, abs=1e-3)
+    assert hb.par[1] == pytest.approx(t.phi, abs=1e-9)
+    assert hb.u[0, 0] == pytest.approx(t.Ma, rel=1e-9)
+    assert hb.u[0, 1] * DEG == pytest.approx(t.alpha_deg, abs=1e-7)
+    omega = max(abs(z.imag) for z in ev if abs(z.real) < 1e-9)
+    assert hb.par[10] == pytest.approx(2 * math.pi / omega, rel=1e-7)      # period 27.65 s
+    folds = _truth_folds()
+    assert [round(f.phi, 2) for f in folds] == [1.95, 1.90]
+    for lp, f in zip((lp1, lp2), folds):
+        assert lp.par[1] == pytest.approx(f.phi, abs=1e-9)
+        assert lp.u[0, 0] == pytest.approx(f.Ma, rel=1e-6)   # Ma along a fold in phi: sqrt-sensitive
+    # stable from phi = 0 to the Hopf point (every eigenvalue of the truth in the left half
+    # plane at the start), unstable beyond it
+    k = c.points.index(hb)
+    assert all(p.stable for p in c.points[:k]) and not any(p.stable for p in c.points[k + 1:])
+    assert all(p.stable for p in second["case3d"].points)
+    a0 = _trim_at_mach(c.points[0].u[0, 0], _guess(3.2, -15.8, 175.0, 0.268))[1]
+    assert np.linalg.eigvals(a0).real.max() < 0
+
+
+@pytest.mark.auto07p
+def test_case3_second_branch_as_stock_auto(second, tmp_path):
+    if not auto07p.ensure_installed():
+        pytest.skip(f"stock AUTO-07p not available: {auto07p.unavailable_reason()}")
+    c_file = codegen.write_model_c(tmp_path / "abhv.c")
+    seed = auto07p.run(constants_dir() / "c.case3s", c_file, workdir=tmp_path)
+    for name in ("case3c", "case3d"):
+        auto = [r for r in auto07p.run(constants_dir() / f"c.{name}", c_file, restart=seed.s,
+                                       workdir=tmp_path).labelled_points()
+                if r["type_name"] in COMPARED]
+        mine = _ours_labelled(second[name])
+        assert [p.type_name for p in mine] == [r["type_name"] for r in auto]
+        for p, r in zip(mine, auto):
+            cols = [k for k in r if k not in ("br", "pt", "ty", "type_name", "lab", "branch")]
+            assert p.par[1] == pytest.approx(r[cols[0]], rel=1e-6)
+            for k, col in enumerate(cols[2:6]):
+                assert p.u[0, k] == pytest.approx(r[col], rel=1e-6, abs=1e-9), (p.type_name, col)

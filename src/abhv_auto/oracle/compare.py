@@ -113,6 +113,7 @@ class Job:
 
 # (name, restart-from) of the shipped constants files, in dependency order
 _CASE_RUNS = [("case1a", None), ("case1b", None), ("case3a", "case1a"), ("case3b", "case1a"),
+              ("case3s", None), ("case3c", "case3s"), ("case3d", "case3s"),
               ("case2a", "case1a"), ("case2b", "case1a"), ("case2po", "case2a"),
               ("case4a", None), ("case4b", None),
               # Case 5: two-parameter loci (ISW = 2)

@@ -53,9 +53,14 @@ def case_figures(case: str, results: dict, outdir: Path) -> List[Path]:
                                    start=start, zoom={"gamma": zoom["alpha"]} if zoom else None,
                                    title=r"Case 1: flight-path angle, $\phi$ = 0.268"))
     elif case == "3":
-        secs = _sections(results, ["case3a", "case3b"])
+        secs = _sections(results, ["case3a", "case3b", "case3c", "case3d"])
         st3 = results["case3a"].points[0] if "case3a" in results else None
         marks = _level_flight_marks(results["case3a"]) if "case3a" in results else []
+        if "case3c" in results:   # the second branch of the pair (paper Fig 11): its start
+            p2 = results["case3c"].points[0]
+            marks.append((p2, None, rf"start of the second branch: Case 1 trim at $\delta_e$ = "
+                                    rf"{p2.par[0]:.2f} deg, $\alpha$ = {p2.u[0][1] * DEG:.1f} deg",
+                          "o", "0.3"))
         lab = (rf"start: Case 1 trim at $\delta_e$ = {st3.par[0]:.2f} deg" if st3 is not None
                else "start")
         made.append(diagram_figure(secs, "phi", STATES, outdir / "case3_states.png", start=st3,

@@ -7,6 +7,7 @@ diagrams and the summary table of every labelled point.
     Case 1  delta_e continuation at phi = 0.268, both directions     c.case1a, c.case1b
     Case 2  phi continuation at delta_e = 12.5, Hopf -> periodic      c.case2a, c.case2b, c.case2po
     Case 3  phi continuation at delta_e = 8.79 (alpha ~ 0 start)      c.case3a, c.case3b
+            and its second branch (the alpha ~ -15.8 deg Case 1 trim)   c.case3s, c.case3c, c.case3d
     Case 4  level flight by EBA (see eba.py)
     Case 5  stability map: fold / Hopf curves in (de, phi) (see stability_map.py)  c.case5a .. h
 """
@@ -38,7 +39,10 @@ class CaseRun:
 
 CASES = {
     "1": [CaseRun("case1a"), CaseRun("case1b")],
-    "3": [CaseRun("case3a", "case1a"), CaseRun("case3b", "case1a")],
+    # the second Case 3 branch starts on the lower Case 1 sheet: c.case3s reaches that
+    # trim itself (its second and last UZ), so no label of another run decides the start
+    "3": [CaseRun("case3a", "case1a"), CaseRun("case3b", "case1a"),
+          CaseRun("case3s"), CaseRun("case3c", "case3s"), CaseRun("case3d", "case3s")],
     "2": [CaseRun("case2a", "case1a"), CaseRun("case2b", "case1a"), CaseRun("case2po", "case2a")],
     # Case 5: fold and Hopf curves in (de, phi) from the special points of Cases 1 and 2
     "5": [CaseRun(n, r) for n, r in (("case5a", "case1a"), ("case5b", "case1a"), ("case5c", "case2a"),

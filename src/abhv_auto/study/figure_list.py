@@ -48,9 +48,14 @@ PAPER_FIGURES: List[Tuple[str, str, Sequence[str], str]] = [
     ("10", "flight-path angle in the phi continuation", ("case2_gamma",),
      "grey outside the envelope."),
     ("11 (a-d)", "Case 3: phi continuation around alpha = 0", ("case3_states", "case3_gamma"),
-     "Q panel dropped (0 throughout); the start (Case 1 trim at delta_e = 8.79 deg) and the "
-     "level-flight point (phi = 0.5605) marked; the whole branch has Ma > 10, above the "
-     "envelope's Mach range, so it is grey. Extra: gamma vs phi as its own figure."),
+     "Q panel dropped (0 throughout); both branches of the paper's pair drawn: the one from "
+     "the Case 1 trim at delta_e = 8.79 deg with alpha ~ 0 (its start and the level-flight "
+     "point, phi = 0.5605, marked; Ma > 10 throughout, above the envelope's Mach range) and "
+     "the one from the Case 1 trim at delta_e = 8.79 deg on the lower sheet (alpha -15.8 deg, "
+     "Ma 3.2; its start marked): stable up to a Hopf point at phi = 1.685, then two folds "
+     "near phi 1.95 and 1.90 (c.case3s, c.case3c, c.case3d); wherever phi <= 1.2 its alpha is "
+     "below -10 deg (and qbar below 500 psf for phi < 0.5), so it is grey as well. Extra: "
+     "gamma vs phi as its own figure."),
     ("12", "delta_e-phi schedule of the EBA level-flight continuation", ("case4_schedule",),
      "the optimal combination (least distance from the origin, with 15 deg and 1.2 of equal "
      "length) and the distance arc drawn and explained in the legend; the part of the "
