@@ -158,3 +158,54 @@ def test_constrained_model_matches_reference(name):
     u4, p4 = eq.stpnt(ndim=4)
     np.testing.assert_allclose(eq.func(u4, p4)[0], reference.rhs(u4, math.radians(p4[0]), p4[1]),
                                rtol=1e-12, atol=1e-14)
+
+
+# ------------------------------------------------------------------ the validity envelope's bounds
+# Paper Table 1 (typed in again): phi 0.1..1.2, delta_e -15..15 deg, alpha -10..10 deg,
+# qbar 500..2000 psf; a point put on a bound by a continuation arrives there to rounding.
+TABLE1 = {"phi": (0.1, 1.2), "de_deg": (-15.0, 15.0), "alpha_deg": (-10.0, 10.0)}
+
+
+def test_envelope_bounds_are_closed_and_robust_to_rounding():
+    from abhv_auto.vehicle.envelope import envelope
+    env = envelope()
+    kw = {"phi": "phi", "de_deg": "de_deg", "alpha_deg": "alpha_deg"}
+    name = {"phi": "phi", "de_deg": "de", "alpha_deg": "alpha"}
+    for key, (lo, hi) in TABLE1.items():
+        for b in (lo, hi):
+            for x in (b, np.nextafter(b, -np.inf), np.nextafter(b, np.inf),
+                      b * (1 - 4e-16), b * (1 + 4e-16), b + 1e-9, b - 1e-9):
+                assert env.violations(**{kw[key]: x}) == [], (key, x)
+        # a real excursion (1e-5 of the width) is outside, on both sides
+        w = hi - lo
+        assert env.violations(**{kw[key]: lo - 1e-5 * w}) == [name[key]]
+        assert env.violations(**{kw[key]: hi + 1e-5 * w}) == [name[key]]
+    # the report's case: phi = 0.1 and 0.09999999999999988 (a UZ at phi = 0.1) agree
+    assert env.violations(phi=0.09999999999999988) == env.violations(phi=0.1) == []
+    # Mach: the qbar bounds at the model's altitude, from qbar = rho (v Ma)^2 / 2 again
+    p = model.Parameters.default()
+    mlo, mhi = (math.sqrt(2.0 * q / p.rho) / p.v for q in (500.0, 2000.0))
+    for m in (mlo, mhi, mlo * (1 - 1e-14), mhi * (1 + 1e-14)):
+        assert env.violations(Ma=m) == []
+        assert env.state_inside(np.array([[m, 0.0, 0.0, 0.0]]), 0.0, 0.5).all()
+    assert env.violations(Ma=mhi * (1 + 1e-5)) == ["qbar"]
+    assert env.violations(Ma=[mlo, 5.0, mhi * (1 + 1e-5)]) == ["qbar"]   # an orbit leaving it
+    assert not env.state_inside(np.array([[mlo * (1 - 1e-5), 0.0, 0.0, 0.0]]), 0.0, 0.5).any()
+
+
+def test_inside_flag_of_a_user_point_on_the_phi_bound(tmp_path):
+    """c.case3b's UZ at phi = 0.1 (located, so phi is 0.1 only to rounding): its 'inside'
+    text never lists phi, whichever side of 0.1 the located value fell on."""
+    from abhv_auto.engine.runner import run
+    from abhv_auto.study.cases import constants_dir, inside_text
+    c1 = run(constants_dir() / "c.case1a", outdir=tmp_path)
+    b = run(constants_dir() / "c.case3b", restart=c1, outdir=tmp_path)
+    uz = [p for p in b.labelled if p.type_name == "UZ"]
+    assert len(uz) == 1 and uz[0].par[1] == pytest.approx(0.1, abs=1e-9)
+    assert "phi" not in inside_text(uz[0])
+    nudged = uz[0].replace(par=uz[0].par.copy())
+    for phi in (0.09999999999999988, 0.1000000000000001):
+        nudged.par[1] = nudged.par[6] = phi
+        assert "phi" not in inside_text(nudged)
+    nudged.par[1] = nudged.par[6] = 0.0999
+    assert inside_text(nudged).startswith("no:") and "phi" in inside_text(nudged)

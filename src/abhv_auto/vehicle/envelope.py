@@ -13,6 +13,14 @@ Ma 3.42 .. 6.85 with the default parameters: the nominal trim (Ma 6.84, qbar = 1
 just inside its upper end.  Everything that draws, tabulates or simulates asks this module
 whether a state is inside, so the one table decides everywhere.
 
+The bounds are closed and tested with a tolerance, BOUND_TOLERANCE = 1e-7 of each range's
+width (phi: 1.1e-7; delta_e: 3e-6 deg; alpha: 2e-6 deg; Mach: 3.4e-7): a value that far
+outside a bound is on it.  A point placed on a bound (a UZ at phi = 0.1, a run ending at
+delta_e = 15) arrives there only to rounding (phi = 0.09999999999999988) or to the
+continuation's location error (our ~1e-12, the stock AUTO-07p's up to ~1e-8 relative);
+without the tolerance such a point would be "inside" in one run and "outside" in the next.
+The curve fits behind the ranges mean nothing at that scale, so nothing real is admitted.
+
     env = envelope()                       # default parameters
     env.violations(de_deg=12.5, phi=0.8, alpha_deg=0.77, Ma=7.68)   # -> ['qbar']
     env.point_violations(p)                # a continuation Point (equilibrium or orbit)
@@ -27,13 +35,25 @@ import numpy as np
 
 from .model import VALIDITY, Parameters, Range
 
-__all__ = ["Envelope", "envelope", "ALTITUDE_KM", "ENVELOPE_NOTE"]
+__all__ = ["Envelope", "envelope", "within", "ALTITUDE_KM", "ENVELOPE_NOTE", "BOUND_TOLERANCE"]
 
 #: The model's fixed altitude h0 = 85,000 ft (MODEL.md: rho is taken there).
 ALTITUDE_KM = 85000.0 * 0.3048 / 1000.0
 
 #: One line for captions and legends.
 ENVELOPE_NOTE = "validity envelope (paper Table 1)"
+
+#: A value within this fraction of a range's width outside one of its bounds counts as on
+#: the bound (inside): robust to rounding and to where a continuation locates a point put on
+#: the bound (see the module text).
+BOUND_TOLERANCE = 1e-7
+
+
+def within(x, lo: float, hi: float, tol: float = BOUND_TOLERANCE):
+    """lo <= x <= hi with the bounds widened by tol * (hi - lo); x a scalar or an array."""
+    slack = tol * (hi - lo)
+    x = np.asarray(x, float)
+    return (x >= lo - slack) & (x <= hi + slack)
 
 
 @dataclass(frozen=True)
@@ -47,21 +67,24 @@ class Envelope:
     ranges: Dict[str, Range]
     mach: Tuple[float, float]
     altitude_km: float = ALTITUDE_KM
+    tolerance: float = BOUND_TOLERANCE
+
+    def contains(self, key: str, x):
+        """x inside range `key` ('phi', 'de_deg', 'alpha_deg', 'h_km', 'qbar', or 'Ma' for
+        the Mach range), bounds included to the tolerance; elementwise for an array."""
+        lo, hi = self.mach if key == "Ma" else self.ranges[key][:2]
+        return within(x, lo, hi, self.tolerance)
 
     def violations(self, *, de_deg=None, phi=None, alpha_deg=None, Ma=None) -> List[str]:
         """Names of the ranges a state leaves ('de', 'phi', 'alpha', 'qbar', 'h'), empty when
         inside.  Each argument may be a scalar or an array (then: leaves it anywhere)."""
         out = []
-        if not self.ranges["h_km"].contains(self.altitude_km):
+        if not self.contains("h_km", self.altitude_km):
             out.append("h")
         for name, key, x in (("de", "de_deg", de_deg), ("phi", "phi", phi),
-                             ("alpha", "alpha_deg", alpha_deg)):
-            if x is not None and not np.all(self.ranges[key].contains(np.asarray(x, float))):
+                             ("alpha", "alpha_deg", alpha_deg), ("qbar", "Ma", Ma)):
+            if x is not None and not np.all(self.contains(key, x)):
                 out.append(name)
-        if Ma is not None:
-            m = np.asarray(Ma, float)
-            if not np.all((m >= self.mach[0]) & (m <= self.mach[1])):
-                out.append("qbar")
         return out
 
     def inside(self, **state) -> bool:
@@ -70,8 +93,7 @@ class Envelope:
     def state_inside(self, states: np.ndarray, de_deg: float, phi: float) -> np.ndarray:
         """Per row of `states` (Ma, alpha [rad], theta, Q): inside the envelope?"""
         s = np.atleast_2d(np.asarray(states, float))
-        ok = (s[:, 0] >= self.mach[0]) & (s[:, 0] <= self.mach[1])
-        ok &= self.ranges["alpha_deg"].contains(np.degrees(s[:, 1]))
+        ok = self.contains("Ma", s[:, 0]) & self.contains("alpha_deg", np.degrees(s[:, 1]))
         inputs_ok = not self.violations(de_deg=de_deg, phi=phi)
         return ok & inputs_ok
 
