@@ -120,6 +120,52 @@ def test_optimal_combination_is_the_least_distance_from_the_origin(case4):
     assert raw.de_deg < opt.de_deg and raw.phi > opt.phi
 
 
+def test_optimal_combination_says_it_is_outside_and_the_best_inside_is_given(case4):
+    """Issue 21 item 4.  Truth: the trim solver (vehicle/trim.py: Newton on the model, no
+    continuation, no spline) for level flight at the optimum's delta_e, its qbar from the
+    model, and Table 1 typed in (qbar 500..2000 psf, alpha and delta_e within 10 / 15 deg,
+    phi 0.1..1.2), with a brute force over step 1's own trims for the inside optimum."""
+    from abhv_auto.study.eba import best_inside_envelope
+    from abhv_auto.vehicle.trim import trim
+    out, results, _ = case4
+    run = ConstrainedRun((FlightPathAngle(0.0),), "de", {"phi": (0.0, 1.5)},
+                         {"a": results["case4a"], "b": results["case4b"]})
+    schedule, _ = schedule_from(run)
+    opt = optimal_combination(run, schedule)
+    t = trim(de=opt.de_deg, gamma=0.0, check_validity=False)
+    assert t.qbar > 2000.0 and t.Ma == pytest.approx(10.456, abs=1e-3)
+    assert t.Ma == pytest.approx(opt.Ma, rel=1e-5) and t.phi == pytest.approx(opt.phi, abs=1e-6)
+    assert not opt.inside and opt.violations == ["qbar"]
+    assert "OUTSIDE the validity envelope (qbar > 2000 psf" in opt.where()
+
+    inside = best_inside_envelope(run, schedule)
+    assert inside is not None and inside.inside and inside.on_bound == ["qbar"]
+
+    def table1(de, phi, alpha_deg, qbar):
+        return -15 <= de <= 15 and 0.1 <= phi <= 1.2 and -10 <= alpha_deg <= 10 and \
+            500 <= qbar <= 2000
+    d_in = [math.hypot(p.par[0] / 15.0, p.u[0, 4] / 1.2) for n in ("case4a", "case4b")
+            for p in results[n].points
+            if table1(p.par[0], p.u[0, 4], p.u[0, 1] * DEG,
+                      trim(de=p.par[0], gamma=0.0, guess=[*p.u[0, :4], p.par[0], p.u[0, 4]],
+                           check_validity=False).qbar)]
+    assert d_in and inside.distance <= min(d_in) + 1e-12
+    assert inside.distance == pytest.approx(min(d_in), abs=2e-3)
+    # where the schedule leaves the envelope at qbar = 2000 psf: the trim solver there
+    # gives qbar 2000 to the spline's accuracy, just beyond it (smaller delta_e) more
+    ti = trim(de=inside.de_deg, gamma=0.0, check_validity=False)
+    assert ti.qbar == pytest.approx(2000.0, abs=1e-2)
+    assert ti.phi == pytest.approx(inside.phi, abs=1e-6)
+    assert trim(de=inside.de_deg - 2e-3, gamma=0.0, check_validity=False).qbar > 2000.0
+    assert inside.de_deg == pytest.approx(12.539, abs=1e-3)
+    assert inside.distance > opt.distance
+    # the report says both
+    text = (out / "case4_eba.txt").read_text()
+    assert "OUTSIDE the validity envelope (qbar > 2000 psf: Ma 10.456 > 6.844)" in text
+    assert f"best combination inside the validity envelope" in text
+    assert f"delta_e = {inside.de_deg:.4f} deg" in text and "qbar = 2000 psf" in text
+
+
 @pytest.mark.auto07p
 def test_level_schedule_agrees_with_stock_auto07p(case4, tmp_path):
     if not auto07p.available():

@@ -35,20 +35,18 @@ from ..engine.constants import Constants, parse_constants
 from ..vehicle.constraints import (FREED_LIMITS, Constraint, ConstraintError, FlightPathAngle,
                           as_constraints, augmented_names, freed_value, is_ndim5_contract)
 from ..engine.errors import KernelError
-from ..vehicle.model import NOMINAL_TRIM, VALIDITY, Parameters, PhiSchedule
+from ..vehicle.model import NOMINAL_TRIM, Parameters, PhiSchedule
+# the optimal combination lives in eba_optimum.py (re-exported here for older callers)
+from .eba_optimum import OPTIMAL_SCALE, OptimalPoint, best_inside_envelope, optimal_combination
 
 __all__ = ["EBAResult", "ConstrainedRun", "RetraceCheck", "OptimalPoint", "level_flight",
            "constrained_branches", "constraint_equations", "schedule_from", "step2",
-           "check_retrace", "optimal_combination", "make_figures", "run_case4", "eba_cli",
+           "check_retrace", "optimal_combination", "best_inside_envelope", "make_figures", "run_case4", "eba_cli",
            "step2_equations_c"]
 
 DEG = 180.0 / math.pi
 #: PAR indices (1-based) of the outputs that hold the inputs at every point.
 _OUTPUT_PAR = {"phi": 7, "de": 10}
-#: Normalisation of the delta_e-phi plane for the "optimal combination": the model's
-#: validity limits (paper Table 1, |delta_e| <= 15 deg, phi <= 1.2), so both axes are
-#: unit-free and of equal weight, as on a plot framed by those limits.
-OPTIMAL_SCALE = (VALIDITY["de_deg"].hi, VALIDITY["phi"].hi)
 #: Default continuation ranges (RL0, RL1) when a constraint target is the parameter.
 TARGET_RANGES = {"gamma_c": (-90.0, 90.0), "Ma_c": (1.0, 30.0), "alpha_c": (-30.0, 30.0)}
 _LIMIT_HINT = {("phi", "hi"): "more thrust than phi = {v:g} gives (the thrust available)",
@@ -510,48 +508,6 @@ def check_retrace(run: ConstrainedRun, schedule: PhiSchedule, nodes: list,
     return RetraceCheck(len(nodes), ma_rel, alpha_rel, missing, phi_err, gdev)
 
 
-@dataclass
-class OptimalPoint:
-    """The schedule's point nearest the origin of the (delta_e/scale_de, phi/scale_phi) plane."""
-
-    de_deg: float
-    phi: float
-    distance: float
-    scale: Tuple[float, float]
-    Ma: float
-    alpha_deg: float
-
-
-def optimal_combination(run: ConstrainedRun, schedule: PhiSchedule,
-                        scale: Tuple[float, float] = OPTIMAL_SCALE) -> OptimalPoint:
-    """The paper's "optimal combination": the point of the delta_e-phi schedule at least
-    distance from the origin of the plot.  Distances are measured with delta_e/scale[0]
-    and phi/scale[1] (default: the validity limits 15 deg and 1.2, see OPTIMAL_SCALE;
-    scale=(1, 1) gives the raw units deg and -), minimised on the spline."""
-    from scipy.interpolate import CubicSpline
-    from scipy.optimize import minimize_scalar
-    sd, sp = float(scale[0]), float(scale[1])
-    spline = schedule.spline()
-    x = np.array(schedule.de_nodes_deg)
-
-    def dist(de):
-        return math.hypot(de / sd, float(spline(de)) / sp)
-
-    grid = np.linspace(x[0], x[-1], 4001)
-    d = np.hypot(grid / sd, spline(grid) / sp)
-    k = int(np.argmin(d))
-    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-    best = minimize_scalar(dist, bounds=(lo, hi), method="bounded",
-                           options={"xatol": 1e-10}).x if hi > lo else grid[k]
-    pts = sorted(run._points(None), key=lambda p: p.par[0])
-    de_all = np.array([p.par[0] for p in pts])
-    keep = np.concatenate([[True], np.diff(de_all) > 1e-9])
-    ma = CubicSpline(de_all[keep], [p.u[0, 0] for p, k_ in zip(pts, keep) if k_])
-    al = CubicSpline(de_all[keep], [p.u[0, 1] * DEG for p, k_ in zip(pts, keep) if k_])
-    return OptimalPoint(float(best), float(spline(best)), float(dist(best)), (sd, sp),
-                        float(ma(best)), float(al(best)))
-
-
 # ---------------------------------------------------------------------------
 # the whole EBA
 
@@ -568,6 +524,9 @@ class EBAResult:
     retrace: RetraceCheck
     optimal: OptimalPoint
     figures: List[Path] = field(default_factory=list)
+    #: the best combination inside the validity envelope (eba_optimum.py; None: no trim of
+    #: the schedule is inside)
+    optimal_inside: Optional[OptimalPoint] = None
 
     @property
     def step2_points(self) -> list:
@@ -597,10 +556,12 @@ class EBAResult:
                    for p in self.step2[d].labelled if p.type_name in ("LP", "HB", "BP")]
         lines = [f"EBA, flight-path constraint gamma = {self.gamma_c:g} deg (phi freed)",
                  f"  step 1: schedule phi(delta_e) over delta_e = {min(de):.6g} .. {max(de):.6g} deg,"
-                 f" phi = {min(phi):.6g} .. {max(phi):.6g}, {len(self.nodes)} nodes"]
+                 f" phi = {min(phi):.6g} .. {max(phi):.6g}: {len(self.step1._points(None))} trims"
+                 f" (the start once), spline through {len(self.nodes)} of them"]
         lines += [f"    {e}" for e in self.step1.ends]
         growth = [max(ev.real) for ev in (np.asarray(p.ev) for p in pts) if ev.size]
-        lines += [f"  step 2: {len(pts)} trims on the schedule, {n_st} stable, "
+        lines += [f"  step 2: {len(pts)} trims on the spline schedule (the 4-state system's own "
+                  f"continuation), {n_st} stable, "
                   f"{len(pts) - n_st} unstable" + ("; all unstable" if self.all_unstable() else ""),
                   f"    largest real part of the eigenvalues: {min(growth):.4g} .. "
                   f"{max(growth):.4g} 1/s" if growth else "    (no eigenvalues reported)",
@@ -611,7 +572,17 @@ class EBAResult:
                   f"|gamma - gamma_c| <= {r.gamma_dev_deg:.2e} deg",
                   f"  optimal combination (least distance from the origin, axes scaled by "
                   f"{o.scale[0]:g} deg and {o.scale[1]:g}): delta_e = {o.de_deg:.4f} deg, "
-                  f"phi = {o.phi:.4f} (Ma = {o.Ma:.3f}, alpha = {o.alpha_deg:.3f} deg)"]
+                  f"phi = {o.phi:.4f} (Ma = {o.Ma:.3f}, alpha = {o.alpha_deg:.3f} deg), "
+                  f"{o.where()}"]
+        oi = self.optimal_inside
+        if oi is None:
+            lines.append("  best combination inside the validity envelope: none (no trim of the "
+                         "schedule is inside it)")
+        elif oi is not o and not o.inside:
+            lines.append(f"  best combination inside the validity envelope (the same distance, "
+                         f"least over the trims of the schedule inside it): delta_e = "
+                         f"{oi.de_deg:.4f} deg, phi = {oi.phi:.4f} (Ma = {oi.Ma:.3f}, alpha = "
+                         f"{oi.alpha_deg:.3f} deg), {oi.where()}")
         if self.figures:
             lines.append("  figures: " + ", ".join(Path(f).name for f in self.figures))
         return "\n".join(lines) + "\n"
@@ -643,8 +614,11 @@ def level_flight(gamma_c: float = 0.0, *, params: Optional[Parameters] = None, o
     schedule, nodes = schedule_from(s1)
     start = None if s1.approach is None else s1.results["a"].points[0]
     s2 = step2(schedule, params=params, outdir=outdir, name=prefix + "s2", start=start)
+    from ..vehicle.envelope import envelope
+    env = envelope(params)
     res = EBAResult(gamma_c, prefix, s1, schedule, nodes, s2, check_retrace(s1, schedule, nodes, s2),
-                    optimal_combination(s1, schedule))
+                    optimal_combination(s1, schedule, env=env),
+                    optimal_inside=best_inside_envelope(s1, schedule, env=env))
     if figures and outdir is not None:
         res.figures = make_figures(res, outdir)
     return res

@@ -35,6 +35,21 @@ def _special(ax, pts, xs, ys, texts=True):
             mark(ax, x, y, text if texts else None, color=col, marker=m, label=leg)
 
 
+def _optimum_label(what: str, o, env) -> str:
+    """Legend entry of an optimum: where it is, and whether it is inside the envelope."""
+    txt = f"{what}: $\\delta_e$ = {o.de_deg:.2f} deg, $\\phi$ = {o.phi:.3f}, Ma = {o.Ma:.2f}"
+    if not o.inside:
+        return txt + ",\n  OUTSIDE the validity envelope (" + ", ".join(
+            {"qbar": f"qbar {'>' if o.Ma > env.mach[1] else '<'} "
+                     f"{2000 if o.Ma > env.mach[1] else 500} psf",
+             "alpha": "|alpha| > 10 deg", "de": "|delta_e| > 15 deg",
+             "phi": "phi outside 0.1..1.2"}.get(v, v) for v in o.violations) + ")"
+    if o.on_bound:
+        from .eba_optimum import bound_text
+        return txt + ",\n  on the envelope's bound " + bound_text(o, env)
+    return txt
+
+
 def _gamma_text(gamma_c: float) -> str:
     if gamma_c == 0:
         return "level flight"
@@ -79,7 +94,15 @@ def make_figures(res, outdir) -> List[Path]:
                   "of equal length)")
     ax.plot([0, o.de_deg], [0, o.phi], "-", color="tab:red", lw=0.8, label="_nolegend_")
     ax.plot([o.de_deg], [o.phi], "*", color="tab:red", ms=13, zorder=6, ls="",
-            label=f"optimal combination: $\\delta_e$ = {o.de_deg:.2f} deg, $\\phi$ = {o.phi:.3f}")
+            label=_optimum_label("optimal combination", o, env))
+    oi = res.optimal_inside
+    if oi is not None and not o.inside:
+        # a hollow square: it may sit on the nominal trim (the qbar = 2000 psf edge is
+        # 0.007 deg from it in level flight), which stays visible inside
+        ax.plot([oi.de_deg], [oi.phi], "s", color="tab:green", mfc="none", mew=2.0, ms=15,
+                zorder=7, ls="",
+                label=_optimum_label("best combination inside the envelope\n  (least distance "
+                                     "over its part of the schedule)", oi, env))
     ax.plot([de0], [phi0], "o", color="k", mfc="white", ms=7, zorder=6, ls="", label=start_label)
     rde, rphi = env.ranges["de_deg"], env.ranges["phi"]
     ax.axhline(rphi.hi, color="0.45", lw=0.8, ls="-.",
@@ -164,7 +187,10 @@ def make_figures(res, outdir) -> List[Path]:
     ax.plot(de2, np.full_like(de2, phi_top), v2["Ma"], color="0.75", lw=0.9,
             label=r"shadow on the $\delta_e$-Ma plane")
     ax.plot([o.de_deg], [o.phi], [o.Ma], "*", color="tab:red", ms=11, ls="",
-            label="optimal combination")
+            label="optimal combination" + ("" if o.inside else " (outside the envelope)"))
+    if oi is not None and not o.inside:
+        ax.plot([oi.de_deg], [oi.phi], [oi.Ma], "s", color="tab:green", mfc="none", mew=1.8,
+                ms=12, ls="", label="best combination inside the envelope")
     ax.plot([de0], [phi0], [p0.u[0, 0]], "o", color="k", mfc="white", ms=6, ls="",
             label="nominal trim" if res.gamma_c == 0 else "start")
     ax.set_xlabel(r"$\delta_e$ [deg]", labelpad=10)
