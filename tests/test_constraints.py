@@ -209,3 +209,23 @@ def test_inside_flag_of_a_user_point_on_the_phi_bound(tmp_path):
         assert "phi" not in inside_text(nudged)
     nudged.par[1] = nudged.par[6] = 0.0999
     assert inside_text(nudged).startswith("no:") and "phi" in inside_text(nudged)
+
+
+def test_envelope_reads_phi_of_a_fold_locus_point_from_par(tmp_path):
+    """A point of the fold curve (c.case5a, ISW = 2, extended U of 9 columns) is judged by
+    its states and PAR(2)/PAR(7) = phi, not by U(5), a null-vector component.  Truth: the
+    Case 1 fold itself (its first point) by Table 1 typed in, qbar from the model."""
+    from abhv_auto.engine.runner import run
+    from abhv_auto.study.cases import constants_dir
+    from abhv_auto.vehicle.envelope import envelope
+    c1 = run(constants_dir() / "c.case1a", outdir=tmp_path)
+    fold = run(constants_dir() / "c.case5a", restart=c1, outdir=tmp_path)
+    p = fold.points[0]
+    assert p.u.shape[1] > 5 and p.par[1] == pytest.approx(0.268)
+    ma, alpha = p.u[0, 0], math.degrees(p.u[0, 1])
+    qbar = float(model.dynamic_pressure(ma, model.Parameters.default()))
+    assert -10 <= alpha <= 10 and 500 <= qbar <= 2000 and -15 <= p.par[0] <= 15
+    assert envelope().point_violations(p) == []
+    nudged = p.replace(par=p.par.copy())
+    nudged.par[1] = nudged.par[6] = 1.3
+    assert envelope().point_violations(nudged) == ["phi"]

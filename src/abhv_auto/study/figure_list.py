@@ -58,8 +58,12 @@ PAPER_FIGURES: List[Tuple[str, str, Sequence[str], str]] = [
      "gamma vs phi as its own figure."),
     ("12", "delta_e-phi schedule of the EBA level-flight continuation", ("case4_schedule",),
      "the optimal combination (least distance from the origin, with 15 deg and 1.2 of equal "
-     "length) and the distance arc drawn and explained in the legend; the part of the "
-     "schedule outside the envelope (delta_e > 15 deg, or Ma > 6.84) is grey."),
+     "length) and the distance arc drawn and explained in the legend; it lies OUTSIDE the "
+     "envelope (Ma 10.46, qbar > 2000 psf), and the legend says so; the best combination "
+     "inside the envelope (the same distance, least over the schedule's part inside it) is "
+     "marked too: delta_e 12.54 deg, phi 0.268, on the qbar = 2000 psf bound beside the "
+     "nominal trim. The part of the schedule outside the envelope (delta_e > 15 deg, or "
+     "Ma > 6.84) is grey."),
     ("13 (a, b)", "flight-path angle and Mach number along the schedule", ("case4_gamma_mach",),
      "(a) gamma = 0 by construction, a flat line; we plot the deviation of the step-2 trims "
      "from it instead (1e-5 deg, the spline error, zero at the nodes); (b) Mach coloured by "

@@ -134,21 +134,47 @@ def _gamma_deg(u) -> float:
     return math.degrees(u[2] - u[1])
 
 
+def _inside_approach(xy, cpts, sched, pts) -> str:
+    """The closest approach between the parts of a curve and of the schedule whose trims
+    are inside the validity envelope (all of Table 1), as words."""
+    from ..vehicle.envelope import envelope
+    env = envelope()
+    c_in = xy[[env.point_inside(p) for p in cpts]]
+    s_in = sched[[env.point_inside(p) for p in pts]]
+    if len(s_in) < 2 or len(c_in) < 2:
+        return ("no part of the curve inside the validity envelope" if len(c_in) < 2 else
+                "no part of the schedule inside the validity envelope")
+    return (f"{closest_approach(c_in, s_in)[0]:.4f} between their parts inside the validity "
+            f"envelope")
+
+
+def _inside_span(points) -> str:
+    """The delta_e span [deg] of the points inside the validity envelope ('none' if none)."""
+    from ..vehicle.envelope import envelope
+    env = envelope()
+    de = [p.par[0] for p in points if env.point_inside(p)]
+    return f"{min(de):.3f}..{max(de):.3f} deg" if de else "none"
+
+
 def level_flight_findings(results: dict) -> List[str]:
     """Where level flight (Case 4) meets or nears the fold / Hopf curves, and why a near
     approach is not a bifurcation of level flight (its own eigenvalues), in numbers."""
     from .trim_sheets import level_flight_stability
     lines = []
-    pts = sorted((p for n in ("case4a", "case4b") if n in results for p in results[n].points),
+    # the trims of EBA step 1, each once: case4b starts where case4a does (the nominal trim)
+    runs = [results[n].points for n in ("case4a", "case4b") if n in results]
+    pts = sorted([p for k, r in enumerate(runs) for p in (r[1:] if k else r)],
                  key=lambda p: p.par[0])
     if not pts:
         return lines
     sched = np.array([[p.par[0], p.par[6]] for p in pts])
     st = level_flight_stability(pts)
     pr = st["pair_re"]
-    lines.append(f"Case 5: level flight (Case 4, {st['n']} trims, de {sched[:, 0].min():.3f}.."
+    lines.append(f"Case 5: level flight (Case 4 step 1, {st['n']} trims, de {sched[:, 0].min():.3f}.."
                  f"{sched[:, 0].max():.3f} deg, phi {sched[:, 1].min():.4f}..{sched[:, 1].max():.4f}) "
-                 f"is unstable everywhere: {st['n'] - st['n_stable']} of {st['n']} trims unstable, the "
+                 f"is unstable everywhere: {st['n'] - st['n_stable']} of {st['n']} trims unstable "
+                 f"({_env_count(pts, '')}: de "
+                 f"{_inside_span(pts)}), the "
                  f"largest eigenvalue is real, {st['min_of_max_re']:+.3f}..{st['max_re']:+.3f} 1/s; "
                  + (f"the complex (phugoid) pair keeps Re in [{pr[0]:.2e}, {pr[1]:.2e}] < 0, so level "
                     f"flight has no Hopf point on the schedule" if pr and pr[1] < 0 else
@@ -166,7 +192,7 @@ def level_flight_findings(results: dict) -> List[str]:
         txt = (f"Case 5: closest approach of level flight to the {name} curve: {d_all:.4f} (in the "
                f"plane, de [deg] and phi as drawn) between schedule point (de {ps[0]:.4f}, phi "
                f"{ps[1]:.4f}) and curve point (de {pc[0]:.4f}, phi {pc[1]:.4f}); {d_in:.4f} within "
-               f"phi <= {ENVELOPE['phi'][1]}")
+               f"phi <= {ENVELOPE['phi'][1]}; " + _inside_approach(xy, cpts, sched, pts))
         lines.append(txt)
         end = sched[np.argmax(sched[:, 1])]
         if d_all < 0.05 and np.allclose(ps, end):
@@ -235,18 +261,37 @@ def _edge_line(g, results: Optional[dict]) -> List[str]:
             f"stable region on its left"]
 
 
+def _env_where(p) -> str:
+    """Whether one point (a trim of a curve or cut) is inside the validity envelope
+    (vehicle/envelope.py: all of Table 1, not phi alone), as words for a finding."""
+    from ..vehicle.envelope import envelope
+    out = envelope().point_violations(p)
+    return "inside the validity envelope" if not out else \
+        "outside the validity envelope: " + ", ".join(out)
+
+
+def _env_count(points, what: str = "of its points") -> str:
+    """'N of M of its points inside the validity envelope': what a statement over a curve
+    rests on."""
+    from ..vehicle.envelope import envelope
+    env = envelope()
+    n = sum(1 for p in points if env.point_inside(p))
+    return f"{n} of {len(points)} {what} inside the validity envelope".replace("  ", " ")
+
+
 def findings(results: dict) -> List[str]:
-    """The map's statements, one line each, with their numbers."""
+    """The map's statements, one line each, with their numbers; each says whether the
+    trims it rests on are inside the validity envelope."""
     lines = []
     hb2 = results["case2a"].special("HB")[0] if "case2a" in results and results["case2a"].special("HB") \
         else None
     if hb2 is not None:
         lines.append(f"Case 5: the Case 2 Hopf point (de {hb2.par[0]:.4f} deg, phi {hb2.par[1]:.6f}) has "
                      f"l1 = {hb2.l1:+.4e}: {hb2.criticality} (the paper infers subcritical from "
-                     f"the branch shape)")
+                     f"the branch shape); {_env_where(hb2)}")
     for k, hb in enumerate(results["case1a"].special("HB") if "case1a" in results else []):
         lines.append(f"Case 5: Case 1 Hopf point {k + 1} (de {hb.par[0]:.5f} deg, phi {hb.par[1]:.3f}) has "
-                     f"l1 = {hb.l1:+.4e}: {hb.criticality}")
+                     f"l1 = {hb.l1:+.4e}: {hb.criticality}; {_env_where(hb)}")
     hopf2 = _curve(results, HOPF_CASE2)
     if hopf2:
         l1 = np.array([p.l1 for p in hopf2])
@@ -255,7 +300,7 @@ def findings(results: dict) -> List[str]:
             lines.append(f"Case 5: along the Case 2 Hopf curve (de {min(p.par[0] for p in hopf2):.3f}.."
                          f"{max(p.par[0] for p in hopf2):.3f} deg) l1 stays in [{ok.min():.3e}, "
                          f"{ok.max():.3e}]: subcritical everywhere ({int((ok > 0).sum())} of {len(ok)} "
-                         f"points with l1 > 0)")
+                         f"points with l1 > 0; {_env_count(hopf2)})")
     uz = [p for n in HOPF_CASE2 if n in results for p in results[n].special("UZ")
           if abs(p.par[0] - CASE3_DE) < 1e-9]
     hb3 = results["case3a"].special("HB") if "case3a" in results else []
@@ -263,7 +308,8 @@ def findings(results: dict) -> List[str]:
         d = abs(uz[0].par[1] - hb3[0].par[1])
         lines.append(f"Case 5: the Case 2 Hopf curve meets the Case 3 cut de = {CASE3_DE} at phi = "
                      f"{uz[0].par[1]:.10f}; the Case 3 Hopf point is at phi = {hb3[0].par[1]:.10f} "
-                     f"(|difference| {d:.1e}): both cuts cross ONE Hopf curve")
+                     f"(|difference| {d:.1e}): both cuts cross ONE Hopf curve (there "
+                     f"{_env_where(hb3[0])})")
     fold = _curve(results, FOLD_RUNS)
     if fold:
         xy = _de_phi(fold)
@@ -273,14 +319,13 @@ def findings(results: dict) -> List[str]:
                      f"{ENVELOPE['phi'][0]}..{ENVELOPE['phi'][1]}: the fold curve runs from de "
                      f"{inside[:, 0].min():.4f} to {inside[:, 0].max():.4f} deg with "
                      f"{len([p for p in cps if p.type_name == 'CP'])} cusp points (no end of the "
-                     f"hysteresis inside the envelope)")
+                     f"hysteresis inside the envelope; {_env_count(fold)})")
     for p in _special(results, HOPF_CASE1 + HOPF_CASE2 + FOLD_RUNS):
-        where = "inside" if (ENVELOPE["phi"][0] <= p.par[1] <= ENVELOPE["phi"][1]) else "outside"
+        where = _env_where(p)
         lines.append(f"Case 5: {p.type_name} point at de {p.par[0]:.5f} deg, phi {p.par[1]:.6f} "
-                     f"({where} the phi envelope) on the Hopf curve of the Case 1 Hopf points"
+                     f"({where}) on the Hopf curve of the Case 1 Hopf points"
                      if p in _special(results, HOPF_CASE1) else
-                     f"Case 5: {p.type_name} point at de {p.par[0]:.5f} deg, phi {p.par[1]:.6f} ({where} "
-                     f"the phi envelope)")
+                     f"Case 5: {p.type_name} point at de {p.par[0]:.5f} deg, phi {p.par[1]:.6f} ({where})")
     sched = _schedule(results)
     if len(sched):
         # each curve on its own: joining two curves into one polyline would add a segment

@@ -99,10 +99,12 @@ class Envelope:
 
     def point_violations(self, p) -> List[str]:
         """The ranges a continuation Point leaves: its inputs (PAR(1) = delta_e, phi from
-        U(5) for the EBA problem, else PAR(7) = phi as pvls reports it) and, over the whole
-        orbit for a periodic solution, its Mach number and angle of attack."""
+        U(5) for the EBA problem, NDIM 5, else PAR(7) = phi as pvls reports it) and, over
+        the whole orbit for a periodic solution, its Mach number and angle of attack.
+        A point of a fold or Hopf locus (ISW = 2) carries the extended system's U, whose
+        columns beyond the states are null vectors, never phi: U(1..4) and PAR(7) are read."""
         u = np.atleast_2d(np.asarray(p.u, float))
-        if u.shape[1] >= 5:
+        if u.shape[1] == 5 and getattr(p, "ndim", 5) == 5:
             phi = u[:, 4]
         else:
             phi = p.par[6] if p.par[6] != 0.0 else p.par[1]
