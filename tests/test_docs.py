@@ -131,3 +131,29 @@ def test_every_public_name_has_a_docstring():
     assert "Floquet multipliers" in Point.__doc__ and "eigenvalues" in Point.__doc__
     for name in ("column", "labelled", "solutions", "summary"):
         assert len(getattr(abhv_auto.Result, name).__doc__) > 60, name
+
+
+def _table_after(text: str, command: str) -> list:
+    """The rows (lines starting with a branch number) of the first plain block after the
+    block that holds `command`: the output the guide prints for it."""
+    blocks = re.findall(r"^```[^\n]*\n(.*?)^```", text, flags=re.M | re.S)   # every block, in order
+    k = next(i for i, b in enumerate(blocks) if command in b)
+    return [ln.rstrip() for ln in blocks[k + 1].splitlines() if re.match(r"^\s+\d+\s+\d+", ln)]
+
+
+def test_guide_brusselator_tables_are_the_cli_output(tmp_path):
+    """The guide's printed tables of runs 1 and 2 are what the command line prints now
+    (issue 21: the run-2 table was stale)."""
+    text = (DOCS / "guide.md").read_text()
+    ex, out = REPO / "examples", tmp_path / "out"
+    runs = [("abhv-auto run examples/c.brusselator.1",
+             ["run", str(ex / "c.brusselator.1"), "-e", str(ex / "brusselator.c"), "-o", str(out)]),
+            ("abhv-auto run examples/c.brusselator.2",
+             ["run", str(ex / "c.brusselator.2"), "-e", str(ex / "brusselator.c"), "-s",
+              str(out / "s.brusselator.1"), "-o", str(out)])]
+    for command, args in runs:
+        r = subprocess.run([sys.executable, "-m", "abhv_auto", *args], cwd=tmp_path,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        printed = [ln.rstrip() for ln in r.stdout.splitlines() if re.match(r"^\s+\d+\s+\d+", ln)]
+        assert printed and _table_after(text, command) == printed, command
