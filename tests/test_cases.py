@@ -250,3 +250,18 @@ def test_case3_second_branch_as_stock_auto(second, tmp_path):
             assert p.par[1] == pytest.approx(r[cols[0]], rel=1e-6)
             for k, col in enumerate(cols[2:6]):
                 assert p.u[0, k] == pytest.approx(r[col], rel=1e-6, abs=1e-9), (p.type_name, col)
+
+
+def test_case3_both_branches_in_the_summary_and_figures_md(tmp_path):
+    """run_cases(only=3): summary.txt has the second branch's Hopf point and folds, the
+    Case 3 figure list names its runs, the figure draws both branches."""
+    from abhv_auto.study.cases import run_cases
+    res = run_cases(tmp_path, only=["3"])
+    assert {"case3a", "case3b", "case3s", "case3c", "case3d"} <= set(res)
+    rows = [ln.split() for ln in (tmp_path / "summary.txt").read_text().splitlines()
+            if ln.startswith("case3c ")]
+    assert [r[3] for r in rows] == ["HB", "LP", "LP", "EP"]
+    assert [round(float(r[6]), 4) for r in rows[:3]] == [1.6851, 1.9470, 1.8989]
+    md = (tmp_path / "figures.md").read_text()
+    row = next(ln for ln in md.splitlines() if ln.startswith("| 11 "))
+    assert "c.case3c" in row and "1.685" in row and "`case3_states.png`" in row

@@ -239,3 +239,29 @@ def test_other_constraints_on_the_kernel():
         assert p.u[0, 0] == pytest.approx(7.5, abs=1e-10)
         assert np.max(np.abs(reference.rhs(p.u[0, :4], math.radians(p.par[0]), p.u[0, 4]))) < 1e-9
     assert any("cannot be met" in e for e in run.ends)
+
+
+def test_trim_counts_of_case4_say_what_they_count(case4):
+    """Issue 21: '287 vs 281 trims' of one run.  Step 1 holds each trim once (case4b starts
+    at case4a's first point), step 2 its own; the report and the Case 5 finding agree."""
+    import re
+    from abhv_auto.study import stability_map as sm
+    out, results, _ = case4
+    a, b = results["case4a"].points, results["case4b"].points
+    assert a[0].par[0] == pytest.approx(b[0].par[0], rel=1e-12)      # the shared start
+    n1 = len(a) + len(b) - 1
+    n2 = len(results["case4s2a"].points) + len(results["case4s2b"].points) - 1
+    text = (out / "case4_eba.txt").read_text()
+    assert re.search(rf"step 1: .*: {n1} trims \(the start once\)", text)
+    assert re.search(rf"step 2: {n2} trims on the spline schedule", text)
+    head = [ln for ln in sm.level_flight_findings(results) if "is unstable everywhere" in ln][0]
+    assert f"Case 4 step 1, {n1} trims" in head and f"{n1} of {n1} trims unstable" in head
+    m = re.search(r"\((\d+) of (\d+) inside the validity envelope: de ([0-9.]+)\.\.([0-9.]+) deg\)", head)
+    assert m and int(m.group(2)) == n1
+    # inside: by Table 1 typed in, qbar from the model (the trims' own Ma)
+    from abhv_auto.vehicle import model
+    p = model.Parameters.default()
+    pts = a + b[1:]
+    ins = [q for q in pts if -15 <= q.par[0] <= 15 and 0.1 <= q.u[0, 4] <= 1.2
+           and abs(q.u[0, 1] * DEG) <= 10 and 500 <= model.dynamic_pressure(q.u[0, 0], p) <= 2000]
+    assert int(m.group(1)) == len(ins) > 0
