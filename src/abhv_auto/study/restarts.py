@@ -22,10 +22,13 @@ LEVEL_BRANCH_ALPHA_DEG = (-10.0, 10.0)
 
 _AT_12_5 = {"de": 12.5, "alpha_deg": LEVEL_BRANCH_ALPHA_DEG}
 _AT_8_79 = {"de": 8.79, "alpha_deg": LEVEL_BRANCH_ALPHA_DEG}
+#: the second Case 3 branch starts on the lower (inverted) Case 1 sheet, alpha ~ -15.8 deg
+_AT_8_79_LOWER = {"de": 8.79, "alpha_deg": (-30.0, -10.0)}
 
 #: run name -> the restart point it means (names of the constants files' parnames)
 CASE_STARTS: Dict[str, Dict[str, Any]] = {
     "case2a": _AT_12_5, "case2b": _AT_12_5,   # Case 2: delta_e = 12.5 deg
     "case3a": _AT_8_79, "case3b": _AT_8_79,   # Case 3: delta_e = 8.79 deg, alpha ~ 0
+    "case3c": _AT_8_79_LOWER, "case3d": _AT_8_79_LOWER,  # Case 3's second branch
     "case5s": _AT_8_79,                       # Case 5: Case 1 again from 8.79 to the fold
 }
