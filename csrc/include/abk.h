@@ -24,9 +24,16 @@
 #ifndef ABK_H
 #define ABK_H
 
+#include <stddef.h>
+
+/* The kernel library is compiled with -fvisibility=hidden (build.py): only what this
+ * header declares -- the abk_* API and getp() of auto_f2c.h, which user files call --
+ * is exported, so a user function named like an internal one (ae_eval, ...) cannot
+ * replace it, nor can the kernel's internals capture a user's symbol. */
+#pragma GCC visibility push(default)
+
 #define ABK_KERNEL_SIDE
 #include "auto_f2c.h"
-#include <stddef.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -248,4 +255,6 @@ const char *abk_version(void);
 #ifdef __cplusplus
 }
 #endif
+
+#pragma GCC visibility pop
 #endif /* ABK_H */

@@ -70,6 +70,16 @@ _KERNEL_LIBS = ("-llapack", "-lblas", "-lm")
 _USER_LIBS = ("-lm",)
 # the flags of a one-step build (compile + link in one gcc run), as fortran.py uses them
 _BASE_FLAGS = _CFLAGS + _SHARED
+# Symbol hygiene.  The kernel exports only what csrc/include/abk.h declares (the abk_*
+# API and getp(): the header sets their visibility to default, everything else is
+# hidden) and binds its own references to those at link time (-Bsymbolic), so a user
+# function named like a kernel function -- internal (ae_eval) or exported (abk_version)
+# -- cannot replace the kernel's.  A user library exports only its `user` table
+# (version script): its own functions stay local, so neither the kernel, nor LAPACK,
+# nor anything else in the process can capture them, and the abk_* names looked up
+# through the user library's handle are always the kernel's.
+_KERNEL_VISIBILITY = ("-fvisibility=hidden", "-Wl,-Bsymbolic")
+_USER_EXPORTS = "{\n  global: user;\n  local: *;\n};\n"
 
 
 def _stat_signature(files: Sequence[Path]) -> list:
@@ -219,7 +229,8 @@ def _run_compiler(cmd: List[str], target: Path, what: str) -> None:
 
 def _kernel_key(asan: bool) -> str:
     sources, headers = _kernel_files(True)
-    return sha(json.dumps([_gcc_version(), _CFLAGS, _SHARED, _mode_flags(asan), _KERNEL_LIBS,
+    return sha(json.dumps([_gcc_version(), _CFLAGS, _SHARED, _KERNEL_VISIBILITY,
+                           _mode_flags(asan), _KERNEL_LIBS,
                            _files_hash("kernel", sources + headers)]))
 
 
@@ -235,7 +246,7 @@ def kernel_library(asan: Optional[bool] = None, key: Optional[str] = None) -> Pa
     lib = cache_dir() / "lib" / f"libabk{'-asan' if asan else ''}-{key[:24]}.so"
     if lib.is_file() and _verified(lib):
         return lib
-    cmd = ([_CC] + list(_CFLAGS) + list(_SHARED) + _mode_flags(asan)
+    cmd = ([_CC] + list(_CFLAGS) + list(_SHARED) + list(_KERNEL_VISIBILITY) + _mode_flags(asan)
            + [f"-Wl,-soname,{lib.name}", f"-I{root / 'include'}", f"-I{root}"]
            + [str(s) for s in sources] + ["-o", "TMP"] + list(_KERNEL_LIBS))
     _run_compiler(cmd, lib, f"compiling the kernel library from {root}")
@@ -266,19 +277,46 @@ def compile_user_object(source: Path, *, asan: bool, extra_cflags: Sequence[str]
     return obj
 
 
+def user_exports_map() -> Path:
+    """The linker version script of every user library: only `user` is exported."""
+    path = cache_dir() / "lib" / f"user-exports-{sha(_USER_EXPORTS)[:12]}.map"
+    try:
+        if path.read_text() == _USER_EXPORTS:
+            return path
+    except OSError:
+        pass
+    try:
+        atomic_write(path, _USER_EXPORTS)
+    except OSError as exc:
+        raise BuildError(f"cannot write the build cache {path.parent}: {exc.strerror or exc} "
+                         f"(set ABHV_AUTO_CACHE to a writable directory)") from None
+    return path
+
+
+#: Part of every user library's cache key: a change of the link recipe relinks.
+_USER_LINK_RECIPE = sha(json.dumps([_SHARED, _USER_EXPORTS]))
+
+
+def user_link_flags(kernel_lib: Optional[Path]) -> List[str]:
+    """The link flags of a user library (C or Fortran) beyond its objects: the export
+    map, and `kernel_lib` as a dependency found beside it at run time."""
+    return ([f"-Wl,--version-script={user_exports_map()}"]
+            # --no-as-needed: the user file rarely calls the kernel, but the handle cffi
+            # opens must carry the abk_* functions, so libabk is always a dependency
+            + (["-Wl,--no-as-needed", str(kernel_lib), "-Wl,--as-needed", "-Wl,-rpath,$ORIGIN"]
+               if kernel_lib is not None else []))
+
+
 def link_user_library(objects: Sequence[Path], target: Path, *, asan: bool,
                       kernel_lib: Optional[Path] = None, libs: Sequence[str] = ()) -> Path:
     """User objects into the shared library `target`, against `kernel_lib` (found at run
     time beside `target`: both live in the cache's lib/) or, without it, the user routines
-    alone.  `libs`: further link libraries (e.g. a Fortran runtime)."""
+    alone.  `libs`: further link libraries (e.g. a Fortran runtime).  The library exports
+    its `user` table only (user_link_flags)."""
     if kernel_lib is not None and kernel_lib.parent != target.parent:
         raise BuildError(f"the kernel library {kernel_lib} must sit beside {target}")
     cmd = ([_CC] + list(_SHARED) + (list(_ASAN_FLAGS) if asan else [])
-           + [str(o) for o in objects] + ["-o", "TMP"]
-           # --no-as-needed: the user file rarely calls the kernel, but the handle cffi
-           # opens must carry the abk_* functions, so libabk is always a dependency
-           + (["-Wl,--no-as-needed", str(kernel_lib), "-Wl,--as-needed", "-Wl,-rpath,$ORIGIN"]
-              if kernel_lib is not None else [])
+           + [str(o) for o in objects] + ["-o", "TMP"] + user_link_flags(kernel_lib)
            + list(libs) + list(_USER_LIBS))
     _run_compiler(cmd, target, f"linking {', '.join(str(o) for o in objects)}")
     BUILD_STATS["links"] += 1
@@ -295,7 +333,7 @@ def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
     obj_key = _user_object_key(source, asan, extra_cflags)
     kernel_key = _kernel_key(asan) if kernel else "no kernel"
     tag = ("-asan" if asan else "") + ("" if kernel else "-nokernel")
-    so = cache_dir() / "lib" / f"{source.stem}{tag}-{sha(obj_key + kernel_key)[:24]}.so"
+    so = cache_dir() / "lib" / f"{source.stem}{tag}-{sha(obj_key + kernel_key + _USER_LINK_RECIPE)[:24]}.so"
     if so.is_file() and _verified(so):
         BUILD_STATS["cache_hits"] += 1
         return so

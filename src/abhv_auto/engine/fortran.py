@@ -1,10 +1,12 @@
 """Fortran user files (AUTO's FUNC/STPNT/BCND/ICND/FOPT/PVLS in .f90, .f or .f77).
 
 The file is compiled with gfortran to an object, then linked like a C user file with
-the kernel and csrc/fortran/user_f.c, which fills our `user` routine table from the
-Fortran symbols (func_, stpnt_, ...).  The library is cached under a content hash
-(kernel sources and headers, the shim, the user source, flags, both compiler
-versions), exactly as C user files are (build.py).
+csrc/fortran/user_f.c, which fills our `user` routine table from the Fortran symbols
+(func_, stpnt_, ...), against the kernel library (build.kernel_library): the same
+symbol hygiene as a C user file (only `user` exported, the kernel's internals hidden),
+so a SUBROUTINE named like a kernel function replaces nothing.  The library is cached
+under a content hash (the kernel library's key, the shim, the user source, flags, both
+compiler versions, the link recipe), as C user files are (build.py).
 
 A compile error becomes a one-line BuildError naming the file and line; the whole
 compiler output is kept next to the cache as NAME.err for reading.
@@ -76,7 +78,7 @@ def fortran_flags(asan: bool) -> list:
 def build_fortran(source: Path, asan: bool, extra_cflags: Sequence[str], kernel: bool) -> Path:
     """Compile a Fortran user file and link it with the kernel (cached); the .so path."""
     from . import build as b
-    sources, headers = b._kernel_files(kernel)
+    _, headers = b._kernel_files(False)
     root = b.csrc_dir()
     shim = shim_source()
     if not shim.is_file():
@@ -84,12 +86,13 @@ def build_fortran(source: Path, asan: bool, extra_cflags: Sequence[str], kernel:
     fflags = fortran_flags(asan)
     cflags = list(b._BASE_FLAGS) + list(b._ASAN_FLAGS if asan else b._OPT_FLAGS) \
         + list(extra_cflags)
-    libs = list(b._KERNEL_LIBS if kernel else b._USER_LIBS) + ["-lgfortran"]
+    libs = ["-lgfortran"] + list(b._USER_LIBS)
+    kernel_key = b._kernel_key(asan) if kernel else "no kernel"
     from .ffidecl import _sha256
     h = _sha256()
     h.update(json.dumps([b._gcc_version(), _fc_version(), fflags, cflags, libs,
-                         kernel]).encode())
-    for f in sources + headers + [shim]:
+                         kernel_key, b._USER_LINK_RECIPE]).encode())
+    for f in headers + [shim]:
         h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
     h.update(b"fortran user\0" + source.read_bytes())
     tag = ("-asan" if asan else "") + ("" if kernel else "-nokernel")
@@ -112,8 +115,9 @@ def build_fortran(source: Path, asan: bool, extra_cflags: Sequence[str], kernel:
             raise BuildError("compiling Fortran user file failed: "
                              + compile_error_line(source, r.stderr))
         out = Path(tmp) / "lib.so"
+        klib = b.kernel_library(asan, kernel_key) if kernel else None
         cmd = ([b._CC] + cflags + [f"-I{root / 'include'}", f"-I{root}"]
-               + [str(s) for s in sources] + [str(shim), str(obj), "-o", str(out)] + libs)
+               + [str(shim), str(obj), "-o", str(out)] + b.user_link_flags(klib) + libs)
         r2 = subprocess.run(cmd, capture_output=True, text=True)
         if r2.returncode != 0:
             missing = re.search(r"undefined reference to `(func_|stpnt_)'", r2.stderr)
