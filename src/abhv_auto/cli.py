@@ -38,7 +38,7 @@ def _cmd_run(a) -> int:
     if res.files:
         print(f"wrote {', '.join(str(p) for p in res.files.values())}")
     if k.status != 0:
-        print(f"abhv-auto: run ended in MX: {k.message}", file=sys.stderr)
+        _error(f"abhv-auto: run ended in MX: {k.message}")
     return 0
 
 
@@ -170,6 +170,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     """The command-line parser; `only`: just that subcommand's options (every
     subparser costs start-up time, a short `run` should not pay for the others)."""
     p = argparse.ArgumentParser(prog="abhv-auto", description=__doc__.split("\n\n")[0])
+    from . import __version__
+    p.add_argument("--version", action="version", version=f"abhv-auto {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True)
     real_add = sub.add_parser
 
@@ -310,6 +312,16 @@ def _close_stdout_quietly():
         pass
 
 
+def _warnings_as_lines() -> None:
+    """A warning (a cut or junk-ended s. file, ...) as one line on stderr, as errors are,
+    not Python's two lines with a source line of ours."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        _error(f"abhv-auto: warning: {message}")
+    warnings.showwarning = show
+
+
 def _progress_to_stderr(line: str) -> None:
     print(f"abhv-auto: {line}", file=sys.stderr, flush=True)
 
@@ -322,11 +334,21 @@ def entry() -> None:
     argv = sys.argv[1:]
     rc = main(argv)
     if argv[:1] != ["run"]:
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:   # the reader left after the last write
+            _close_stdout_quietly()
+            rc = rc or EXIT_PIPE
+        except (OSError, ValueError):
+            pass
         sys.exit(rc)
     code = rc if isinstance(rc, int) else (0 if rc is None else 1)
     try:
         sys.stdout.flush()
         sys.stderr.flush()
+    except BrokenPipeError:
+        _close_stdout_quietly()
+        code = code or EXIT_PIPE
     except (OSError, ValueError):
         code = code or 1
     import atexit
@@ -338,6 +360,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     only = argv[0] if argv and argv[0] in _COMMANDS else None
     args = build_parser(only).parse_args(argv)
+    _warnings_as_lines()
     from .engine import buildlog
     # a first compile takes seconds: say so; a library caller's setting comes back after
     previous = buildlog.set_build_progress(_progress_to_stderr)
@@ -360,26 +383,48 @@ def _dispatch(args) -> int:
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
     except BrokenPipeError:
+        # the reader left (`abhv-auto ... | head`): stop quietly, as a tool killed by
+        # SIGPIPE would, with its status 128 + 13 (docs/guide.md)
         _close_stdout_quietly()
-        return 1
+        return EXIT_PIPE
     except (AbhvAutoError, FileNotFoundError, ValueError, KeyError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"abhv-auto: error: {msg}", file=sys.stderr)
+        _error(f"abhv-auto: error: {msg}")
         return 1
     except OSError as exc:
         if exc.errno is not None and getattr(exc, "filename", None) is None and \
                 exc.errno in (28, 5):   # ENOSPC / EIO on stdout (e.g. > /dev/full)
             _close_stdout_quietly()
-        print(f"abhv-auto: error: {_os_error_text(exc)}", file=sys.stderr)
+        _error(f"abhv-auto: error: {_os_error_text(exc)}")
         return 1
     except (MemoryError, RecursionError) as exc:
-        print(f"abhv-auto: error: {type(exc).__name__}: the input is too large or too deeply "
-              f"nested ({exc})", file=sys.stderr)
+        _error(f"abhv-auto: error: {type(exc).__name__}: the input is too large or too deeply "
+               f"nested ({exc})")
         return 1
     except Exception as exc:  # noqa: BLE001 - a bug of ours: still one line for the user
-        print(f"abhv-auto: internal error: {type(exc).__name__}: {exc} (rerun with "
-              f"ABHV_AUTO_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
+        _error(f"abhv-auto: internal error: {type(exc).__name__}: {exc} (rerun with "
+               f"ABHV_AUTO_DEBUG=1 for the traceback, and please report it)")
         return 1
+
+
+#: The exit status when stdout's reader has gone: what a shell reports for a tool that
+#: SIGPIPE killed (128 + 13), so `set -o pipefail` scripts see it as any other tool's.
+EXIT_PIPE = 141
+
+
+def _error(line: str) -> None:
+    """One error line on stderr, after what the command already printed on stdout
+    (flushed first, so that with both streams in one file the order is kept)."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _close_stdout_quietly()
+    except (OSError, ValueError):
+        pass
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
 
 
 def _os_error_text(exc: OSError) -> str:

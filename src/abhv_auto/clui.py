@@ -570,5 +570,30 @@ def run_script(path: Union[str, os.PathLike]) -> Dict[str, Any]:
     _RUNNER = _Runner()
     ns = namespace()
     ns["__file__"] = str(path)
-    exec(code, ns)
+    try:
+        exec(code, ns)
+    except (AbhvAutoError, KeyboardInterrupt, SystemExit):
+        raise   # already say what and where (a run's file, key, line)
+    except Exception as exc:  # noqa: BLE001 - the user's own code failed: say where
+        raise ScriptError(script_error_text(path, exc)) from exc
     return ns
+
+
+def script_error_text(path: Path, exc: BaseException) -> str:
+    """'ab.auto line 3: ZeroDivisionError: division by zero': the error of a user's
+    script at the innermost line of the script in its traceback (a function the script
+    defines counts as the script), and the module that raised it when that is ours."""
+    name = str(path)
+    line, raised_in = None, None
+    tb = exc.__traceback__
+    while tb is not None:
+        frame = tb.tb_frame
+        if frame.f_code.co_filename == name:
+            line, raised_in = tb.tb_lineno, None
+        else:
+            raised_in = frame.f_globals.get("__name__")
+        tb = tb.tb_next
+    where = f"{path} line {line}" if line is not None else f"{path}"
+    inside = f" (raised in {raised_in})" if raised_in else ""
+    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    return f"{where}: {type(exc).__name__}: {text}{inside}"

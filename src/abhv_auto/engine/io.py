@@ -327,8 +327,19 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
     ``constants`` supplies unames/parnames for lookups by name (the file has none).
     Headers of 16 or 12 integers; NROWPR must be exact.  Raises FormatError naming
     file and line for a wrong NROWPR, a truncated record or a non-numeric field.
+    Lines after the last record that are no record at all (no header of integers:
+    text or bytes appended to the file) are ignored with a FormatWarning naming
+    their first line, so the intact records stay usable.
     """
-    text, path = _read_text(path_or_file)
+    undecodable = None   # (FormatError, line) of bytes that are not UTF-8
+    try:
+        text, path = _read_text(path_or_file)
+    except FormatError as exc:
+        if exc.line is None or not exc.reason.startswith("not UTF-8"):
+            raise
+        with open(path_or_file, "rb") as f:   # a path: a stream decodes itself
+            text = f.read().decode("utf-8-sig", errors="replace")
+        path, undecodable = str(path_or_file), (exc, exc.line)
     cut = bool(text) and not text.endswith("\n")
     if cut:   # the last line is incomplete: so is the record holding it
         text = text.rpartition("\n")[0] + "\n" if "\n" in text else ""
@@ -342,17 +353,32 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
             i += 1
             continue
         hline = i + 1
-        head = _ints(lines[i].split(), path, hline, "solution header")
-        if len(head) == 12:
-            head = head + [0, head[7] - 1, 0, 0]
-        if len(head) != 16:
-            raise FormatError(f"a solution header has 16 (or 12) integers, found {len(head)}",
-                              path=path, line=hline)
-        (ibr, ntot, itp, lab, nfpr, isw, ntpl, nar, nrowpr, ntst, ncol, npar, npari,
-         ndimu, ips, ipriv) = head
-        if ntpl < 1 or nar < 1 or npar < 0 or nfpr < 0 or nrowpr < 1:
-            raise FormatError("impossible NTPL/NAR/NPAR/NFPR/NROWPR in the header",
-                              path=path, line=hline)
+        try:
+            head = _ints(lines[i].split(), path, hline, "solution header")
+            if len(head) == 12:
+                head = head + [0, head[7] - 1, 0, 0]
+            if len(head) != 16:
+                raise FormatError(f"a solution header has 16 (or 12) integers, found "
+                                  f"{len(head)}", path=path, line=hline)
+            (ibr, ntot, itp, lab, nfpr, isw, ntpl, nar, nrowpr, ntst, ncol, npar, npari,
+             ndimu, ips, ipriv) = head
+            if ntpl < 1 or nar < 1 or npar < 0 or nfpr < 0 or nrowpr < 1:
+                raise FormatError("impossible NTPL/NAR/NPAR/NFPR/NROWPR in the header",
+                                  path=path, line=hline)
+        except FormatError as exc:
+            if not records:
+                raise (undecodable[0] if undecodable and undecodable[1] <= hline else exc) \
+                    from None
+            # no record starts here: junk after the last one (a record with a header is
+            # checked in full below and refused when damaged)
+            where = (f"line {hline} is" if hline == len(lines)
+                     else f"lines {hline}-{len(lines)} are")
+            warnings.warn(f"{path or 's. file'}: {where} not an s. record ({exc.reason}); "
+                          f"ignored, the {len(records)} records before read",
+                          FormatWarning, stacklevel=2)
+            undecodable = None
+            cut = False
+            break
         ndim = nar - 1
         plain = record_rows(ndim, ntpl, npar, nfpr, False)
         direction = ntst > 0 and nrowpr > plain
@@ -364,6 +390,7 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
         if i + 1 + nrowpr > len(lines) and cut:
             warnings.warn(f"{path or 's. file'}: the last record (label {lab}) is cut (an "
                           f"interrupted write); ignored", FormatWarning, stacklevel=2)
+            cut = False
             break
         if i + 1 + nrowpr > len(lines):
             raise FormatError(f"truncated record: NROWPR={nrowpr} but only "
@@ -374,6 +401,8 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
             nonlocal pos
             vals: List[float] = []
             for k in range(nlines):
+                if undecodable is not None and pos + k + 1 == undecodable[1]:
+                    raise undecodable[0]   # bytes inside a record: damage, not junk after it
                 vals += _floats(lines[pos + k].split(), path, pos + k + 1)
             if len(vals) != nvalues:
                 raise FormatError(f"expected {nvalues} numbers in the {what}, found "
@@ -409,6 +438,12 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
             ips=ips, ipriv=ipriv, t=t, u=u,
             icp=icp, rldot=rldot, udot=udot, par=par, unames=unames, parnames=parnames))
         i = pos
+    if cut and records:   # a partial line after complete records: no record of its own
+        warnings.warn(f"{path or 's. file'}: line {len(lines) + 1} is incomplete and not "
+                      f"part of a record (an interrupted write, or junk); ignored, "
+                      f"{len(records)} records read", FormatWarning, stacklevel=2)
+    if undecodable is not None and undecodable[1] <= len(lines):
+        raise undecodable[0]
     return SolutionFile(records, path=path)
 
 

@@ -293,6 +293,9 @@ class SolutionFile(list):
             if re.match(r"^[+-]?\d+$", s):
                 return self.by_spec(int(s))
             code, count = parse_spec(s)
+            if count == 0:   # AUTO counts from 1: 'HB0' names no record
+                raise RestartError(f"Restart label {s}: type counts start at 1 "
+                                   f"({s.rstrip('0')}1 is the first)")
             count = max(count, 1)
             name = ty_name(code)
             found = [r for r in self if r.type_name == name]

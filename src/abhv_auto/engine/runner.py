@@ -103,6 +103,9 @@ class Result(Record):
         if isinstance(key, str):
             name = key.rstrip("0123456789")
             n = int(key[len(name):] or 1)
+            if n < 1:   # AUTO counts labels and types from 1: 'HB0' is no point
+                raise RestartError(f"{key!r}: type counts start at 1 ({name}1 is the first "
+                                   f"{name} point of run {self.name!r})")
             pts = self.special(name)
             if len(pts) < n:
                 raise RestartError(f"no {key} in run {self.name!r}: it has {len(pts)} {name} point(s)")
@@ -278,6 +281,43 @@ def _run_name(constants, name):
     return sv or "fort"
 
 
+def _check_run_args(restart, outdir) -> None:
+    """One-line errors for a restart= or outdir= of the wrong type (before: a raw
+    TypeError or AttributeError from deep inside)."""
+    from .errors import OutputError
+    if outdir is not None and not isinstance(outdir, (str, os.PathLike)):
+        raise OutputError(f"outdir={outdir!r}: expected a directory path (a str or "
+                          f"os.PathLike), not {type(outdir).__name__}")
+    if restart is None or isinstance(restart, (Result, str, os.PathLike)):
+        return
+    if isinstance(restart, (list, tuple)):
+        for i, r in enumerate(restart):
+            if not all(hasattr(r, k) for k in ("lab", "ibr", "par")):
+                raise RestartError(f"restart=: item {i} of the list is {type(r).__name__} "
+                                   f"{r!r}, not a solution (take them from a Result's "
+                                   f".solutions or abhv_auto.read_s)")
+        return
+    raise RestartError(f"restart={restart!r}: expected an s. file path, a Result or a list of "
+                       f"solutions, not {type(restart).__name__}")
+
+
+def _check_params(params, equations) -> None:
+    """params= is the generated ABHV model's (docs/guide.md): with a user equations file
+    it would be silently ignored, so it is refused."""
+    if params is None or equations is None:
+        return
+    own = getattr(equations, "params", None)
+    if own is not None and (params is own or params == own):
+        return   # a loaded ABHV model built with these very parameters
+    src = getattr(equations, "source_path", equations)
+    what = (f"the loaded model {Path(src).name}" if own is not None
+            else "a user equations file given as C text" if "\n" in str(src)
+            else f"the user equations file {src}")
+    raise ConstantsError(f"params= sets the built-in ABHV model's parameters, but the run uses "
+                         f"{what}: pass parameters through its PAR values (e.g. PAR={{2: 1.5}}) "
+                         f"or drop the equations file to run the ABHV model")
+
+
 def _restart_records(restart) -> tuple:
     """(list of Solution-like records, description) from a path, Result or list."""
     if restart is None:
@@ -311,6 +351,8 @@ def _select(records, irs, where: str):
         return records[k - 1]
     name = irs.rstrip("0123456789").upper()
     n = int(irs[len(name):] or 1)
+    if n < 1:   # AUTO counts from 1 ('HB0' would have been hits[-1], the last HB)
+        raise RestartError(f"IRS={irs!r}: type counts start at 1 ({name}1 is the first)")
     hits = [r for r in records if r.type_name == name]
     if len(hits) < n:
         raise RestartError(f"IRS={irs!r}: {where} has {len(hits)} {name} record(s)")
@@ -509,11 +551,13 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     from .build import load_equations
     from . import limits
 
+    _check_run_args(restart, outdir)
     c = _load_constants(constants, overrides)
     run_name = _run_name(constants, name)
     ndim = int(c.get("NDIM"))
     if equations is None:
         equations = _equations_from_e(c, constants, outdir)
+    _check_params(params, equations)
     t_build = time.perf_counter()   # generating/compiling is not the run: timed apart
     if equations is None:
         eq = _default_model(c, constants, params, ndim)
