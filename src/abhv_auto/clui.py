@@ -118,6 +118,17 @@ def _set_keywords(c: Constants, kw: Dict[str, Any]) -> Constants:
     return c
 
 
+def _with_names(c: Constants, names: Dict[str, Dict[int, str]]) -> Constants:
+    """c with the parnames/unames it does not set taken from `names`."""
+    if all(c.get(k) or not v for k, v in names.items()):
+        return c
+    c = c.copy()
+    for key, value in names.items():
+        if value and not c.get(key):
+            c[key] = dict(value)
+    return c
+
+
 def _drop_run_keys(c: Constants) -> Constants:
     c = c.copy()
     for key in NONE_KEYS:
@@ -255,6 +266,40 @@ class DiagramResult(Result):
 
     def __call__(self, label=None):
         return select(self.solution_list(), label)
+
+    def __getitem__(self, key):
+        """AUTO's bifDiag indexing: ``x[0]`` is the first branch, ``x['b']`` a column of
+        the first branch (by title, 'PAR(i)'/'U(i)' or a parnames/unames name); other
+        strings ('HB1', 'UZ2') are the labelled points, as for every Result."""
+        if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+            return self.bif[int(key)]
+        if isinstance(key, str) and len(self.bif):
+            try:
+                return self.bif[0][key]
+            except KeyError:
+                pass
+        return super().__getitem__(key)
+
+    def with_names(self) -> "DiagramResult":
+        """The parnames/unames of the b. file's header (AUTO writes them there) given to
+        the constants and the s. records that lack them, so ``x('UZ1')['b']`` works as
+        with AUTO's loadbd; names the constants set win."""
+        names = {}
+        for key in ("parnames", "unames"):
+            names[key] = self.constants.get(key) or next(
+                (getattr(br, key) for br in self.bif if getattr(br, key)), {})
+        if not any(names.values()):
+            return self
+        c = self.constants.copy()
+        for key, value in names.items():
+            if value and not c.get(key):
+                c[key] = dict(value)
+        self.constants = c
+        self.sols = SolutionFile([r.replace(parnames=dict(names["parnames"]),
+                                            unames=dict(names["unames"])) for r in self.sols],
+                                 path=getattr(self.sols, "path", None))
+        self.record_constants = [_with_names(rc, names) for rc in self.record_constants]
+        return self
 
     def load(self, **kw) -> Sol:
         return self.solution_list().load(**kw)
@@ -484,19 +529,22 @@ def loadbd(name=None, **kw) -> DiagramResult:
     if not b.is_file() and not s.is_file():
         raise ScriptError(f"neither {b} nor {s} exists")
     c = _read_constants(name) if name and _with_prefix("c", name).is_file() else Constants()
-    res = DiagramResult.from_files(b, s, d, constants=c)
+    res = DiagramResult.from_files(b, s, d, constants=c).with_names()
     res.name = str(name or "fort")
     return res
 
 
 def sl(name=None) -> SolutionList:
-    """The solutions of s.x (fort.8 without a name)."""
+    """The solutions of s.x (fort.8 without a name); parnames/unames from c.x, else from
+    the header of b.x beside it (fort.7), as ``loadbd('x')()`` has them."""
     path = Path("fort.8") if name is None else _with_prefix("s", name)
     if not path.is_file():
         raise ScriptError(f"solution file {path} not found")
     c = _read_constants(name) if name and _with_prefix("c", name).is_file() else Constants()
-    recs = aio.read_s(path)
-    return SolutionList(Sol(r, _drop_run_keys(c), recs) for r in recs)
+    b = Path("fort.7") if name is None else _with_prefix("b", name)
+    res = DiagramResult.from_files(b, path, None, constants=c).with_names()
+    recs = list(res.sols)
+    return SolutionList(Sol(r, rc, recs) for r, rc in zip(recs, res.record_constants))
 
 
 def _file_op(op: Callable[[DiagramResult], DiagramResult], name1, name2) -> None:
