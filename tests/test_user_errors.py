@@ -183,3 +183,32 @@ def test_s_file_damage_inside_the_records_is_still_refused(tmp_path, abdir):
     from abhv_auto.engine.errors import FormatError
     with pytest.raises(FormatError, match="line 2: not UTF-8"):
         read_s(f)
+
+
+# ------------------------------------------------------------------ typos
+
+def test_typo_in_a_constants_key_suggests_the_key(abdir):
+    text = (abdir / "c.ab.1").read_text()
+    assert "DSMAX = 0.05" in text
+    (abdir / "c.typo").write_text(text.replace("DSMAX = 0.05", "DSMX = 0.05"))
+    line = next(i for i, ln in enumerate(text.splitlines(), 1) if "DSMAX" in ln)
+    with pytest.raises(ConstantsError) as info:
+        run(abdir / "c.typo", abdir / "ab.c")
+    assert str(info.value) == (f"Unknown AUTO constant DSMX (did you mean DSMAX?) on line "
+                               f"{line} of {abdir / 'c.typo'}")
+    (abdir / "c.case").write_text(text.replace("DSMAX = 0.05", "dsmax = 0.05"))
+    with pytest.raises(ConstantsError, match=r"dsmax \(did you mean DSMAX\?\)"):
+        run(abdir / "c.case", abdir / "ab.c")
+    with pytest.raises(ConstantsError, match=r"NTSTT \(did you mean NTST\?\)"):
+        run(abdir / "c.ab.1", abdir / "ab.c", NTSTT=3)
+    with pytest.raises(ConstantsError) as info:
+        run(abdir / "c.ab.1", abdir / "ab.c", QQQQQQ=3)
+    assert "did you mean" not in str(info.value)
+    r = cli("run", "c.typo", "-e", "ab.c", cwd=abdir)
+    assert r.returncode == 1 and "did you mean DSMAX?" in r.stderr
+
+
+def test_typo_in_a_parameter_name_suggests_the_name():
+    with pytest.raises(ConstantsError, match=r"Unknown parameter name 'bb' in ICP "
+                                             r"\(did you mean b\?\)"):
+        run(EXAMPLES / "c.brusselator.1", EXAMPLES / "brusselator.c", ICP=["bb"])

@@ -107,7 +107,8 @@ def _set_keywords(c: Constants, kw: Dict[str, Any]) -> Constants:
     c = c.copy()
     for key, value in kw.items():
         if key not in KEYS:
-            raise ScriptError(f"Unknown option: {key}")
+            from .engine.constants import did_you_mean
+            raise ScriptError(f"Unknown option: {key}{did_you_mean(key, KEYS)}")
         if key == "DS" and value in ("-", "+"):
             value = (-1 if value == "-" else 1) * abs(float(c["DS"]))
         if value is None:

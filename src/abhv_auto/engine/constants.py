@@ -146,6 +146,27 @@ _KINDS: Dict[str, str] = {
 }
 KEYS: Tuple[str, ...] = tuple(_KINDS)
 
+
+def did_you_mean(word: str, choices) -> str:
+    """' (did you mean DSMAX?)' for a near miss of one of `choices` (the same word in
+    another case first, then difflib's closest), else ''."""
+    choices = [str(c) for c in choices]
+    text = str(word)
+    for c in choices:
+        if c.upper() == text.upper() and c != text:
+            return f" (did you mean {c}?)"
+    import difflib   # only on this error path
+    upper = {c.upper(): c for c in choices}
+    close = difflib.get_close_matches(text.upper(), list(upper), n=1, cutoff=0.6)
+    return f" (did you mean {upper[close[0]]}?)" if close else ""
+
+
+def unknown_key(key: str, *, line: Optional[int] = None,
+                path: Optional[str] = None) -> "ConstantsError":
+    """The error of a key that is no AUTO constant, with the nearest one suggested."""
+    return ConstantsError(f"Unknown AUTO constant {key}{did_you_mean(key, KEYS)}", key=key,
+                          line=line, path=path)
+
 DEFAULTS: Dict[str, Any] = {
     "e": "", "s": "", "dat": "", "sv": "", "unames": {}, "parnames": {}, "U": {}, "PAR": {},
     "NDIM": 2, "IPS": 1, "IRS": 0, "ILP": 1, "ICP": [1], "NTST": 20, "NCOL": 4,
@@ -214,7 +235,7 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
     Raises ConstantsError naming the key (and line/path when given).
     """
     if key not in _KINDS:
-        raise ConstantsError(f"Unknown AUTO constant {key}", key=key, line=line, path=path)
+        raise unknown_key(key, line=line, path=path)
     kind = _KINDS[key]
 
     def bad(why: str) -> ConstantsError:
@@ -393,7 +414,7 @@ class Constants:
     def get(self, key: str) -> Any:
         """The user's value, or AUTO's default when the key was not set."""
         if key not in _KINDS:
-            raise ConstantsError(f"Unknown AUTO constant {key}", key=key)
+            raise unknown_key(key)
         if key in self._values:
             return _copy.deepcopy(self._values[key])
         return _copy.deepcopy(DEFAULTS[key])
@@ -494,7 +515,9 @@ class Constants:
             if builtin and s in builtin:
                 return builtin[s]
         where = f" in {key}" if key else ""
-        raise ConstantsError(f"Unknown {what} name {v!r}{where}", key=key,
+        hint = did_you_mean(v, list(names.values()) + list(builtin or ())) \
+            if isinstance(v, str) else ""
+        raise ConstantsError(f"Unknown {what} name {v!r}{where}{hint}", key=key,
                              line=self._lines.get(key) if key else None, path=self.path)
 
     def resolved(self, key: str) -> Any:

@@ -14,7 +14,7 @@ import re
 from typing import Any, Dict, Iterator, List, Optional, Tuple
 
 from .constants import (_INT_RE, _KINDS, MAX_NESTING, MAX_REPEAT, Constants, coerce,
-                        decode_text, parse_number)
+                        decode_text, parse_number, unknown_key)
 from .errors import ConstantsError
 
 # --------------------------------------------------------------------------
@@ -103,8 +103,7 @@ class _PairParser:
             if tok.punct or tok.quoted:
                 raise self.error(f"expected a constant name, found {tok.text!r}", tok)
             if tok.text not in _KINDS:
-                raise ConstantsError(f"Unknown AUTO constant {tok.text}", key=tok.text,
-                                     line=tok.line, path=self.path)
+                raise unknown_key(tok.text, line=tok.line, path=self.path)
             self.key = tok.text
             eq = self.next() if self.pos < len(self.toks) else None
             if eq is None or not (eq.punct and eq.text == "="):
