@@ -212,3 +212,75 @@ def test_typo_in_a_parameter_name_suggests_the_name():
     with pytest.raises(ConstantsError, match=r"Unknown parameter name 'bb' in ICP "
                                              r"\(did you mean b\?\)"):
         run(EXAMPLES / "c.brusselator.1", EXAMPLES / "brusselator.c", ICP=["bb"])
+
+
+# ------------------------------------------------------------------ a wrong NDIM
+
+ONE_STATE_STPNT = r"""
+#include "auto_f2c.h"
+/* two equations, but stpnt sets U(1) only (U(2) = 0 from the zeroed array) */
+int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
+         integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
+{
+    f[0] = par[0] - u[0] * u[0];
+    f[1] = -u[1];
+    return 0;
+}
+int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)
+{
+    par[0] = 1.0; u[0] = 1.0;
+    return 0;
+}
+int bcnd(void) { return 0; }
+int icnd(void) { return 0; }
+int fopt(void) { return 0; }
+int pvls(void) { return 0; }
+"""
+
+
+def _ndim_constants(abdir, ndim, name):
+    text = (abdir / "c.ab.1").read_text()
+    assert "NDIM = 2," in text
+    path = abdir / f"c.{name}"
+    path.write_text(text.replace("NDIM = 2,", f"NDIM = {ndim},"))
+    line = next(i for i, ln in enumerate(text.splitlines(), 1) if "NDIM" in ln)
+    return path, line
+
+
+@pytest.mark.parametrize("isolate", [True, False])
+def test_ndim_too_small_is_named_not_a_heap_corruption(abdir, isolate):
+    """ab.c has 2 states; NDIM = 1: stpnt writes U(2) past the array (before: a
+    'free(): invalid next size' abort in stpnt, or silent corruption in-process)."""
+    c, line = _ndim_constants(abdir, 1, "nd1")
+    with pytest.raises(ConstantsError) as info:
+        run(c, abdir / "ab.c", isolate=isolate)
+    assert str(info.value) == (f"NDIM = 1 does not fit ab.c: stpnt writes U(2) beyond it (the "
+                               f"file has at least 2 states) on line {line} of {c}")
+    assert info.value.key == "NDIM"
+    # func writing past NDIM where stpnt does not
+    (abdir / "one.c").write_text(ONE_STATE_STPNT)
+    with pytest.raises(ConstantsError, match=r"NDIM = 1 does not fit one\.c: func writes F\(2\) "
+                                             r"beyond it \(the file has at least 2 equations\)"):
+        run(c, abdir / "one.c", isolate=isolate)
+    # and NDIM = 2 runs
+    assert run(c, abdir / "one.c", NDIM=2, JAC=0, NMX=3, isolate=isolate).points
+
+
+def test_ndim_too_large_is_named_not_a_singular_jacobian(abdir):
+    c, line = _ndim_constants(abdir, 3, "nd3")
+    with pytest.raises(ConstantsError) as info:
+        run(c, abdir / "ab.c")
+    assert str(info.value) == (f"NDIM = 3 does not fit ab.c: func sets no value of F(3) (the "
+                               f"file has 2 equations?) on line {line} of {c}")
+    r = cli("run", c.name, "-e", "ab.c", cwd=abdir)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines() == [f"abhv-auto: error: {info.value}".replace(
+        str(c), c.name)]
+
+
+def test_restart_record_of_another_ndim_names_ndim(abdir, tmp_path):
+    run(abdir / "c.ab.1", abdir / "ab.c", outdir=tmp_path)
+    c, _ = _ndim_constants(abdir, 3, "ndr")
+    from abhv_auto.engine.errors import KernelError
+    with pytest.raises(KernelError, match=r"has 2 values per point but NDIM = 3"):
+        run(c, abdir / "ab.c", restart=tmp_path / "s.ab.1", IRS=2)

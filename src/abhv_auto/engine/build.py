@@ -458,6 +458,35 @@ class _Buffers(Record):
         return cls(icp=icp, picp=ffi.cast("int *", ffi.from_buffer(icp)), **arrays, **ptrs)
 
 
+# A wrong NDIM shows as a user routine writing past the arrays it is given (a heap
+# corruption abort, or silently wrong numbers) or leaving entries unset (a "singular
+# Jacobian").  The start of a run probes stpnt and func once with arrays followed by a
+# guard of _GUARD entries holding _CANARY, and names NDIM when the guard was written.
+_GUARD = 64
+_CANARY = float.fromhex("-0x1.5a5a5a5a5a5a5p+77")   # about -1.6e23 with a bit pattern no
+#                                                     model computes by chance
+
+
+def _guarded(n: int, fill: float = 0.0):
+    """A C double array of n entries (set to `fill`) followed by _GUARD canaries."""
+    a = ffi.new("double[]", n + _GUARD)   # zeroed
+    if fill != 0.0 and n:
+        a[0:n] = [fill] * n
+    a[n:n + _GUARD] = _GUARD_FILL
+    return a
+
+
+_GUARD_FILL = [_CANARY] * _GUARD
+
+
+def _written_past(a, n: int) -> int:
+    """How many entries the routine used: n, or 1 + the last guard entry it wrote."""
+    guard = ffi.unpack(a + n, _GUARD)
+    if guard == _GUARD_FILL:
+        return n
+    return n + max(i for i, v in enumerate(guard) if v != _CANARY) + 1
+
+
 # the FFI's own error: the out-of-line module's FFI has .error; the in-line cffi.FFI of a
 # first process after a header change does not (there a missing symbol is AttributeError)
 _FFI_ERROR = getattr(ffi, "error", AttributeError)
@@ -489,6 +518,8 @@ class Equations:
         self.schedule = schedule
         self._cfunc = self.user.func
         self._buffers: Dict[int, _Buffers] = {}
+        #: (NDIM, entries stpnt wrote) when the last stpnt wrote past NDIM, else None
+        self.stpnt_overrun: Optional[Tuple[int, int]] = None
 
     def __repr__(self) -> str:
         return (f"Equations(source={self.source_path.name!r}, ndim={self.ndim}, "
@@ -553,22 +584,69 @@ class Equations:
         given `par` (e.g. PAR(11) preset by a dat= start), unless stpnt sets them."""
         n = self._ndim(ndim)
         b = self._buf(n)
-        b.u[:] = 0.0
         if par is None:
             b.par[:] = 0.0
         else:
             self._load_par(b, par)
-        self._check(self.user.stpnt(n, float(t), b.pu, b.ppar), "stpnt", n)
-        return b.u.copy(), b.par.copy()
+        u = _guarded(n)
+        self._check(self.user.stpnt(n, float(t), u, b.ppar), "stpnt", n)
+        self._note_overrun(u, n)
+        return np.array(ffi.unpack(u, n), dtype=float), b.par.copy()
 
     def stpnt_values(self, t: float = 0.0, ndim: Optional[int] = None) -> tuple:
         """stpnt as plain lists (u, par of 36), without numpy: the start of a run that
         never needs an array (``abhv-auto run``) does not pay for importing it."""
         n = self._ndim(ndim)
-        u = ffi.new("double[]", n)
+        u = _guarded(n)
         par = ffi.new("double[]", NPARX)
         self._check(self.user.stpnt(n, float(t), u, par), "stpnt", n)
+        self._note_overrun(u, n)
         return ffi.unpack(u, n), ffi.unpack(par, NPARX)
+
+    def _note_overrun(self, u, n: int) -> None:
+        used = _written_past(u, n)
+        self.stpnt_overrun = (n, used) if used > n else None
+
+    def ndim_mismatch(self, ndim: int, u, par, icp: Sequence[int] = (1,),
+                      jac: int = 0) -> Optional[str]:
+        """Why NDIM does not fit this file, or None: stpnt wrote past NDIM (seen by the
+        last stpnt call), or func, probed once at (u, par), writes F, DFDU or DFDP past
+        NDIM or leaves some F(i) unset.  Runs user code: call it where a crash is
+        contained (the isolated child)."""
+        name = self.source_path.name
+        if self.stpnt_overrun is not None and self.stpnt_overrun[0] == ndim:
+            used = self.stpnt_overrun[1]
+            return (f"NDIM = {ndim} does not fit {name}: stpnt writes U({used}) beyond it "
+                    f"(the file has at least {used} states)")
+        n = int(ndim)
+        uu = _guarded(n)
+        for i, v in enumerate(list(u)[:n]):
+            uu[i] = float(v)
+        pp = ffi.new("double[]", max(NPARX, len(par)))
+        for i, v in enumerate(par):
+            pp[i] = float(v)
+        picp = ffi.new("int[]", [int(i) for i in icp] or [1])
+        for ijac in ((0,) if jac == 0 else (0, 2 if jac == 1 else 1)):
+            f = _guarded(n, _CANARY)
+            dfdu = _guarded(n * n)
+            dfdp = _guarded(n * NPARX)
+            if self._cfunc(n, uu, picp, pp, ijac, f, dfdu, dfdp) != 0:
+                return None   # the kernel reports a failing func itself
+            used = max(_written_past(f, n), _written_past(uu, n))
+            if used > n:
+                return (f"NDIM = {n} does not fit {name}: func writes F({used}) beyond it "
+                        f"(the file has at least {used} equations)")
+            for arr, size, what in ((dfdu, n * n, "DFDU"), (dfdp, n * NPARX, "DFDP")):
+                if _written_past(arr, size) > size:
+                    return (f"NDIM = {n} does not fit {name}: func (IJAC = {ijac}) writes "
+                            f"{what} beyond its {size} entries, as for a larger NDIM")
+            unset = [i + 1 for i in range(n) if f[i] == _CANARY]
+            if unset:
+                shown = ", ".join(f"F({i})" for i in unset[:4]) + (", ..." if len(unset) > 4 else "")
+                return (f"NDIM = {n} does not fit {name}: func sets no value of {shown}"
+                        + (f" (the file has {unset[0] - 1} equations?)"
+                           if unset == list(range(unset[0], n + 1)) else ""))
+        return None
 
     def pvls(self, u, par) -> np.ndarray:
         """PAR (36 entries) after the user's pvls at state u."""

@@ -318,6 +318,20 @@ def _check_params(params, equations) -> None:
                          f"or drop the equations file to run the ABHV model")
 
 
+def _check_ndim(eq, c: Constants, kernel_eff: dict, start, link) -> None:
+    """Before the kernel runs: a user file whose stpnt or func does not fit NDIM (writes
+    past it, or leaves F(i) unset) is refused naming NDIM, instead of a heap-corruption
+    abort or a "singular Jacobian" later.  In the child: the probe runs user code."""
+    ndim = int(kernel_eff["NDIM"])
+    if start is None or start.width != ndim or not hasattr(eq, "ndim_mismatch"):
+        return   # an extended start record (loci): the kernel checks its width
+    with link.marking(1):   # abk_routine FUNC: a crash in the probe is func's
+        why = eq.ndim_mismatch(ndim, start.u[0], start.par, active_icp(kernel_eff),
+                               jac=int(kernel_eff.get("JAC") or 0))
+    if why:
+        raise ConstantsError(why, key="NDIM", line=c.line_of("NDIM"), path=c.path)
+
+
 def _restart_records(restart) -> tuple:
     """(list of Solution-like records, description) from a path, Result or list."""
     if restart is None:
@@ -658,6 +672,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                     start_ = _Start(t=[0.0], par=list(par0), u=[list(u0[:ndim])])
             _apply_overrides(start_, c)
             _check_periodic_start(start_, ips)
+        _check_ndim(eq, c, kernel_eff, start_, link)
         files = None
         if out is not None and writer == "python":
             try:
