@@ -284,3 +284,20 @@ def test_restart_record_of_another_ndim_names_ndim(abdir, tmp_path):
     from abhv_auto.engine.errors import KernelError
     with pytest.raises(KernelError, match=r"has 2 values per point but NDIM = 3"):
         run(c, abdir / "ab.c", restart=tmp_path / "s.ab.1", IRS=2)
+
+
+def test_closed_stdout_in_a_script_exits_quietly_with_141(tmp_path):
+    """A script printing into a closed pipe: the same quiet 141, not a script error."""
+    (tmp_path / "chatty.auto").write_text("for i in range(100000):\n    print('line', i)\n")
+    env = {**os.environ, "PYTHONPATH": str(REPO / "src")}
+    proc = subprocess.Popen([sys.executable, "-m", "abhv_auto", "script", "chatty.auto"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=env)
+    try:
+        proc.stdout.close()
+        _, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert err.decode() == "" and proc.returncode == 141

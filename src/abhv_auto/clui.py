@@ -621,8 +621,8 @@ def run_script(path: Union[str, os.PathLike]) -> Dict[str, Any]:
     ns["__file__"] = str(path)
     try:
         exec(code, ns)
-    except (AbhvAutoError, KeyboardInterrupt, SystemExit):
-        raise   # already say what and where (a run's file, key, line)
+    except (AbhvAutoError, KeyboardInterrupt, SystemExit, BrokenPipeError):
+        raise   # already say what and where (a run's file, key, line); stdout's reader left
     except Exception as exc:  # noqa: BLE001 - the user's own code failed: say where
         raise ScriptError(script_error_text(path, exc)) from exc
     return ns
