@@ -61,3 +61,11 @@ def test_loadbd_agrees_with_the_stock_auto(brudir, auto_parsers):
         ours = _ours(expr)
         assert np.allclose(np.asarray(ours, float), np.asarray(theirs, float), rtol=0,
                            atol=1e-12), expr
+
+
+def test_sl_reads_on_when_the_b_file_is_damaged(brudir):
+    (brudir / "b.brusselator.1").write_text("not a b. file\n")
+    sols = clui.sl("brusselator.1")
+    assert [s["LAB"] for s in sols] == [s.lab for s in
+                                         __import__("abhv_auto").read_s("s.brusselator.1")]
+    assert sols("UZ1")["PAR(2)"] == pytest.approx(2.5, abs=1e-9)

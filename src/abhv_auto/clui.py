@@ -543,8 +543,12 @@ def sl(name=None) -> SolutionList:
         raise ScriptError(f"solution file {path} not found")
     c = _read_constants(name) if name and _with_prefix("c", name).is_file() else Constants()
     b = Path("fort.7") if name is None else _with_prefix("b", name)
-    res = DiagramResult.from_files(b, path, None, constants=c).with_names()
-    recs = list(res.sols)
+    res = DiagramResult.from_files(None, path, None, constants=c)
+    try:   # the names only: a damaged or missing b. file does not stop sl()
+        res.bif = aio.read_b(b) if b.is_file() else res.bif
+    except (AbhvAutoError, OSError, ValueError):
+        pass
+    recs = list(res.with_names().sols)
     return SolutionList(Sol(r, rc, recs) for r, rc in zip(recs, res.record_constants))
 
 
