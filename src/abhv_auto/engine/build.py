@@ -608,7 +608,7 @@ class Equations:
         self.stpnt_overrun = (n, used) if used > n else None
 
     def ndim_mismatch(self, ndim: int, u, par, icp: Sequence[int] = (1,),
-                      jac: int = 0) -> Optional[str]:
+                      jac: int = 0, npar: int = 0) -> Optional[str]:
         """Why NDIM does not fit this file, or None: stpnt wrote past NDIM (seen by the
         last stpnt call), or func, probed once at (u, par), writes F, DFDU or DFDP past
         NDIM or leaves some F(i) unset.  Runs user code: call it where a crash is
@@ -622,21 +622,22 @@ class Equations:
         uu = _guarded(n)
         for i, v in enumerate(list(u)[:n]):
             uu[i] = float(v)
-        pp = ffi.new("double[]", max(NPARX, len(par)))
+        npar = max(NPARX, len(par), int(npar))   # the kernel's par arrays are this long
+        pp = ffi.new("double[]", npar)
         for i, v in enumerate(par):
             pp[i] = float(v)
         picp = ffi.new("int[]", [int(i) for i in icp] or [1])
         for ijac in ((0,) if jac == 0 else (0, 2 if jac == 1 else 1)):
             f = _guarded(n, _CANARY)
             dfdu = _guarded(n * n)
-            dfdp = _guarded(n * NPARX)
+            dfdp = _guarded(n * npar)
             if self._cfunc(n, uu, picp, pp, ijac, f, dfdu, dfdp) != 0:
                 return None   # the kernel reports a failing func itself
             used = max(_written_past(f, n), _written_past(uu, n))
             if used > n:
                 return (f"NDIM = {n} does not fit {name}: func writes F({used}) beyond it "
                         f"(the file has at least {used} equations)")
-            for arr, size, what in ((dfdu, n * n, "DFDU"), (dfdp, n * NPARX, "DFDP")):
+            for arr, size, what in ((dfdu, n * n, "DFDU"), (dfdp, n * npar, "DFDP")):
                 if _written_past(arr, size) > size:
                     return (f"NDIM = {n} does not fit {name}: func (IJAC = {ijac}) writes "
                             f"{what} beyond its {size} entries, as for a larger NDIM")

@@ -327,7 +327,8 @@ def _check_ndim(eq, c: Constants, kernel_eff: dict, start, link) -> None:
         return   # an extended start record (loci): the kernel checks its width
     with link.marking(1):   # abk_routine FUNC: a crash in the probe is func's
         why = eq.ndim_mismatch(ndim, start.u[0], start.par, active_icp(kernel_eff),
-                               jac=int(kernel_eff.get("JAC") or 0))
+                               jac=int(kernel_eff.get("JAC") or 0),
+                               npar=int(kernel_eff.get("NPAR") or 0))
     if why:
         raise ConstantsError(why, key="NDIM", line=c.line_of("NDIM"), path=c.path)
 
