@@ -301,3 +301,13 @@ def test_closed_stdout_in_a_script_exits_quietly_with_141(tmp_path):
             proc.kill()
             proc.wait()
     assert err.decode() == "" and proc.returncode == 141
+
+
+def test_ndim_probe_knows_npar_beyond_36(abdir):
+    """With NPAR = 40 the kernel's dfdp has 40 columns: a func filling column 40 fits."""
+    src = (abdir / "ab.c").read_text()
+    assert "dfdp[5] = -u2;" in src
+    (abdir / "ab40.c").write_text(src.replace("dfdp[5] = -u2;",
+                                              "dfdp[5] = -u2;\n    dfdp[2 * 39 + 1] = 0.0;"))
+    res = run(abdir / "c.ab.1", abdir / "ab40.c", NPAR=40, JAC=1, NMX=5)
+    assert len(res.points) == 5
