@@ -107,7 +107,8 @@ def _set_keywords(c: Constants, kw: Dict[str, Any]) -> Constants:
     c = c.copy()
     for key, value in kw.items():
         if key not in KEYS:
-            raise ScriptError(f"Unknown option: {key}")
+            from .engine.constants import did_you_mean
+            raise ScriptError(f"Unknown option: {key}{did_you_mean(key, KEYS)}")
         if key == "DS" and value in ("-", "+"):
             value = (-1 if value == "-" else 1) * abs(float(c["DS"]))
         if value is None:
@@ -115,6 +116,17 @@ def _set_keywords(c: Constants, kw: Dict[str, Any]) -> Constants:
                 del c[key]
             continue
         c[key] = value
+    return c
+
+
+def _with_names(c: Constants, names: Dict[str, Dict[int, str]]) -> Constants:
+    """c with the parnames/unames it does not set taken from `names`."""
+    if all(c.get(k) or not v for k, v in names.items()):
+        return c
+    c = c.copy()
+    for key, value in names.items():
+        if value and not c.get(key):
+            c[key] = dict(value)
     return c
 
 
@@ -255,6 +267,40 @@ class DiagramResult(Result):
 
     def __call__(self, label=None):
         return select(self.solution_list(), label)
+
+    def __getitem__(self, key):
+        """AUTO's bifDiag indexing: ``x[0]`` is the first branch, ``x['b']`` a column of
+        the first branch (by title, 'PAR(i)'/'U(i)' or a parnames/unames name); other
+        strings ('HB1', 'UZ2') are the labelled points, as for every Result."""
+        if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+            return self.bif[int(key)]
+        if isinstance(key, str) and len(self.bif):
+            try:
+                return self.bif[0][key]
+            except KeyError:
+                pass
+        return super().__getitem__(key)
+
+    def with_names(self) -> "DiagramResult":
+        """The parnames/unames of the b. file's header (AUTO writes them there) given to
+        the constants and the s. records that lack them, so ``x('UZ1')['b']`` works as
+        with AUTO's loadbd; names the constants set win."""
+        names = {}
+        for key in ("parnames", "unames"):
+            names[key] = self.constants.get(key) or next(
+                (getattr(br, key) for br in self.bif if getattr(br, key)), {})
+        if not any(names.values()):
+            return self
+        c = self.constants.copy()
+        for key, value in names.items():
+            if value and not c.get(key):
+                c[key] = dict(value)
+        self.constants = c
+        self.sols = SolutionFile([r.replace(parnames=dict(names["parnames"]),
+                                            unames=dict(names["unames"])) for r in self.sols],
+                                 path=getattr(self.sols, "path", None))
+        self.record_constants = [_with_names(rc, names) for rc in self.record_constants]
+        return self
 
     def load(self, **kw) -> Sol:
         return self.solution_list().load(**kw)
@@ -484,19 +530,26 @@ def loadbd(name=None, **kw) -> DiagramResult:
     if not b.is_file() and not s.is_file():
         raise ScriptError(f"neither {b} nor {s} exists")
     c = _read_constants(name) if name and _with_prefix("c", name).is_file() else Constants()
-    res = DiagramResult.from_files(b, s, d, constants=c)
+    res = DiagramResult.from_files(b, s, d, constants=c).with_names()
     res.name = str(name or "fort")
     return res
 
 
 def sl(name=None) -> SolutionList:
-    """The solutions of s.x (fort.8 without a name)."""
+    """The solutions of s.x (fort.8 without a name); parnames/unames from c.x, else from
+    the header of b.x beside it (fort.7), as ``loadbd('x')()`` has them."""
     path = Path("fort.8") if name is None else _with_prefix("s", name)
     if not path.is_file():
         raise ScriptError(f"solution file {path} not found")
     c = _read_constants(name) if name and _with_prefix("c", name).is_file() else Constants()
-    recs = aio.read_s(path)
-    return SolutionList(Sol(r, _drop_run_keys(c), recs) for r in recs)
+    b = Path("fort.7") if name is None else _with_prefix("b", name)
+    res = DiagramResult.from_files(None, path, None, constants=c)
+    try:   # the names only: a damaged or missing b. file does not stop sl()
+        res.bif = aio.read_b(b) if b.is_file() else res.bif
+    except (AbhvAutoError, OSError, ValueError):
+        pass
+    recs = list(res.with_names().sols)
+    return SolutionList(Sol(r, rc, recs) for r, rc in zip(recs, res.record_constants))
 
 
 def _file_op(op: Callable[[DiagramResult], DiagramResult], name1, name2) -> None:
@@ -570,5 +623,30 @@ def run_script(path: Union[str, os.PathLike]) -> Dict[str, Any]:
     _RUNNER = _Runner()
     ns = namespace()
     ns["__file__"] = str(path)
-    exec(code, ns)
+    try:
+        exec(code, ns)
+    except (AbhvAutoError, KeyboardInterrupt, SystemExit, BrokenPipeError):
+        raise   # already say what and where (a run's file, key, line); stdout's reader left
+    except Exception as exc:  # noqa: BLE001 - the user's own code failed: say where
+        raise ScriptError(script_error_text(path, exc)) from exc
     return ns
+
+
+def script_error_text(path: Path, exc: BaseException) -> str:
+    """'ab.auto line 3: ZeroDivisionError: division by zero': the error of a user's
+    script at the innermost line of the script in its traceback (a function the script
+    defines counts as the script), and the module that raised it when that is ours."""
+    name = str(path)
+    line, raised_in = None, None
+    tb = exc.__traceback__
+    while tb is not None:
+        frame = tb.tb_frame
+        if frame.f_code.co_filename == name:
+            line, raised_in = tb.tb_lineno, None
+        else:
+            raised_in = frame.f_globals.get("__name__")
+        tb = tb.tb_next
+    where = f"{path} line {line}" if line is not None else f"{path}"
+    inside = f" (raised in {raised_in})" if raised_in else ""
+    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    return f"{where}: {type(exc).__name__}: {text}{inside}"

@@ -70,6 +70,16 @@ _KERNEL_LIBS = ("-llapack", "-lblas", "-lm")
 _USER_LIBS = ("-lm",)
 # the flags of a one-step build (compile + link in one gcc run), as fortran.py uses them
 _BASE_FLAGS = _CFLAGS + _SHARED
+# Symbol hygiene.  The kernel exports only what csrc/include/abk.h declares (the abk_*
+# API and getp(): the header sets their visibility to default, everything else is
+# hidden) and binds its own references to those at link time (-Bsymbolic), so a user
+# function named like a kernel function -- internal (ae_eval) or exported (abk_version)
+# -- cannot replace the kernel's.  A user library exports only its `user` table
+# (version script): its own functions stay local, so neither the kernel, nor LAPACK,
+# nor anything else in the process can capture them, and the abk_* names looked up
+# through the user library's handle are always the kernel's.
+_KERNEL_VISIBILITY = ("-fvisibility=hidden", "-Wl,-Bsymbolic")
+_USER_EXPORTS = "{\n  global: user;\n  local: *;\n};\n"
 
 
 def _stat_signature(files: Sequence[Path]) -> list:
@@ -219,7 +229,8 @@ def _run_compiler(cmd: List[str], target: Path, what: str) -> None:
 
 def _kernel_key(asan: bool) -> str:
     sources, headers = _kernel_files(True)
-    return sha(json.dumps([_gcc_version(), _CFLAGS, _SHARED, _mode_flags(asan), _KERNEL_LIBS,
+    return sha(json.dumps([_gcc_version(), _CFLAGS, _SHARED, _KERNEL_VISIBILITY,
+                           _mode_flags(asan), _KERNEL_LIBS,
                            _files_hash("kernel", sources + headers)]))
 
 
@@ -235,7 +246,7 @@ def kernel_library(asan: Optional[bool] = None, key: Optional[str] = None) -> Pa
     lib = cache_dir() / "lib" / f"libabk{'-asan' if asan else ''}-{key[:24]}.so"
     if lib.is_file() and _verified(lib):
         return lib
-    cmd = ([_CC] + list(_CFLAGS) + list(_SHARED) + _mode_flags(asan)
+    cmd = ([_CC] + list(_CFLAGS) + list(_SHARED) + list(_KERNEL_VISIBILITY) + _mode_flags(asan)
            + [f"-Wl,-soname,{lib.name}", f"-I{root / 'include'}", f"-I{root}"]
            + [str(s) for s in sources] + ["-o", "TMP"] + list(_KERNEL_LIBS))
     _run_compiler(cmd, lib, f"compiling the kernel library from {root}")
@@ -266,19 +277,46 @@ def compile_user_object(source: Path, *, asan: bool, extra_cflags: Sequence[str]
     return obj
 
 
+def user_exports_map() -> Path:
+    """The linker version script of every user library: only `user` is exported."""
+    path = cache_dir() / "lib" / f"user-exports-{sha(_USER_EXPORTS)[:12]}.map"
+    try:
+        if path.read_text() == _USER_EXPORTS:
+            return path
+    except OSError:
+        pass
+    try:
+        atomic_write(path, _USER_EXPORTS)
+    except OSError as exc:
+        raise BuildError(f"cannot write the build cache {path.parent}: {exc.strerror or exc} "
+                         f"(set ABHV_AUTO_CACHE to a writable directory)") from None
+    return path
+
+
+#: Part of every user library's cache key: a change of the link recipe relinks.
+_USER_LINK_RECIPE = sha(json.dumps([_SHARED, _USER_EXPORTS]))
+
+
+def user_link_flags(kernel_lib: Optional[Path]) -> List[str]:
+    """The link flags of a user library (C or Fortran) beyond its objects: the export
+    map, and `kernel_lib` as a dependency found beside it at run time."""
+    return ([f"-Wl,--version-script={user_exports_map()}"]
+            # --no-as-needed: the user file rarely calls the kernel, but the handle cffi
+            # opens must carry the abk_* functions, so libabk is always a dependency
+            + (["-Wl,--no-as-needed", str(kernel_lib), "-Wl,--as-needed", "-Wl,-rpath,$ORIGIN"]
+               if kernel_lib is not None else []))
+
+
 def link_user_library(objects: Sequence[Path], target: Path, *, asan: bool,
                       kernel_lib: Optional[Path] = None, libs: Sequence[str] = ()) -> Path:
     """User objects into the shared library `target`, against `kernel_lib` (found at run
     time beside `target`: both live in the cache's lib/) or, without it, the user routines
-    alone.  `libs`: further link libraries (e.g. a Fortran runtime)."""
+    alone.  `libs`: further link libraries (e.g. a Fortran runtime).  The library exports
+    its `user` table only (user_link_flags)."""
     if kernel_lib is not None and kernel_lib.parent != target.parent:
         raise BuildError(f"the kernel library {kernel_lib} must sit beside {target}")
     cmd = ([_CC] + list(_SHARED) + (list(_ASAN_FLAGS) if asan else [])
-           + [str(o) for o in objects] + ["-o", "TMP"]
-           # --no-as-needed: the user file rarely calls the kernel, but the handle cffi
-           # opens must carry the abk_* functions, so libabk is always a dependency
-           + (["-Wl,--no-as-needed", str(kernel_lib), "-Wl,--as-needed", "-Wl,-rpath,$ORIGIN"]
-              if kernel_lib is not None else [])
+           + [str(o) for o in objects] + ["-o", "TMP"] + user_link_flags(kernel_lib)
            + list(libs) + list(_USER_LIBS))
     _run_compiler(cmd, target, f"linking {', '.join(str(o) for o in objects)}")
     BUILD_STATS["links"] += 1
@@ -295,7 +333,7 @@ def _build(source: Path, asan: Optional[bool], extra_cflags: Sequence[str],
     obj_key = _user_object_key(source, asan, extra_cflags)
     kernel_key = _kernel_key(asan) if kernel else "no kernel"
     tag = ("-asan" if asan else "") + ("" if kernel else "-nokernel")
-    so = cache_dir() / "lib" / f"{source.stem}{tag}-{sha(obj_key + kernel_key)[:24]}.so"
+    so = cache_dir() / "lib" / f"{source.stem}{tag}-{sha(obj_key + kernel_key + _USER_LINK_RECIPE)[:24]}.so"
     if so.is_file() and _verified(so):
         BUILD_STATS["cache_hits"] += 1
         return so
@@ -420,6 +458,35 @@ class _Buffers(Record):
         return cls(icp=icp, picp=ffi.cast("int *", ffi.from_buffer(icp)), **arrays, **ptrs)
 
 
+# A wrong NDIM shows as a user routine writing past the arrays it is given (a heap
+# corruption abort, or silently wrong numbers) or leaving entries unset (a "singular
+# Jacobian").  The start of a run probes stpnt and func once with arrays followed by a
+# guard of _GUARD entries holding _CANARY, and names NDIM when the guard was written.
+_GUARD = 64
+_CANARY = float.fromhex("-0x1.5a5a5a5a5a5a5p+77")   # about -1.6e23 with a bit pattern no
+#                                                     model computes by chance
+
+
+def _guarded(n: int, fill: float = 0.0):
+    """A C double array of n entries (set to `fill`) followed by _GUARD canaries."""
+    a = ffi.new("double[]", n + _GUARD)   # zeroed
+    if fill != 0.0 and n:
+        a[0:n] = [fill] * n
+    a[n:n + _GUARD] = _GUARD_FILL
+    return a
+
+
+_GUARD_FILL = [_CANARY] * _GUARD
+
+
+def _written_past(a, n: int) -> int:
+    """How many entries the routine used: n, or 1 + the last guard entry it wrote."""
+    guard = ffi.unpack(a + n, _GUARD)
+    if guard == _GUARD_FILL:
+        return n
+    return n + max(i for i, v in enumerate(guard) if v != _CANARY) + 1
+
+
 # the FFI's own error: the out-of-line module's FFI has .error; the in-line cffi.FFI of a
 # first process after a header change does not (there a missing symbol is AttributeError)
 _FFI_ERROR = getattr(ffi, "error", AttributeError)
@@ -451,6 +518,8 @@ class Equations:
         self.schedule = schedule
         self._cfunc = self.user.func
         self._buffers: Dict[int, _Buffers] = {}
+        #: (NDIM, entries stpnt wrote) when the last stpnt wrote past NDIM, else None
+        self.stpnt_overrun: Optional[Tuple[int, int]] = None
 
     def __repr__(self) -> str:
         return (f"Equations(source={self.source_path.name!r}, ndim={self.ndim}, "
@@ -515,22 +584,70 @@ class Equations:
         given `par` (e.g. PAR(11) preset by a dat= start), unless stpnt sets them."""
         n = self._ndim(ndim)
         b = self._buf(n)
-        b.u[:] = 0.0
         if par is None:
             b.par[:] = 0.0
         else:
             self._load_par(b, par)
-        self._check(self.user.stpnt(n, float(t), b.pu, b.ppar), "stpnt", n)
-        return b.u.copy(), b.par.copy()
+        u = _guarded(n)
+        self._check(self.user.stpnt(n, float(t), u, b.ppar), "stpnt", n)
+        self._note_overrun(u, n)
+        return np.array(ffi.unpack(u, n), dtype=float), b.par.copy()
 
     def stpnt_values(self, t: float = 0.0, ndim: Optional[int] = None) -> tuple:
         """stpnt as plain lists (u, par of 36), without numpy: the start of a run that
         never needs an array (``abhv-auto run``) does not pay for importing it."""
         n = self._ndim(ndim)
-        u = ffi.new("double[]", n)
+        u = _guarded(n)
         par = ffi.new("double[]", NPARX)
         self._check(self.user.stpnt(n, float(t), u, par), "stpnt", n)
+        self._note_overrun(u, n)
         return ffi.unpack(u, n), ffi.unpack(par, NPARX)
+
+    def _note_overrun(self, u, n: int) -> None:
+        used = _written_past(u, n)
+        self.stpnt_overrun = (n, used) if used > n else None
+
+    def ndim_mismatch(self, ndim: int, u, par, icp: Sequence[int] = (1,),
+                      jac: int = 0, npar: int = 0) -> Optional[str]:
+        """Why NDIM does not fit this file, or None: stpnt wrote past NDIM (seen by the
+        last stpnt call), or func, probed once at (u, par), writes F, DFDU or DFDP past
+        NDIM or leaves some F(i) unset.  Runs user code: call it where a crash is
+        contained (the isolated child)."""
+        name = self.source_path.name
+        if self.stpnt_overrun is not None and self.stpnt_overrun[0] == ndim:
+            used = self.stpnt_overrun[1]
+            return (f"NDIM = {ndim} does not fit {name}: stpnt writes U({used}) beyond it "
+                    f"(the file has at least {used} states)")
+        n = int(ndim)
+        uu = _guarded(n)
+        for i, v in enumerate(list(u)[:n]):
+            uu[i] = float(v)
+        npar = max(NPARX, len(par), int(npar))   # the kernel's par arrays are this long
+        pp = ffi.new("double[]", npar)
+        for i, v in enumerate(par):
+            pp[i] = float(v)
+        picp = ffi.new("int[]", [int(i) for i in icp] or [1])
+        for ijac in ((0,) if jac == 0 else (0, 2 if jac == 1 else 1)):
+            f = _guarded(n, _CANARY)
+            dfdu = _guarded(n * n)
+            dfdp = _guarded(n * npar)
+            if self._cfunc(n, uu, picp, pp, ijac, f, dfdu, dfdp) != 0:
+                return None   # the kernel reports a failing func itself
+            used = max(_written_past(f, n), _written_past(uu, n))
+            if used > n:
+                return (f"NDIM = {n} does not fit {name}: func writes F({used}) beyond it "
+                        f"(the file has at least {used} equations)")
+            for arr, size, what in ((dfdu, n * n, "DFDU"), (dfdp, n * npar, "DFDP")):
+                if _written_past(arr, size) > size:
+                    return (f"NDIM = {n} does not fit {name}: func (IJAC = {ijac}) writes "
+                            f"{what} beyond its {size} entries, as for a larger NDIM")
+            unset = [i + 1 for i in range(n) if f[i] == _CANARY]
+            if unset:
+                shown = ", ".join(f"F({i})" for i in unset[:4]) + (", ..." if len(unset) > 4 else "")
+                return (f"NDIM = {n} does not fit {name}: func sets no value of {shown}"
+                        + (f" (the file has {unset[0] - 1} equations?)"
+                           if unset == list(range(unset[0], n + 1)) else ""))
+        return None
 
     def pvls(self, u, par) -> np.ndarray:
         """PAR (36 entries) after the user's pvls at state u."""
