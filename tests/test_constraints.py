@@ -229,3 +229,26 @@ def test_envelope_reads_phi_of_a_fold_locus_point_from_par(tmp_path):
     nudged = p.replace(par=p.par.copy())
     nudged.par[1] = nudged.par[6] = 1.3
     assert envelope().point_violations(nudged) == ["phi"]
+
+
+def test_a_sweep_rows_envelope_flag_asks_the_whole_envelope_mach_included():
+    """The sweep table's inside_envelope column: the nominal trim (Ma 6.84) is inside; the
+    same inputs at Ma 7.68 (the Case 2 Hopf point's Mach, qbar > 2000 psf) are not, nor is
+    anything off by more than the bound tolerance; phi placed on its bound to rounding is."""
+    from types import SimpleNamespace
+
+    from abhv_auto.study.sweep.task import point_row
+    from abhv_auto.vehicle.model import NOMINAL_TRIM
+
+    def row(ma, phi=0.268, de=12.5466):
+        par = np.zeros(12)
+        par[0], par[6] = de, phi
+        u = np.array([ma, NOMINAL_TRIM.u[1], NOMINAL_TRIM.u[2], 0.0])
+        p = SimpleNamespace(ips=1, u=[u], umax=u, ibr=1, ntot=1, type_name="UZ", lab=1,
+                            par=par, stable=True)
+        return point_row("r", p, vehicle=True)["inside_envelope"]
+
+    assert row(6.839997313668657) is True
+    assert row(7.68) is False
+    assert row(6.84, phi=0.09999999999999988) is True
+    assert row(6.84, phi=0.0999) is False

@@ -33,7 +33,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .model import VALIDITY, Parameters, Range
+from .model import BOUND_TOLERANCE, VALIDITY, Parameters, Range
 
 __all__ = ["Envelope", "envelope", "within", "ALTITUDE_KM", "ENVELOPE_NOTE", "BOUND_TOLERANCE"]
 
@@ -43,17 +43,10 @@ ALTITUDE_KM = 85000.0 * 0.3048 / 1000.0
 #: One line for captions and legends.
 ENVELOPE_NOTE = "validity envelope (paper Table 1)"
 
-#: A value within this fraction of a range's width outside one of its bounds counts as on
-#: the bound (inside): robust to rounding and to where a continuation locates a point put on
-#: the bound (see the module text).
-BOUND_TOLERANCE = 1e-7
-
-
 def within(x, lo: float, hi: float, tol: float = BOUND_TOLERANCE):
-    """lo <= x <= hi with the bounds widened by tol * (hi - lo); x a scalar or an array."""
-    slack = tol * (hi - lo)
-    x = np.asarray(x, float)
-    return (x >= lo - slack) & (x <= hi + slack)
+    """lo <= x <= hi with the bounds widened by tol * (hi - lo); x a scalar or an array
+    (model.Range.contains: one rule; BOUND_TOLERANCE is defined beside it)."""
+    return Range(lo, hi, "").contains(x, tol)
 
 
 @dataclass(frozen=True)

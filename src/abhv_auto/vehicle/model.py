@@ -212,13 +212,24 @@ NOMINAL_TRIM = TrimPoint(de_deg=12.546604844712, phi=0.268, gamma_c_deg=0.0,
                          u=(6.839997313668657, 0.0287519188, 0.0287519188, 0.0))
 
 
+#: A value within this fraction of a range's width outside one of its bounds counts as on
+#: the bound (inside): a point put on a bound (a UZ at phi = 0.1) arrives there only to
+#: rounding or to the continuation's location error (vehicle/envelope.py says more).
+BOUND_TOLERANCE = 1e-7
+
+
 class Range(NamedTuple):
     lo: float
     hi: float
     unit: str
 
-    def contains(self, x: Union[float, np.ndarray]) -> Union[bool, np.ndarray]:
-        return (np.asarray(x) >= self.lo) & (np.asarray(x) <= self.hi)
+    def contains(self, x: Union[float, np.ndarray],
+                 tol: float = BOUND_TOLERANCE) -> Union[bool, np.ndarray]:
+        """lo <= x <= hi, the closed bounds widened by tol * (hi - lo) (the one rule that
+        every envelope test in the package uses, envelope.within included)."""
+        slack = tol * (self.hi - self.lo)
+        x = np.asarray(x, float)
+        return (x >= self.lo - slack) & (x <= self.hi + slack)
 
 
 #: Operational limits of the model (paper, Table 1 'tab:curvefitting', from Parker et al. 2007).

@@ -44,14 +44,15 @@ def point_row(run: str, p, vehicle: bool) -> Dict[str, Any]:
     for i in range(4):
         row[f"U({i + 1})"] = float(u[i]) if i < len(u) else math.nan
     if vehicle:
-        from ...vehicle.model import VALIDITY
+        from ...vehicle.envelope import envelope
         phi = float(p.par[6]) if len(p.par) > 6 else float(p.par[1])
         alpha_deg = float(u[1]) * DEG
+        # the whole envelope, Mach (qbar) included: a point at alpha ~ 0 but Ma 10 is outside
+        outside = envelope().violations(de_deg=float(p.par[0]), phi=phi, alpha_deg=alpha_deg,
+                                        Ma=float(u[0]))
         row.update(de_deg=float(p.par[0]), phi=phi, gamma_c_deg=float(p.par[2]), Ma=float(u[0]),
                    alpha_deg=alpha_deg, theta_deg=float(u[2]) * DEG,
-                   inside_envelope=bool(VALIDITY["phi"].contains(phi)
-                                        and VALIDITY["de_deg"].contains(float(p.par[0]))
-                                        and VALIDITY["alpha_deg"].contains(alpha_deg)))
+                   inside_envelope=not outside)
     return row
 
 
