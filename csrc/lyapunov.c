@@ -10,9 +10,11 @@
  * l1 < 0: the Hopf point is supercritical (stable cycles are born), l1 > 0:
  * subcritical.  The quadratic and cubic forms are central differences of F
  * along real unit directions, complex arguments by multilinearity and
- * polarisation; the cubic difference is Richardson-extrapolated, so both are
- * exact up to rounding for polynomials of degree <= 5 (the Hopf and Bautin
- * normal forms).
+ * polarisation.  Both differences are Richardson-extrapolated (h and 2h), so
+ * both are exact up to rounding for polynomials of degree <= 5 (the Hopf and
+ * Bautin normal forms), and their steps can be large (1e-3, 1e-2) where the
+ * rounding of F is divided by h^2 and h^3: l1 is a sum of terms that cancel
+ * at a generalized Hopf point, and its error there is its location's.
  */
 #include "loci.h"
 #include "linalg.h"
@@ -21,14 +23,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define H2 1e-4   /* second differences: optimal near eps^(1/4) */
-#define H3 2e-3   /* third differences (extrapolated): near eps^(1/7) */
+#define H2 1e-3   /* second differences, Richardson-extrapolated (stencil to 2 H2) */
+#define H3 1e-2   /* third differences, Richardson-extrapolated (stencil to 4 H3) */
 
 typedef struct {
     abk_work *w;
     int n;
     const double *u, *par;
-    double *up, *f1, *f2, *f0, *acc;   /* [n] scratch */
+    double *up, *f1, *f2, *f0, *acc, *e;   /* [n] scratch */
 } mlin;
 
 static double nrm(int n, const double *x)
@@ -45,14 +47,36 @@ static double dot(int n, const double *a, const double *b)
     return s;
 }
 
-/* F(u + h x) into out */
-static int fshift(mlin *m, double h, const double *x, double *out)
+/* The step h x rounded, component by component, to a power-of-two grid on
+ * which u + k e is exact for every |k| <= kmax (the grid spacing is the ulp
+ * of the largest |u_i + k e_i|): the differences then see exactly the steps
+ * they divide by.  Rounded in the floating-point sum instead, each shifted
+ * point is off by up to half an ulp of u, an error F_u delta that a second
+ * difference divides by h^2 and a third by h^3 -- on ab near its
+ * generalized Hopf point (u2 = 6.9, F_u ~ 13) 1e-6 of l1, the whole
+ * location error of the GH point.  The rounded step differs from h x by an
+ * ulp of u, a relative 1e-13 of the direction. */
+static void grid_step(const mlin *m, double h, const double *x, int kmax, double *e)
 {
-    for (int i = 0; i < m->n; i++) m->up[i] = m->u[i] + h * x[i];
+    for (int i = 0; i < m->n; i++) {
+        const double hx = h * x[i];
+        int ex;
+        frexp(fabs(m->u[i]) + kmax * fabs(hx), &ex);
+        const double g = ldexp(1.0, ex - 53);
+        e[i] = nearbyint(hx / g) * g;
+    }
+}
+
+/* F(u + k e) into out */
+static int fshift(mlin *m, int k, const double *e, double *out)
+{
+    for (int i = 0; i < m->n; i++) m->up[i] = m->u[i] + k * e[i];
     return abk_call_func(m->w, m->up, m->par, 0, out, NULL, NULL);
 }
 
-/* B(x, x) for any x (scaled to a unit direction inside) */
+/* B(x, x) for any x (scaled to a unit direction inside): the central second
+ * difference at h and 2h, Richardson-extrapolated (error O(h^4); rounding
+ * eps |F| / h^2, so h can be ten times the plain difference's eps^(1/4)) */
 static int quad(mlin *m, const double *x, double *out)
 {
     const int n = m->n;
@@ -63,10 +87,17 @@ static int quad(mlin *m, const double *x, double *out)
     }
     double *xh = m->acc;
     for (int i = 0; i < n; i++) xh[i] = x[i] / s;
-    int rc = fshift(m, H2, xh, m->f1);
-    if (rc == ABK_OK) rc = fshift(m, -H2, xh, m->f2);
-    if (rc != ABK_OK) return rc;
-    for (int i = 0; i < n; i++) out[i] = s * s * (m->f1[i] - 2.0 * m->f0[i] + m->f2[i]) / (H2 * H2);
+    grid_step(m, H2, xh, 2, m->e);
+    memset(out, 0, sizeof(double) * n);
+    for (int pass = 0; pass < 2; pass++) {
+        const int k = pass == 0 ? 1 : 2;
+        const double wgt = pass == 0 ? 4.0 / 3.0 : -1.0 / 3.0, hk = k * H2;
+        int rc = fshift(m, k, m->e, m->f1);
+        if (rc == ABK_OK) rc = fshift(m, -k, m->e, m->f2);
+        if (rc != ABK_OK) return rc;
+        for (int i = 0; i < n; i++) out[i] += wgt * (m->f1[i] - 2.0 * m->f0[i] + m->f2[i]) / (hk * hk);
+    }
+    for (int i = 0; i < n; i++) out[i] *= s * s;
     return ABK_OK;
 }
 
@@ -79,13 +110,16 @@ static int cubic(mlin *m, const double *x, double *out)
     if (!(s > 0)) return ABK_OK;
     double *xh = m->acc;
     for (int i = 0; i < n; i++) xh[i] = x[i] / s;
+    grid_step(m, H3, xh, 4, m->e);
     for (int pass = 0; pass < 2; pass++) {
-        double h = pass == 0 ? H3 : 2.0 * H3, wgt = pass == 0 ? 4.0 / 3.0 : -1.0 / 3.0;
-        static const double st[4] = {2.0, 1.0, -1.0, -2.0}, cf[4] = {1.0, -2.0, 2.0, -1.0};
-        for (int k = 0; k < 4; k++) {
-            int rc = fshift(m, st[k] * h, xh, m->f1);
+        const int k = pass == 0 ? 1 : 2;
+        const double h = k * H3, wgt = pass == 0 ? 4.0 / 3.0 : -1.0 / 3.0;
+        static const int st[4] = {2, 1, -1, -2};
+        static const double cf[4] = {1.0, -2.0, 2.0, -1.0};
+        for (int j = 0; j < 4; j++) {
+            int rc = fshift(m, st[j] * k, m->e, m->f1);
             if (rc != ABK_OK) return rc;
-            for (int i = 0; i < n; i++) out[i] += wgt * cf[k] * m->f1[i] / (2.0 * h * h * h);
+            for (int i = 0; i < n; i++) out[i] += wgt * cf[j] * m->f1[i] / (2.0 * h * h * h);
         }
     }
     for (int i = 0; i < n; i++) out[i] *= s * s * s;
@@ -201,9 +235,9 @@ int abk_lyapunov1(abk_work *w, const double *u, const double *par, double omega,
     double *a = v, *b = a + n, *pr = b + n, *pi = pr + n, *t1 = pi + n, *t2 = t1 + n, *t3 = t2 + n;
     double *r = t3 + n, *zr = r + n, *zi = zr + n, *sr = zi + n, *si = sr + n, *g = si + n;
     double *h = g + n;
-    mlin m = {w, n, u, par, h, h + n, h + 2 * n, h + 3 * n, h + 4 * n};
-    /* h .. h + 5n are mlin scratch; g2 below uses the last block */
-    double *g2 = h + 5 * n;
+    mlin m = {w, n, u, par, h, h + n, h + 2 * n, h + 3 * n, h + 4 * n, h + 5 * n};
+    /* h .. h + 6n are mlin scratch; g2 below uses the last block */
+    double *g2 = h + 6 * n;
     int rc = abk_call_func(w, u, par, 1, m.f0, A, NULL);
     (void)dfdp;
     if (rc != ABK_OK) goto out;
@@ -306,9 +340,9 @@ out:
 int abk_quadform(abk_work *w, const double *u, const double *par, const double *x, double *out)
 {
     const int n = w->s.ndim;
-    double *s = calloc((size_t)n * 5, sizeof(double));
+    double *s = calloc((size_t)n * 6, sizeof(double));
     if (!s) return abk_fail(w, ABK_ERR_NOMEM, "out of memory for a second derivative");
-    mlin m = {w, n, u, par, s, s + n, s + 2 * n, s + 3 * n, s + 4 * n};
+    mlin m = {w, n, u, par, s, s + n, s + 2 * n, s + 3 * n, s + 4 * n, s + 5 * n};
     int rc = abk_call_func(w, u, par, 0, m.f0, NULL, NULL);
     if (rc == ABK_OK) rc = quad(&m, x, out);
     free(s);
