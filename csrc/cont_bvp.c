@@ -638,6 +638,48 @@ static int crosses(const bvp *B, int ev, const bvp_pt *a, const bvp_pt *b)
     return (fa < 0 && fb > 0) || (fa > 0 && fb < 0);
 }
 
+/* Near a homoclinic orbit the period of the cycles grows without bound while
+ * the principal parameter converges to its homoclinic value exponentially in
+ * the period: the branch is vertical.  On orbits the mesh does not resolve
+ * (the multipliers miss the trivial +1), the discretisation error of that
+ * parameter then exceeds what is left of its variation, and the fold test
+ * changes sign for the mesh, not for the orbit: ab's periodic orbits at
+ * NTST 20 beyond their first fold (period 26) keep p1 within 1e-5 of it while
+ * the period grows fivefold, with a new sign change every few steps as the
+ * mesh adapts (their multipliers: 1e5 and 1e-11).  A fold of cycles on such
+ * orbits is taken as one only if the branch has moved the parameter
+ * (relatively, or absolutely below 1e-2) from the last fold, or from the
+ * branch start, by more than 1e-3 of the change of ln T: ab's spurious ones
+ * by at most 1.1e-5 of it, its first fold (reached from the Hopf point) by
+ * 0.068; a fold pair of cycles moves the parameter about as much as the
+ * period. */
+#define BVP_VERTICAL 1e-3
+
+static int on_vertical_stretch(const bvp *B, const bvp_pt *a, const bvp_pt *b, double *rel,
+                               double *lt)
+{
+    if (!a->have_ev || !a->ev_bad || !b->have_ev || !b->ev_bad) return 0;
+    const int ip = B->ifree[0];
+    const double dp = fmax(B->fold_dp,
+                           fmax(fabs(a->par[ip] - B->fold_p), fabs(b->par[ip] - B->fold_p)));
+    *rel = dp / fmax(fabs(B->fold_p), 1e-2);
+    *lt = fabs(log(b->par[10] / B->fold_T));
+    return isfinite(*lt) && *rel < BVP_VERTICAL * *lt;
+}
+
+/* after an emitted point: a fold (or the branch start) becomes the reference */
+static void fold_reference(bvp *B, const bvp_pt *X, int fold)
+{
+    const double p = X->par[B->ifree[0]];
+    if (fold) {
+        B->fold_p = p;
+        B->fold_T = X->par[10];
+        B->fold_dp = 0.0;
+    } else {
+        B->fold_dp = fmax(B->fold_dp, fabs(p - B->fold_p));
+    }
+}
+
 double bvp_event_value(const bvp_pt *X, int ev, double bpref)
 {
     return ev == EV_BP ? bvp_bp_value(X, bpref) : X->fn[ev];
@@ -1181,6 +1223,7 @@ static int run(bvp *B)
     int lab0 = itp0 ? abk_new_label(w, itp0) : 0;
     rc = emit(B, &B->cur, itp0, lab0, 1, ds, stab_known);
     if (rc != ABK_OK) return rc;
+    fold_reference(B, &B->cur, 1);
     if (w->stop_requested) return ABK_OK;
     if (s->nmx > 0 && w->ntot >= s->nmx) return ABK_OK;
 
@@ -1255,6 +1298,14 @@ static int run(bvp *B)
                         "mesh does not resolve the orbit's multipliers: rejected)");
                 continue;
             }
+            double vrel, vlt;
+            if (e == EV_LP && on_vertical_stretch(B, cur, nxt, &vrel, &vlt)) {
+                abk_msg(w, 1, "Possible special point (LPC test function changes sign where PAR(%d) "
+                        "has stayed within %.1e of the last fold (or the start) while ln PERIOD "
+                        "changed by %.2f, on orbits the mesh does not resolve: rejected)",
+                        s->icp[0], vrel, vlt);
+                continue;
+            }
             double fa = bvp_event_value(cur, e, fmax(cur->bp_log, nxt->bp_log));
             double fb = bvp_event_value(nxt, e, fmax(cur->bp_log, nxt->bp_log));
             double sfrac = (isfinite(fa) && isfinite(fb) && fa != fb) ? fa / (fa - fb) : 0.5;
@@ -1306,6 +1357,7 @@ static int run(bvp *B)
         const int lab = itp ? abk_new_label(w, itp) : 0;
         rc = emit(B, nxt, itp, lab, 0, ds_next, 1);
         if (rc != ABK_OK) return rc;
+        fold_reference(B, nxt, located == EV_LP);
         if (end || w->stop_requested) return ABK_OK;
         /* the crossed function continues from the far side's value, so the
          * zero just located is not detected again */

@@ -65,6 +65,10 @@ typedef struct {
      * for the (vanishing) value there at the next comparison */
     int far_ev, far_sign;
     double far_fn, far_log;
+    /* the vertical-stretch test of folds of cycles (cont_bvp.c): the principal
+     * parameter and the period at the last fold (or the branch start), and the
+     * largest distance of the principal parameter from it since */
+    double fold_p, fold_T, fold_dp;
     /* saved non-finite diagnosis */
     int nonfinite;
     char nf_msg[512];
