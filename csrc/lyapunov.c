@@ -52,10 +52,11 @@ static double dot(int n, const double *a, const double *b)
  * of the largest |u_i + k e_i|): the differences then see exactly the steps
  * they divide by.  Rounded in the floating-point sum instead, each shifted
  * point is off by up to half an ulp of u, an error F_u delta that a second
- * difference divides by h^2 and a third by h^3 -- on ab near its
- * generalized Hopf point (u2 = 6.9, F_u ~ 13) 1e-6 of l1, the whole
- * location error of the GH point.  The rounded step differs from h x by an
- * ulp of u, a relative 1e-13 of the direction. */
+ * difference divides by h^2 and a third by h^3: on ab near its generalized
+ * Hopf point (u2 = 6.9, F_u ~ 13) most of l1's 1e-6 noise with the earlier
+ * steps 1e-4 / 2e-3, and still a part of its 3e-8 with the present ones (4e-8
+ * without the grid).  The rounded step differs from h x by an ulp of u, a
+ * relative 1e-13 of the direction. */
 static void grid_step(const mlin *m, double h, const double *x, int kmax, double *e)
 {
     for (int i = 0; i < m->n; i++) {
