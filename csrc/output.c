@@ -453,3 +453,11 @@ void abk_output_note(abk_work *w, int ibr, int ntot, const char *text)
     if (!out || !out->d || out->write_failed) return;
     fprintf(out->d, "%4d%6d NOTE:%s\n", abs(ibr), point_number(ntot), text);
 }
+
+int abk_output_flush(abk_work *w)
+{
+    struct abk_out *out = w ? w->out : NULL;
+    if (!out) return ABK_OK;
+    if (out->write_failed) return ABK_ERR_IO;
+    return check_files(w, out, 1);
+}

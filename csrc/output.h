@@ -21,6 +21,9 @@ int abk_output_open(abk_work *w);
 int abk_output_point(abk_work *w, const abk_point *p);
 /* A kernel note as the d. line '   4   138 NOTE:text'. */
 void abk_output_note(abk_work *w, int ibr, int ntot, const char *text);
+/* Flush every file (after the run: what stdio still holds must reach the disk
+ * before the run may end in ABK_OK).  ABK_OK (also without output) or ABK_ERR_IO. */
+int abk_output_flush(abk_work *w);
 /* Close the files and free the state; safe to call twice. */
 void abk_output_close(abk_work *w);
 

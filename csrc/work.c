@@ -275,6 +275,9 @@ int abk_solve(abk_work *w)
     } else {
         rc = abk_fail(w, ABK_ERR_UNSUPPORTED, "IPS = %d is not implemented", w->s.ips);
     }
+    /* the last rows sit in stdio's buffers: a full disk shows only when they go out,
+     * and a run whose files are incomplete must not end in ABK_OK */
+    if (abk_output_flush(w) != ABK_OK) rc = ABK_ERR_IO;
     w->info.solve_seconds = w->setup_seconds + (now_seconds() - t0);
     if (rc >= 0) w->info.status = rc;
     else if (w->info.status >= 0) w->info.status = rc;

@@ -388,9 +388,18 @@ def _reap_exited() -> None:
             _EXITING.remove(pid)
 
 
+def _is_point_frame(frame: bytes) -> bool:
+    """A pickled ("P"/"b"/"p", ...) frame: a point (notes and the result are not)."""
+    try:
+        return pickle.loads(frame)[0] in ("P", "b", "p")
+    except Exception:  # noqa: BLE001 - not a point frame then
+        return False
+
+
 def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], None], *,
                  timeout: Optional[float] = None, stop: Optional[StopSignals] = None,
-                 grace: float = STOP_GRACE, defer: bool = False) -> Outcome:
+                 grace: float = STOP_GRACE, defer: bool = False,
+                 on_first_point: Optional[Callable[[], None]] = None) -> Outcome:
     """Run `compute(link)` in a forked child; `on_event(("P", point))` and
     `on_event(("M", note))` run here, in the parent, as the child streams them.
     An exception from on_event stops the child (outcome 'callback_error').
@@ -403,7 +412,10 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     the pipe is drained every DRAIN_SECONDS, and the child's exit is seen on a
     second pipe that only it holds open, so its writes wake nobody.  Woken on
     every point, the parent was pulled onto the child's CPU by the scheduler and
-    preempted it there (lor.2: 75 involuntary switches, a quarter more time)."""
+    preempted it there (lor.2: 75 involuntary switches, a quarter more time).
+
+    `on_first_point()` runs here as soon as the first point's frame arrives, deferred
+    or not (the runner puts the new files in place then, outlock.OutputSet)."""
     _warm_cffi()
     _reap_exited()
     shared = _Shared()
@@ -479,6 +491,10 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                     break
                 frame = bytes(buf[_HDR.size:_HDR.size + n])
                 del buf[:_HDR.size + n]
+                if on_first_point is not None and (frame[0] == _RECORD_TAG
+                                                   or _is_point_frame(frame)):
+                    first, on_first_point = on_first_point, None
+                    first()
                 if defer and frame[0] == _RECORD_TAG:
                     deferred.append(frame)
                     continue

@@ -25,7 +25,7 @@ from .constants import Constants, effective, parse_constants
 from .errors import ConstantsError, KernelError, RestartError
 from . import isolation
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
-from .outlock import OutputLock
+from .outlock import OutputLock, OutputSet
 from .record import Factory, Record
 from .results import Point, Solution, ty_code
 
@@ -575,11 +575,15 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         raise ValueError(f"writer={writer!r}: use 'c' or 'python'")
     out = None
     c_output = None
+    swap = None
     if outdir is not None:
         out = _output_dir(outdir)
         result.files = {k: out / f"{k}.{run_name}" for k in ("b", "s", "d")}
+        # the new files are written under hidden names until the first accepted point:
+        # a run refused at its start leaves the previous files as they were (outlock.py)
+        swap = OutputSet(result.files)
         if writer == "c":
-            c_output = cwriter.COutput(result.files, c, eff, active_icp(eff))
+            c_output = cwriter.COutput(swap.write_paths, c, eff, active_icp(eff))
 
     def compute(link):
         """Everything that runs user code; in the child when isolated."""
@@ -597,21 +601,23 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         files = None
         if out is not None and writer == "python":
             try:
-                files = _Files(out, run_name, c, eff)
+                files = _Files(None, "", c, eff, paths=swap.write_paths)
             except OSError as exc:   # as the kernel's writer reports it (ABK_ERR_IO)
                 raise KernelError(-8, f"cannot open {exc.filename or out} for writing: "
                                       f"{exc.strerror or exc}") from None
 
         def on_point(p: Point):
             if files is not None:
-                files.point(p)
+                with _write_errors():
+                    files.point(p)
             link.point(p)
 
         def on_message(level, ibr_, ntot, text):
             # the d. file gets notes only (level >= 1), tagged "NOTE:" by its writer, as the
             # kernel's own writer does; level-0 progress messages stay in result.notes
             if files is not None and level >= 1:
-                files.note(ibr_, ntot, text)
+                with _write_errors():
+                    files.note(ibr_, ntot, text)
             link.message(level, ibr_, ntot, text)
 
         # isolated, with no Python writer: the child only ships each point's record (the
@@ -627,13 +633,16 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                          user_routine=link.routine_ptr, point_sink=sink, point_pipe=pipe)
         finally:
             if files is not None:
-                files.__exit__(None, None, None)
+                with _write_errors():
+                    files.__exit__(None, None, None)
 
     events: list = []   # points and notes in order, to rebuild the files after a crash
 
     def on_event(ev):
         events.append(ev)
         if ev[0] == "P":
+            if swap is not None and not result.points:
+                swap.promote()
             result.points.append(ev[1])
             if progress is not None:
                 progress(ev[1])
@@ -645,54 +654,81 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
 
     what = f"{c.path}, " if getattr(c, "path", None) else ""
     lock = OutputLock(out, run_name, what) if out is not None else contextlib.nullcontext()
+    outcome = None
     with lock, isolation.StopSignals() as stop:
-        retired = _retire_files(result.files) if out is not None else []
-        drop = lambda: _drop_retired(retired)  # noqa: E731
-        if isolate:
-            # nothing looks at the points before run() returns unless there is a progress
-            # callback or live notes: then they are built once the child has ended
-            outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop,
-                                             defer=progress is None and quiet)
-        else:
-            outcome = isolation.InProcess(on_event, stop).run(compute)
-        # after the run: freeing their blocks (ext4 with discard) must not contend
-        # with the kernel's own writes in the same directory
-        drop()
-        if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
-                and not outcome.files_closed and out is not None:
-            _rewrite_files(result.files, c, eff, events)
-    return _finish(result, outcome, run_name, quiet, stop)
-
-
-def _retire_files(paths: dict) -> list:
-    """Move the previous run's b./s./d. files (regular files only) out of the way, to
-    hidden names beside them, as AUTO's driver replaces its files by renaming.  A
-    rename is metadata only, where truncating a written file frees its blocks there
-    and then (0.2 ms a file on this ext4, inside the kernel's clock); the old files
-    are deleted by _drop_retired after the run.  A file that cannot be moved stays,
-    and the writer truncates it."""
-    import stat
-    retired = []
-    for p in paths.values():
         try:
-            if not stat.S_ISREG(os.lstat(p).st_mode):
-                continue
-            # one fixed name per file: the run's OutputLock keeps other runs of this name
-            # out, and a file left by a killed run is replaced here by the next one
-            old = p.with_name(f".{p.name}.old")
-            os.replace(p, old)
-            retired.append(old)
-        except OSError:
-            continue
-    return retired
+            if isolate:
+                # nothing looks at the points before run() returns unless there is a progress
+                # callback or live notes: then they are built once the child has ended
+                outcome = isolation.run_isolated(
+                    compute, on_event, timeout=timeout, stop=stop,
+                    defer=progress is None and quiet,
+                    on_first_point=swap.promote if swap is not None else None)
+            else:
+                outcome = isolation.InProcess(on_event, stop).run(compute)
+            if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
+                    and not outcome.files_closed and swap is not None and swap.promoted:
+                _rewrite_files(swap.targets, c, eff, events)
+        finally:
+            # after the run: freeing the old files' blocks (ext4 with discard) must not
+            # contend with the kernel's own writes in the same directory
+            if swap is not None:
+                swap.finish(write_failed=_write_failed(outcome))
+        if swap is not None and swap.error is not None:
+            from .errors import OutputError
+            raise OutputError(f"cannot put the new b./s./d. files in place in {out}: "
+                              f"{swap.error.strerror or swap.error}")
+    if swap is not None:   # messages name the files, not their hidden names of the run
+        _name_real_files(outcome, swap)
+    return _finish(result, outcome, run_name, quiet, stop,
+                   restored=swap is not None and swap.restored)
 
 
-def _drop_retired(retired: list) -> None:
-    for old in retired:
+def _name_real_files(outcome, swap) -> None:
+    def real(text):
+        for k, hidden in swap.write_paths.items():
+            text = text.replace(str(hidden), str(swap.paths[k]))
+        return text
+    err = outcome.error
+    if isinstance(err, KernelError):
+        err.message = real(err.message)
+        err.args = tuple(real(a) if isinstance(a, str) else a for a in err.args)
+    kr = outcome.value
+    if isinstance(kr, KernelRun) and kr.message:
         try:
-            os.unlink(old)
-        except OSError:
+            kr.message = real(kr.message)
+        except AttributeError:
             pass
+
+
+@contextlib.contextmanager
+def _write_errors():
+    """A failed write of the Python writers as the kernel's writer reports one
+    (KernelError ABK_ERR_IO): so it travels from the isolated child intact and the
+    runner knows to keep the previous files."""
+    try:
+        yield
+    except OSError as exc:
+        what = f"'{exc.filename}'" if exc.filename else "the b./s./d. files"
+        raise KernelError(-8, f"cannot write an output file: writing {what} failed: "
+                              f"{exc.strerror or exc}") from None
+
+
+#: errno values of a write that the disk refused (ENOSPC, EDQUOT, EFBIG, EIO)
+_WRITE_ERRNOS = (28, 122, 27, 5)
+
+
+def _write_failed(outcome) -> bool:
+    """Did writing the new files fail (a full disk, a quota, a file size limit)?  Then
+    the previous files are put back."""
+    if outcome is None:
+        return False
+    if outcome.kind == "done":
+        return getattr(outcome.value, "status", 0) == -8   # ABK_ERR_IO
+    err = outcome.error
+    if isinstance(err, KernelError):
+        return err.status == -8
+    return isinstance(err, OSError) and err.errno in _WRITE_ERRNOS
 
 
 def _output_dir(outdir) -> Path:
@@ -745,9 +781,12 @@ def _files_text(result) -> str:
     return (f"{len(result.points)} points are in {', '.join(str(p) for p in result.files.values())}")
 
 
-def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result:
+def _finish(result: Result, outcome, run_name: str, quiet: bool, stop,
+            restored: bool = False) -> Result:
     from .errors import RunInterrupted, RunTimeout, UserCodeCrash
     last = result.points[-1] if result.points else None
+    kept = (f"; the previous b./s./d. files in {result.files['b'].parent} were kept"
+            if restored and result.files else "")
     if outcome.kind in ("error", "callback_error"):
         err = outcome.error
         if isinstance(err, BaseException):
@@ -755,6 +794,8 @@ def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result
                 err.result = result
             except AttributeError:
                 pass
+            if kept and isinstance(err, KernelError):
+                err.args = (str(err) + kept,)
         raise err
     if outcome.kind == "crash":
         src = getattr(result.equations, "source_path", None)
@@ -789,7 +830,8 @@ def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result
     if kr.status not in (ABK_OK, ABK_MX):
         err = KernelError(kr.status, f"run {run_name!r} failed: {status_text(kr.status, kr.message)}"
                           f" ({len(result.points)} points computed before the failure"
-                          + (f", kept in {result.files['b'].parent}" if result.files else "") + ")")
+                          + (kept if kept else f", kept in {result.files['b'].parent}"
+                             if result.files and result.points else "") + ")")
         err.result = result
         raise err
     return result
