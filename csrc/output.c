@@ -264,10 +264,9 @@ static int wants_direction(int itp, int iis)
     return 1;
 }
 
-static void write_s_record(struct abk_out *out, const abk_point *p)
+/* The s. header's 16 integers of a point (io.format_solution); returns `direction`. */
+static int s_header(const abk_output *o, const abk_point *p, long h[16])
 {
-    const abk_output *o = &out->o;
-    FILE *f = out->s;
     int ndim = p->ndim, ntpl = p->ntpl > 0 ? p->ntpl : 1, npar = o->npar;
     int nfpr = p->nfpr > 0 && p->icp ? p->nfpr : 0;
     int direction = wants_direction(p->itp, o->iis) && nfpr > 0 && p->rldot && p->udot;
@@ -280,11 +279,72 @@ static void write_s_record(struct abk_out *out, const abk_point *p)
         ncol = p->ncol;
         if (ntst == 0) direction = 0;
     }
-    int nrowpr = (ndim / 7 + 1) * ntpl + (npar + 6) / 7;
-    if (direction) nrowpr += (nfpr + 19) / 20 + (nfpr + 6) / 7 + ((ndim + 6) / 7) * ntpl;
-    fprintf(f, "%6d%6d%6d%6d%6d%6d%8d%6d%8d%5d%5d%5d%5d%5d%5d%5d\n", abs(p->ibr),
-            point_number(p->ntot), p->itp, p->lab, nfpr, o->isw, ntpl, ndim + 1, nrowpr, ntst, ncol,
-            npar, o->npari, o->ndimu, p->ips, 0);
+    long nrowpr = (long)(ndim / 7 + 1) * ntpl + (npar + 6) / 7;
+    if (direction) nrowpr += (nfpr + 19) / 20 + (nfpr + 6) / 7 + (long)((ndim + 6) / 7) * ntpl;
+    const long v[16] = {abs(p->ibr), point_number(p->ntot), p->itp, p->lab, nfpr, o->isw, ntpl,
+                        ndim + 1, nrowpr, ntst, ncol, npar, o->npari, o->ndimu, p->ips, 0};
+    memcpy(h, v, sizeof v);
+    return direction;
+}
+
+/* The fixed-width integer fields (io.S_HEADER_FIELDS, io.B_ROW_FIELDS): readers split on
+ * blanks, so every field but a line's first holds at most width - 1 characters. */
+static const char *const s_names[16] = {"IBR", "NTOT", "ITP", "LAB", "NFPR", "ISW", "NTPL",
+                                        "NAR", "NROWPR", "NTST", "NCOL", "NPAR", "NPARI",
+                                        "NDIM", "IPS", "IPRIV"};
+static const int s_widths[16] = {6, 6, 6, 6, 6, 6, 8, 6, 8, 5, 5, 5, 5, 5, 5, 5};
+static const char *const b_names[4] = {"BR", "PT", "TY", "LAB"};
+static const int b_widths[4] = {4, 6, 4, 5};
+
+static int fits(long v, int width, int first)
+{
+    char t[32];
+    int n = snprintf(t, sizeof t, "%ld", v);
+    return n <= (first ? width : width - 1);
+}
+
+static long max_of(int width, int first)
+{
+    long m = 1;
+    for (int i = 0; i < (first ? width : width - 1); i++) m *= 10;
+    return m - 1;
+}
+
+/* Refuse a point whose b. row, d. block or s. header would not read back, before
+ * anything of it is written (ABK_ERR_SETTINGS: the files hold every point before). */
+static int check_widths(abk_work *w, const abk_output *o, const abk_point *p)
+{
+    long b[4] = {printed_br(o, p), printed_pt(o, p), p->itp, p->lab};
+    for (int i = 0; i < 4; i++)
+        if (!fits(b[i], b_widths[i], i == 0))
+            return abk_fail(w, ABK_ERR_SETTINGS, "b. row: %s = %ld does not fit its %d-column "
+                            "field (at most %ld); the point is not written, the files hold "
+                            "everything before it", b_names[i], b[i], b_widths[i],
+                            max_of(b_widths[i], i == 0));
+    if (p->lab > 0 && w->out->s) {
+        long h[16];
+        s_header(o, p, h);
+        for (int i = 0; i < 16; i++)
+            if (!fits(h[i], s_widths[i], i == 0))
+                return abk_fail(w, ABK_ERR_SETTINGS, "s. record (label %d): %s = %ld does not "
+                                "fit its %d-column field (at most %ld); the record is not "
+                                "written, the files hold everything before it", p->lab,
+                                s_names[i], h[i], s_widths[i], max_of(s_widths[i], i == 0));
+    }
+    return ABK_OK;
+}
+
+static void write_s_record(struct abk_out *out, const abk_point *p)
+{
+    const abk_output *o = &out->o;
+    FILE *f = out->s;
+    int ndim = p->ndim, ntpl = p->ntpl > 0 ? p->ntpl : 1, npar = o->npar;
+    int nfpr = p->nfpr > 0 && p->icp ? p->nfpr : 0;
+    long h[16];
+    int direction = s_header(o, p, h);
+    fprintf(f, "%6ld%6ld%6ld%6ld%6ld%6ld%8ld%6ld%8ld%5ld%5ld%5ld%5ld%5ld%5ld%5ld\n", h[0], h[1],
+            h[2], h[3], h[4], h[5], h[6], h[7], h[8], h[9], h[10], h[11], h[12], h[13], h[14],
+            h[15]);
     for (int j = 0; j < ntpl; j++) {
         /* one line group per mesh point: t then the ndim values, 7 per line */
         int n = ndim + 1, k = 0;
@@ -439,6 +499,8 @@ int abk_output_point(abk_work *w, const abk_point *p)
 {
     struct abk_out *out = w->out;
     if (!out || out->write_failed) return out ? ABK_ERR_IO : ABK_OK;
+    int wrc = check_widths(w, &out->o, p);
+    if (wrc != ABK_OK) return wrc;
     double v[ABK_MAXCOLS];
     column_values(&out->o, p, v);
     if (out->b) write_b_row(out, p, v);

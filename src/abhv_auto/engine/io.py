@@ -22,7 +22,7 @@ from .lazynp import np
 from .constants import decode_text
 from .constants import (AE_IPS, PERIODIC_IPS, Constants, effective as _effective,
                         fortran_mod, parse_constants, parse_number, ty_name)
-from .errors import FormatError, FormatWarning
+from .errors import FormatError, FormatWarning, OutputError
 from .results import (Bifurcation, Branch, Point, Solution, SolutionFile, point_number,
                       record_rows)
 
@@ -158,7 +158,34 @@ _ROW_PREFIX_WIDTH = 19   # (I4,I6,I4,I5)
 _TITLE_PREFIX = "   0    PT  TY  LAB "
 
 
+#: AUTO's fixed-width integer fields: the b. row's BR, PT, TY, LAB (I4, I6, I4, I5), the
+#: d. block's BR, PT, the s. header's 16 (6I6, I8, I6, I8, 7I5)
+B_ROW_FIELDS = (("BR", 4), ("PT", 6), ("TY", 4), ("LAB", 5))
+S_HEADER_FIELDS = (("IBR", 6), ("NTOT", 6), ("ITP", 6), ("LAB", 6), ("NFPR", 6), ("ISW", 6),
+                   ("NTPL", 8), ("NAR", 6), ("NROWPR", 8), ("NTST", 5), ("NCOL", 5),
+                   ("NPAR", 5), ("NPARI", 5), ("NDIM", 5), ("IPS", 5), ("IPRIV", 5))
+
+
+def field_fits(value: int, width: int, first: bool = False) -> bool:
+    """Does `value` fit its I`width` field so that the line still reads back?  Readers
+    (ours, AUTO's list-directed ones) split on blanks: every field but a line's first
+    needs one, so it holds at most width - 1 characters."""
+    return len(str(int(value))) <= (width if first else width - 1)
+
+
+def check_fields(values: Sequence[int], fields: Sequence[Tuple[str, int]], what: str) -> None:
+    """OutputError naming the first field of a record that would not fit its width
+    (written, it would run into its neighbour: a file no reader reads back)."""
+    for k, (v, (name, width)) in enumerate(zip(values, fields)):
+        if not field_fits(v, width, first=k == 0):
+            most = 10 ** (width if k == 0 else width - 1) - 1
+            raise OutputError(f"{what}: {name} = {int(v)} does not fit its {width}-column field "
+                              f"(at most {most}); the record is not written, the file holds "
+                              f"everything before it")
+
+
 def _b_row(br: int, pt: int, ty: int, lab: int, values: Iterable[float]) -> str:
+    check_fields((br, pt, ty, lab), B_ROW_FIELDS, "b. row")
     return "%4d%6d%4d%5d" % (br, pt, ty, lab) + "".join(_es19(v) for v in values)
 
 
@@ -420,6 +447,7 @@ def format_solution(sol: Solution) -> str:
     nrowpr = record_rows(ndim, sol.ntpl, sol.npar, nfpr, direction)
     head = (sol.ibr, sol.ntot, sol.itp, sol.lab, nfpr, sol.isw, sol.ntpl, sol.nar, nrowpr,
             sol.ntst, sol.ncol, sol.npar, sol.npari, sol.ndimu, sol.ips, sol.ipriv)
+    check_fields(head, S_HEADER_FIELDS, f"s. record (label {sol.lab})")
     lines = ["%6d%6d%6d%6d%6d%6d%8d%6d%8d%5d%5d%5d%5d%5d%5d%5d" % head]
     u = np.asarray(sol.u, float).reshape(sol.ntpl, ndim)
     t = np.asarray(sol.t, float).reshape(sol.ntpl)
@@ -836,6 +864,7 @@ class DWriter(_Writer):
     def write_point(self, p: Point) -> None:
         ae = p.ips in AE_IPS
         br, pt = abs(p.ibr), point_number(p.ntot)
+        check_fields((br, pt), B_ROW_FIELDS[:2], "d. block")
         pre = "%4d%6d         " % (br, pt)
         out = [""] if self._blocks else []
         for key, label in (_AE_FN if ae else _BVP_FN):

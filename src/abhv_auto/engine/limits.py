@@ -6,6 +6,12 @@ disk or the memory first.  Each error names the key and the limit.
   kernel refuses a label past 9999 at run time (events.c);
 * parameter indices and NPAR: at most 9999 (constants.MAX_INDEX);
 * U/THU indices within NDIM;
+* every fixed-width integer field of the files that the constants decide: the s.
+  header's NTST, NCOL, NDIM (I5), NTPL = NTST*NCOL+1 and NROWPR (I8), NAR = NDIM+1
+  (I6), the b./d. rows' BR (I4, negated for periodic orbits); readers split on
+  blanks, so a field but a line's first holds width - 1 digits (at NTST = 20000 the
+  header ran together as "80001 3 16000620000").  The writers check every record
+  again (io.check_fields, output.c), for what only the run decides;
 * memory: the kernel's arrays for NDIM/NTST/NCOL must fit (a rough upper
   estimate of its largest allocations against the machine's memory);
 * an end: NMX = 0 means "no limit" in AUTO; without NMX and without any
@@ -19,6 +25,8 @@ from .constants import HUGE, MAX_INDEX, Constants
 from .errors import ConstantsError
 
 MAX_LABEL = 9999
+#: problems on a mesh (NTST x NCOL): periodic orbits and boundary-value problems
+BVP_IPS = (2, 4, 7, 9, 12, 14, 15, 16, 17)
 
 
 def _err(c: Constants, key: str, why: str) -> ConstantsError:
@@ -38,7 +46,7 @@ def kernel_bytes(eff: dict) -> int:
     """A generous upper estimate of the kernel's largest allocations."""
     n = int(eff["NDIM"]) + 2
     npar = int(eff["NPAR"])
-    if int(eff["IPS"]) in (2, 4, 7, 9, 12, 14, 15, 16, 17):
+    if int(eff["IPS"]) in BVP_IPS:
         ntst, ncol = int(eff["NTST"]), int(eff["NCOL"])
         rows = ncol * n
         # per interval: a (ncol n) x ((ncol+1) n) block and its condensed copies
@@ -46,7 +54,41 @@ def kernel_bytes(eff: dict) -> int:
     return 8 * (n * n * 8 + n * npar * 4)
 
 
-def check_run(c: Constants, eff: dict, *, lab0: int = 0, start=None) -> None:
+def _check_file_fields(c: Constants, eff: dict, ibr: int) -> None:
+    """The s./b. fields the constants fix, against their widths (io.S_HEADER_FIELDS)."""
+    from .io import B_ROW_FIELDS, S_HEADER_FIELDS, field_fits
+    from .results import record_rows
+    width = dict(S_HEADER_FIELDS)
+    ips = int(eff["IPS"])
+    ndimu, ndim, npar = int(c.get("NDIM")), int(eff["NDIM"]), int(eff["NPAR"])
+    bvp = ips in BVP_IPS
+    ntst, ncol = (int(eff["NTST"]), int(eff["NCOL"])) if bvp else (1, 0)
+    ntpl = ntst * ncol + 1 if bvp else 1
+    nfpr = len(eff["ICP"]) + 2
+    fields = [("NTST", "NTST", ntst, "the mesh intervals"), ("NCOL", "NCOL", ncol, "the collocation points"),
+              ("NDIM", "NDIM", ndimu, "the dimension"),
+              ("NTPL", "NTST" if bvp else "NDIM", ntpl, f"NTST*NCOL+1 = {ntst}*{ncol}+1"),
+              ("NAR", "NDIM", ndim + 1, f"NDIM+1 = {ndim}+1"),
+              ("NROWPR", "NTST" if bvp else "NDIM", record_rows(ndim, ntpl, npar, nfpr, True),
+               "the lines of one record")]
+    for field, key, value, what in fields:
+        w = width[field]
+        if not field_fits(value, w):
+            raise _err(c, key if key in c else "NDIM",
+                       f"{key} = {c.get(key)}: the s. file's header would hold {what} = {value} "
+                       f"in its {w}-column field {field} (at most {10 ** (w - 1) - 1}), which "
+                       f"no reader reads back; lower {key}")
+    br = -abs(ibr) if ips in (2, 12) else abs(ibr)
+    if not field_fits(br, dict(B_ROW_FIELDS)["BR"], first=True):
+        raise _err(c, "IBR", f"branch number {abs(ibr)}: the b. file's 4-column BR field holds "
+                             f"at most {999 if br < 0 else 9999}"
+                             + (" (negated for periodic orbits)" if br < 0 else ""))
+
+
+def check_run(c: Constants, eff: dict, *, lab0: int = 0, start=None, files: bool = True,
+              ibr: int = 1) -> None:
+    """Everything a run's constants can be refused for before it starts; `files`:
+    the run writes b./s./d. files (their field widths are checked too)."""
     ndim = int(c.get("NDIM"))
     for key in ("U", "THU"):
         if c.get(key):
@@ -74,10 +116,12 @@ def check_run(c: Constants, eff: dict, *, lab0: int = 0, start=None) -> None:
                                  "run would end only when the disk is full; set NMX")
     need, budget = kernel_bytes(eff), memory_budget()
     if need > budget:
-        bvp = int(eff["IPS"]) in (2, 4, 7, 9, 12, 14, 15, 16, 17)
+        bvp = int(eff["IPS"]) in BVP_IPS
         keys = "NDIM/NTST/NCOL" if bvp else "NDIM"
         key = "NTST" if bvp and "NTST" in c else "NDIM"
         raise _err(c, key, f"NDIM = {eff['NDIM']}, NTST = {eff['NTST']}, NCOL = {eff['NCOL']} "
                            f"need about {need / 2**30:.1f} GiB for the kernel's arrays, more "
                            f"than the {budget / 2**30:.1f} GiB this machine allows a run; "
                            f"lower {keys}")
+    if files:
+        _check_file_fields(c, eff, ibr)

@@ -563,7 +563,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp,
                         restart_ndim=start.width, restart_npari=restart_npari)
         kernel_eff = dict(eff, NDIM=ndim, ISW=(3 if isw == 3 else 2) if eff.get("LOCUS_ICP") else isw)
-    limits.check_run(c, eff, lab0=lab0, start=start)
+    limits.check_run(c, eff, lab0=lab0, start=start, files=outdir is not None, ibr=ibr)
 
     result = Result(name=run_name, constants=c, equations=eq, build_seconds=build_seconds,
                     effective=eff)
