@@ -219,8 +219,9 @@ def test_ab8_without_ndim_is_clean(tmp_path):
 # ------------------------------------------------------------ Ctrl-C and SIGTERM
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_cli_run_in_a_second_with_complete_files(tmp_path, sig):
-    """A run stuck in func: SIGINT/SIGTERM -> exit 130 within a second, the
-    message says where the files are, and they hold every accepted point."""
+    """A run stuck in func: SIGINT/SIGTERM -> exit 130/143 (128 + the signal, as a shell
+    reports it; issue 20 asked for SIGTERM's own status) within a second, the message
+    says where the files are, and they hold every accepted point."""
     c = tmp_path / "c.cr"
     c.write_text(CRASHY_C + "\n")
     e = dict(os.environ, PYTHONPATH=str(REPO / "src"), ABHV_TEST_CRASH="func:loop")
@@ -236,8 +237,9 @@ def test_signal_stops_cli_run_in_a_second_with_complete_files(tmp_path, sig):
     t0 = time.monotonic()
     out, err = p.communicate(timeout=60)
     stopped = time.monotonic() - t0
-    assert p.returncode == 130, err
-    assert "Traceback" not in err and "interrupted" in err and str(b) in err
+    assert p.returncode == (130 if sig == signal.SIGINT else 143), err
+    assert "Traceback" not in err and str(b) in err
+    assert ("interrupted (SIGINT)" if sig == signal.SIGINT else "terminated (SIGTERM)") in err
     assert readable({"b": b, "s": tmp_path / "s.cr"}) == 7
     # the bound on a loaded machine; the design target is well under a second
     assert stopped < 10

@@ -24,8 +24,16 @@ from typing import Optional
 
 def _cmd_run(a) -> int:
     from .engine.runner import run
-    res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True,
-              isolate=not a.in_process, timeout=a.timeout)
+    progress = None
+    if sys.stderr.isatty():   # a status line while a long run computes; logs get none
+        from .engine.progress import TerminalProgress
+        progress = TerminalProgress(sys.stderr)
+    try:
+        res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True,
+                  isolate=not a.in_process, timeout=a.timeout, progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
     if getattr(res.equations, "params", None) is not None and not a.auto_table:
         # the generated ABHV model: one unit system (deg), as `cases` prints it
         from .study.cases import format_summary, summary_rows
@@ -184,8 +192,10 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     r.add_argument("-o", "--outdir", default=".", help="where b.NAME, s.NAME, d.NAME go (default .)")
     r.add_argument("--in-process", action="store_true",
                    help="run the kernel in this process (faster start; a crash in user code "
-                        "then ends abhv-auto without a report)")
-    r.add_argument("--timeout", type=float, help="stop a run that takes longer (seconds)")
+                        "then ends abhv-auto without a report, and a timeout or SIGTERM while "
+                        "stuck in user code ends the process after saving the files)")
+    r.add_argument("--timeout", type=float, help="stop a run that takes longer (seconds; "
+                   "exit 1 with the files complete up to the last accepted point)")
     r.add_argument("--auto-table", action="store_true",
                    help="print AUTO's screen table even for the ABHV model (states in rad) "
                         "instead of the table in flight units (deg)")
@@ -271,19 +281,26 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     return p
 
 
+#: exit statuses of a run stopped by a signal: 128 + the signal's number, as a shell
+#: reports a process the signal ended (SIGINT 130, SIGTERM 143)
+SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143}
+
+
 def _interrupted(exc) -> int:
     res = getattr(exc, "result", None)
     where = ""
     if res is not None and res.files:
         where = (f"; {len(res.points)} accepted points are in "
                  f"{', '.join(str(p) for p in res.files.values())}")
-    sig = getattr(exc, "signal_name", "SIGINT")
-    print(f"abhv-auto: interrupted ({sig}){where}", file=sys.stderr)
-    return 130
+    sig = getattr(exc, "signal_name", None) or \
+        ("SIGTERM" if exc.args and exc.args[0] == "SIGTERM" else "SIGINT")
+    how = "terminated" if sig == "SIGTERM" else "interrupted"
+    print(f"abhv-auto: {how} ({sig}){where}", file=sys.stderr)
+    return SIGNAL_EXIT.get(sig, 130)
 
 
 def _sigterm_as_interrupt():
-    """SIGTERM ends a CLI run as Ctrl-C does: files complete, exit 130."""
+    """SIGTERM ends a CLI run as Ctrl-C does: files complete, exit 143 (Ctrl-C: 130)."""
     import signal
 
     def handler(signum, frame):

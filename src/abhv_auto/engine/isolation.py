@@ -337,8 +337,16 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
     code = 0
     try:
         gc.disable()   # a collection would touch (copy) every page of the parent's heap
-        signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what Ctrl-C does
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        # the parent decides what Ctrl-C and SIGTERM do: a signal to the whole process
+        # group (a terminal's Ctrl-C, `kill -TERM -PGID`) must not kill the child first,
+        # which the parent would report as a crash ("killed by SIGTERM in func")
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        try:   # a group of its own: processes user code forks are ended with the run
+            os.setpgid(0, 0)
+            signal.signal(signal.SIGTTOU, signal.SIG_IGN)   # user code may print to the tty
+        except OSError:
+            pass
         try:
             import faulthandler
             faulthandler.disable()   # a crash is reported by the parent, not dumped here
@@ -370,6 +378,18 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
         code = 1
     finally:
         os._exit(code)
+
+
+#: how often the parent checks whether the child has died without closing the pipe
+REAP_CHECK_SECONDS = 0.25
+
+
+def _kill_group(pid: int) -> None:
+    """SIGKILL the child's process group (the child and whatever its user code forked)."""
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError, OSError):
+        pass
 
 
 #: children that had sent their result and were still exiting when their run returned
@@ -433,6 +453,10 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
             os.close(xfd_r)
         _child_main(compute, shared, wfd)
     fork_seconds = time.perf_counter() - t0
+    try:
+        os.setpgid(pid, pid)   # as the child does itself: whichever runs first
+    except OSError:
+        pass
     os.close(wfd)
     if defer:
         os.close(xfd_w)
@@ -447,10 +471,22 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     callback_error: Optional[BaseException] = None
     reaped = False
     status = 0
+    next_reap_check = time.monotonic() + REAP_CHECK_SECONDS
     try:
         eof = False
         while not eof:
             now = time.monotonic()
+            if not reaped and final is None and now >= next_reap_check:
+                # a process forked by user code may hold the pipe after the child died:
+                # its death then shows here, not as the pipe's end
+                next_reap_check = now + REAP_CHECK_SECONDS
+                done_pid, st = os.waitpid(pid, os.WNOHANG)
+                if done_pid == pid:
+                    reaped, status = True, st
+                    _kill_group(pid)   # the stragglers: the pipe's end follows
+                    if child_running:
+                        child_running = False
+                        os.set_blocking(rfd, True)
             if stop is not None and stop.signal_name is not None and stop_deadline is None:
                 shared.request_stop()
                 stop_deadline = now + (0.0 if stop.urgent else grace)
@@ -523,9 +559,12 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                     final = msg
             if final is not None:   # the child has said all; it is only exiting now
                 eof = True
-        if kind_forced is not None:
+        if kind_forced is not None and not reaped:
             os.kill(pid, signal.SIGKILL)
-        if final is not None and kind_forced is None:
+        _kill_group(pid)   # what user code forked ends with the run (its output with it)
+        if reaped:
+            pass
+        elif final is not None and kind_forced is None:
             # its exit status does not matter any more: reap it now if it is gone, else
             # later (its address space takes a millisecond or two to tear down)
             reaped = os.waitpid(pid, os.WNOHANG)[0] == pid
@@ -580,24 +619,135 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     return out
 
 
+#: in-process: how long a stop (timeout, SIGTERM) waits for the next accepted point before
+#: the run is taken for stuck in user code and the process ends (InProcess.on_stuck)
+STUCK_GRACE = 1.0
+
+
 class InProcess(Record):
     """The same Link protocol without a child (isolate=False): events go to
-    `on_event` directly; a stop request is honoured at the next point."""
+    `on_event` directly; a stop request (Ctrl-C, SIGTERM, `timeout` seconds) is
+    honoured at the next accepted point.  C code cannot be interrupted in-process, so
+    a watchdog thread (it runs while the kernel holds no GIL) learns of signals from
+    Python's wakeup fd and of the timeout from its clock; when no point comes within
+    `grace` of a SIGTERM, the timeout or a second Ctrl-C, the run is stuck in user
+    code and `on_stuck(reason)` is called there ('timeout', 'SIGTERM', 'SIGINT'): the
+    runner saves the files and ends the process (the signal's default, in effect)."""
     on_event: Callable[[tuple], None]
     stop: Optional[StopSignals]
     events: List[tuple]
-    FIELDS = ('on_event', 'stop', 'events')
-    DEFAULTS = {"stop": None, "events": Factory(list)}
+    timeout: Optional[float]
+    on_stuck: Optional[Callable[[str], None]]
+    grace: float
+    FIELDS = ('on_event', 'stop', 'events', 'timeout', 'on_stuck', 'grace')
+    DEFAULTS = {"stop": None, "events": Factory(list), "timeout": None, "on_stuck": None,
+                "grace": STUCK_GRACE}
 
     def run(self, compute: Callable[[Link], object]) -> Outcome:
-        link = Link(None, self.on_event,
-                    lambda: self.stop is not None and self.stop.signal_name is not None)
+        timed_out = threading.Event()
+        done = threading.Event()
+        finishing = threading.Lock()
+
+        def stopped() -> bool:
+            return timed_out.is_set() or (self.stop is not None
+                                          and self.stop.signal_name is not None)
+
+        link = Link(None, self.on_event, stopped)
+        watchdog = _Watchdog(self, timed_out, done, finishing)
+        watchdog.start()
         try:
-            value = compute(link)
+            try:
+                value = compute(link)
+            finally:
+                with finishing:   # the watchdog is not ending the process meanwhile
+                    done.set()
+                watchdog.join()
         except Cancelled:
-            return Outcome(kind="interrupted", files_closed=True)
+            return Outcome(kind="timeout" if timed_out.is_set() else "interrupted",
+                           files_closed=True)
         except Exception as exc:  # noqa: BLE001 - raised again with the partial result
             return Outcome(kind="error", error=exc, files_closed=True)
         if link.cancelled:
-            return Outcome(kind="interrupted", value=value, files_closed=True)
+            return Outcome(kind="timeout" if timed_out.is_set() else "interrupted",
+                           value=value, files_closed=True)
         return Outcome(kind="done", value=value, files_closed=True)
+
+
+class _Watchdog:
+    """InProcess's thread: the timeout, and signals that arrive while the main thread
+    is inside C (Python runs its handlers only when the kernel calls back)."""
+
+    def __init__(self, owner: "InProcess", timed_out, done, finishing):
+        self.owner, self.timed_out, self.done, self.finishing = owner, timed_out, done, finishing
+        self.thread: Optional[threading.Thread] = None
+        self._fds = None
+        self._old_wakeup = None
+
+    def start(self) -> None:
+        o = self.owner
+        if o.timeout is None and (o.on_stuck is None or o.stop is None):
+            return
+        if o.on_stuck is not None and o.stop is not None \
+                and threading.current_thread() is threading.main_thread():
+            try:   # Python's C-level handler writes each signal's number here
+                r, w = os.pipe()
+                os.set_blocking(w, False)
+                self._old_wakeup = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+                self._fds = (r, w)
+            except (ValueError, OSError):
+                self._fds = None
+        self.thread = threading.Thread(target=self._watch, name="abhv-auto watchdog",
+                                       daemon=True)
+        self.thread.start()
+
+    def join(self) -> None:
+        if self.thread is not None:
+            if self._fds is not None:
+                os.write(self._fds[1], b"\0")   # wake it
+            self.thread.join()
+        if self._fds is not None:
+            try:
+                signal.set_wakeup_fd(self._old_wakeup if self._old_wakeup is not None else -1)
+            except (ValueError, OSError):
+                pass
+            for fd in self._fds:
+                os.close(fd)
+            self._fds = None
+
+    def _watch(self) -> None:
+        o = self.owner
+        deadline = None if o.timeout is None else time.monotonic() + float(o.timeout)
+        stuck_at: Optional[float] = None
+        reason = ""
+        sigints = 0
+        while not self.done.is_set():
+            now = time.monotonic()
+            if deadline is not None and now >= deadline and not self.timed_out.is_set():
+                self.timed_out.set()
+                if stuck_at is None:
+                    stuck_at, reason = now + o.grace, "timeout"
+            if stuck_at is not None and now >= stuck_at:
+                if o.on_stuck is None:
+                    return   # nobody to end the run: it stops at its next point
+                with self.finishing:
+                    if not self.done.is_set():
+                        o.on_stuck(reason)
+                return
+            wait = min(t for t in (deadline if not self.timed_out.is_set() else None,
+                                   stuck_at, now + 0.5) if t is not None) - now
+            if self._fds is None:
+                self.done.wait(max(wait, 0.0))
+                continue
+            r, _, _ = select.select([self._fds[0]], [], [], max(wait, 0.0))
+            if not r:
+                continue
+            taken = getattr(o.stop, "_old", {})   # the signals StopSignals handles here
+            for b in os.read(self._fds[0], 64):
+                if b not in taken:
+                    continue   # the caller's own handler decides
+                if b == signal.SIGTERM and stuck_at is None:
+                    stuck_at, reason = time.monotonic() + o.grace, "SIGTERM"
+                elif b == signal.SIGINT:
+                    sigints += 1
+                    if sigints >= 2:   # a second Ctrl-C: no more waiting
+                        stuck_at, reason = time.monotonic(), "SIGINT"

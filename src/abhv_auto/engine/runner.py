@@ -478,8 +478,12 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     interpreter, and Ctrl-C stops even a run stuck in user code.  The cost is
     one fork per run (see `make bench`); `isolate=False` runs in-process for
     speed-critical callers that trust their user code (Ctrl-C is then honoured
-    at the next accepted point).  `timeout` (seconds, isolated runs only):
-    kill a run that takes longer and raise `RunTimeout`.
+    at the next accepted point).  `timeout` (seconds): stop a run that takes
+    longer and raise `RunTimeout`; in-process at the next accepted point, and a
+    run stuck in user code (no point within a second of the timeout, of SIGTERM
+    or of a second Ctrl-C) ends the process, since C code cannot be interrupted
+    there: the files are saved first, the exit status is 1 (timeout), 143
+    (SIGTERM) or 130 (SIGINT).
 
     Ctrl-C (or SIGTERM, when the caller has no handler of its own) stops the
     run within a second and raises `RunInterrupted` (a KeyboardInterrupt)
@@ -564,6 +568,14 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                         restart_ndim=start.width, restart_npari=restart_npari)
         kernel_eff = dict(eff, NDIM=ndim, ISW=(3 if isw == 3 else 2) if eff.get("LOCUS_ICP") else isw)
     limits.check_run(c, eff, lab0=lab0, start=start, files=outdir is not None, ibr=ibr)
+    slow = limits.slow_run_text(c, eff)
+    if slow:
+        from . import buildlog
+        if buildlog.progress is not None:   # the CLI: one line on stderr
+            buildlog.progress(f"warning: {slow}")
+        else:
+            import warnings
+            warnings.warn(slow, limits.LargeRunWarning, stacklevel=2)
 
     result = Result(name=run_name, constants=c, equations=eq, build_seconds=build_seconds,
                     effective=eff)
@@ -654,6 +666,41 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
 
     what = f"{c.path}, " if getattr(c, "path", None) else ""
     lock = OutputLock(out, run_name, what) if out is not None else contextlib.nullcontext()
+
+    def on_stuck(reason: str):
+        """In-process, in the watchdog thread: the run is stuck in user code after a
+        timeout or SIGTERM (or a second Ctrl-C), and C code cannot be interrupted in this
+        process.  Save the files from the accepted points, say so, end the process."""
+        pts = list(events)
+        try:
+            if swap is not None:
+                if swap.promoted:
+                    _rewrite_files(swap.targets, c, eff, pts)
+                swap.finish(write_failed=False)
+            if out is not None:
+                os.unlink(lock.path)
+        except Exception:  # noqa: BLE001 - ending anyway; the old files are the fallback
+            pass
+        n = sum(1 for tag, _ in pts if tag == "P")
+        where = (f"{n} accepted points are in {', '.join(str(p) for p in result.files.values())}"
+                 if result.files and n else f"{n} points were accepted")
+        if reason == "timeout":
+            head, code = (f"abhv-auto: error: run {run_name!r} did not finish in {timeout:g} s "
+                          f"and is stuck in user code, which an in-process run cannot leave: "
+                          f"the process ends"), 1
+        else:
+            head = (f"abhv-auto: {'terminated' if reason == 'SIGTERM' else 'interrupted'} "
+                    f"({reason}) while run {run_name!r} is stuck in user code")
+            code = 143 if reason == "SIGTERM" else 130
+        try:
+            sys.stdout.flush()
+        except Exception:  # noqa: BLE001
+            pass
+        try:
+            os.write(2, f"{head}; {where}\n".encode())
+        except OSError:
+            pass
+        os._exit(code)
     outcome = None
     with lock, isolation.StopSignals() as stop:
         try:
@@ -665,7 +712,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                     defer=progress is None and quiet,
                     on_first_point=swap.promote if swap is not None else None)
             else:
-                outcome = isolation.InProcess(on_event, stop).run(compute)
+                outcome = isolation.InProcess(on_event, stop, timeout=timeout,
+                                              on_stuck=on_stuck).run(compute)
             if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
                     and not outcome.files_closed and swap is not None and swap.promoted:
                 _rewrite_files(swap.targets, c, eff, events)
