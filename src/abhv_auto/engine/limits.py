@@ -125,3 +125,39 @@ def check_run(c: Constants, eff: dict, *, lab0: int = 0, start=None, files: bool
                            f"lower {keys}")
     if files:
         _check_file_fields(c, eff, ibr)
+
+
+class LargeRunWarning(UserWarning):
+    """A run whose size makes it take minutes (the CLI prints it as one line)."""
+
+
+#: seconds per continuation step, measured on the 2-core reference machine (make bench's):
+#: an equilibrium step of NDIM n ~ 1.6e-9 n^3 (LU and eigenvalues: Brusselator NDIM 400,
+#: 0.1 s), a periodic step ~ 3e-5 s per mesh interval at NCOL*NDIM <= 8 (ab.2 at NTST
+#: 2000: 0.06 s), growing as (NCOL*NDIM)^3 beyond
+SLOW_RUN_SECONDS = 60.0
+
+
+def step_seconds(eff: dict) -> float:
+    """A rough time per continuation step (the order of magnitude is what counts)."""
+    n = int(eff["NDIM"])
+    if int(eff["IPS"]) in BVP_IPS:
+        ntst, ncol = int(eff["NTST"]), int(eff["NCOL"])
+        return ntst * 3e-5 * max(1.0, (ncol * n / 8.0) ** 3)
+    return 1.6e-9 * float(n) ** 3 + 1e-5
+
+
+def slow_run_text(c: Constants, eff: dict) -> str:
+    """A warning line for a run that will take minutes, or '' (NMX steps at most)."""
+    per = step_seconds(eff)
+    nmx = int(eff["NMX"])
+    steps = nmx if nmx > 0 else 1000
+    total = per * steps
+    if total < SLOW_RUN_SECONDS:
+        return ""
+    size = (f"NTST = {eff['NTST']} x NCOL = {eff['NCOL']} x NDIM = {eff['NDIM']}"
+            if int(eff["IPS"]) in BVP_IPS else f"NDIM = {eff['NDIM']}")
+    when = (f"about {total / 60:.0f} minutes" if total < 5400 else f"about {total / 3600:.0f} hours")
+    return (f"{size} is a large run: roughly {per:.2g} s a step, so up to {steps} steps "
+            f"(NMX{' not set' if nmx <= 0 else ''}) take {when} on a machine like the "
+            f"reference one")
