@@ -630,9 +630,13 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         pts = list(events)
         try:
             if swap is not None:
+                failed = False
                 if swap.promoted:
-                    _rewrite_files(swap.targets, c, eff, pts)
-                swap.finish(write_failed=False)
+                    try:
+                        _rewrite_files(swap.targets, c, eff, pts)
+                    except OSError:   # a full disk: the previous files come back
+                        failed = True
+                swap.finish(write_failed=failed)
             if out is not None:
                 os.unlink(lock.path)
         except Exception:  # noqa: BLE001 - ending anyway; the old files are the fallback
@@ -658,6 +662,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
             pass
         os._exit(code)
     outcome = None
+    rewrite_failed = False
     with lock, isolation.StopSignals() as stop:
         try:
             if isolate:
@@ -672,12 +677,15 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                                     on_stuck=on_stuck).run(compute)
             if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
                     and not outcome.files_closed and swap is not None and swap.promoted:
-                _rewrite_files(swap.targets, c, eff, events)
+                try:
+                    _rewrite_files(swap.targets, c, eff, events)
+                except OSError:   # a full disk: the previous files come back
+                    rewrite_failed = True
         finally:
             # after the run: freeing the old files' blocks (ext4 with discard) must not
             # contend with the kernel's own writes in the same directory
             if swap is not None:
-                swap.finish(write_failed=_write_failed(outcome))
+                swap.finish(write_failed=rewrite_failed or _write_failed(outcome))
         if swap is not None and swap.error is not None:
             from .errors import OutputError
             raise OutputError(f"cannot put the new b./s./d. files in place in {out}: "
@@ -697,7 +705,9 @@ def _last_point_text(p) -> str:
     return f"the last good point is BR {p.ibr} PT {p.ntot}: {pars}"
 
 
-def _files_text(result) -> str:
+def _files_text(result, kept: str = "") -> str:
+    if kept:   # the run's files were dropped: the previous ones are where they were
+        return f"{len(result.points)} points were accepted{kept}"
     if not result.files:
         return f"{len(result.points)} points are in the partial result"
     return (f"{len(result.points)} points are in {', '.join(str(p) for p in result.files.values())}")
@@ -731,19 +741,19 @@ def _finish(result: Result, outcome, run_name: str, quiet: bool, stop,
             how = f"called exit({outcome.exitcode})"
         raise UserCodeCrash(
             f"run {run_name!r}: the user code {how}{in_what}; {_last_point_text(last)}; "
-            f"{_files_text(result)}",
+            f"{_files_text(result, kept)}",
             signal=outcome.signal, signal_name=outcome.signal_name, exitcode=outcome.exitcode,
             routine=routine, last_point=last, files=result.files, result=result)
     if outcome.kind == "timeout":
         raise RunTimeout(f"run {run_name!r} did not finish in the time allowed (stopped"
                          f"{' in ' + outcome.routine if outcome.routine else ''}); "
-                         f"{_last_point_text(last)}; {_files_text(result)}",
+                         f"{_last_point_text(last)}; {_files_text(result, kept)}",
                          files=result.files, result=result, routine=outcome.routine)
     if outcome.kind == "interrupted":
         if isinstance(outcome.value, KernelRun):
             result.kernel = outcome.value
         sig = stop.signal_name or "SIGINT"
-        raise RunInterrupted(f"run {run_name!r} stopped by {sig}; {_files_text(result)}",
+        raise RunInterrupted(f"run {run_name!r} stopped by {sig}; {_files_text(result, kept)}",
                              result=result, signal_name=sig)
     kr = outcome.value
     result.kernel = kr
