@@ -195,3 +195,28 @@ def test_a_full_disk_keeps_the_previous_files(ab, tmp_path, isolate):
         _same(mnt, before)
     finally:
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True, timeout=30)
+
+
+def test_symlinked_and_special_files(ab, tmp_path):
+    """b. a link to a file elsewhere: a refused rerun keeps the target's content and the
+    link, a good one replaces the content at the target (the link stays); d. a link to
+    /dev/null: written in place, nothing hidden beside it."""
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    run(AB_C, ab, outdir=out, name="ab")
+    target = elsewhere / "kept.b"
+    target.write_bytes((out / "b.ab").read_bytes())
+    (out / "b.ab").unlink()
+    (out / "b.ab").symlink_to(target)
+    (out / "d.ab").unlink()
+    (out / "d.ab").symlink_to("/dev/null")
+    before = target.read_bytes()
+    with pytest.raises(KernelError):
+        run(AB_C, ab, outdir=out, name="ab", DSMIN=0.1)
+    assert target.read_bytes() == before and (out / "b.ab").is_symlink()
+    res = run(AB_C, ab, outdir=out, name="ab", NMX=20)
+    assert (out / "b.ab").is_symlink() and (out / "d.ab").is_symlink()
+    assert sum(len(br) for br in aio.read_b(out / "b.ab")) == len(res.points) == 20
+    assert sorted(p.name for p in out.iterdir()) == ["b.ab", "d.ab", "s.ab"]
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["kept.b"]

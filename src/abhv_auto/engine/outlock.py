@@ -83,7 +83,8 @@ class OutputSet:
     code crashes at the first call, a signal) leaves the previous files untouched.
 
     A symlinked file is replaced at its target (the link stays a link); a file that is
-    not a regular one (/dev/null, a FIFO) is written in place, as before.  The hidden
+    not a regular one (/dev/null, a FIFO), or a link's target in a directory this
+    process cannot create files in, is written in place, as before.  The hidden
     names are fixed: the run's `OutputLock` keeps other runs of the name out, and a
     leftover of a killed run is replaced by the next run."""
 
@@ -107,7 +108,8 @@ class OutputSet:
             except OSError:
                 regular = False
             self.targets[k] = target
-            if regular:
+            # a link into a directory we may not create files in: written through, as before
+            if regular and os.access(target.parent, os.W_OK | os.X_OK):
                 self.write_paths[k] = target.with_name(f".{target.name}.new")
                 self._swapped.append(k)
             else:
