@@ -76,6 +76,9 @@ class _Watchdog:
     def __init__(self, owner: "InProcess", timed_out, done, finishing):
         self.owner, self.timed_out, self.done, self.finishing = owner, timed_out, done, finishing
         self.thread: Optional[threading.Thread] = None
+        # only a run in the main thread may end the process (a worker thread's caller,
+        # a Dask worker's, keeps its process: its run stops at its next point)
+        self.may_end = threading.current_thread() is threading.main_thread()
         self._fds = None
         self._old_wakeup = None
 
@@ -123,7 +126,7 @@ class _Watchdog:
                 if stuck_at is None:
                     stuck_at, reason = now + o.grace, "timeout"
             if stuck_at is not None and now >= stuck_at:
-                if o.on_stuck is None:
+                if o.on_stuck is None or not self.may_end:
                     return   # nobody to end the run: it stops at its next point
                 with self.finishing:
                     if not self.done.is_set():

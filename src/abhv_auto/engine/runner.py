@@ -439,7 +439,8 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     run stuck in user code (no point within a second of the timeout, of SIGTERM
     or of a second Ctrl-C) ends the process, since C code cannot be interrupted
     there: the files are saved first, the exit status is 1 (timeout), 143
-    (SIGTERM) or 130 (SIGINT).
+    (SIGTERM) or 130 (SIGINT).  (Only from the main thread: a run in another
+    thread stops at its next point, its process stays.)
 
     Ctrl-C (or SIGTERM, when the caller has no handler of its own) stops the
     run within a second and raises `RunInterrupted` (a KeyboardInterrupt)
