@@ -39,7 +39,7 @@ from typing import Callable, List, Optional
 from .lazynp import np
 
 from .build import ffi
-from .record import Factory, Record
+from .record import Record
 from .kernel import RECORD_OFFSET
 from .packed import PackedPoint
 
@@ -337,8 +337,16 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
     code = 0
     try:
         gc.disable()   # a collection would touch (copy) every page of the parent's heap
-        signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent decides what Ctrl-C does
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        # the parent decides what Ctrl-C and SIGTERM do: a signal to the whole process
+        # group (a terminal's Ctrl-C, `kill -TERM -PGID`) must not kill the child first,
+        # which the parent would report as a crash ("killed by SIGTERM in func")
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        try:   # a group of its own: processes user code forks are ended with the run
+            os.setpgid(0, 0)
+            signal.signal(signal.SIGTTOU, signal.SIG_IGN)   # user code may print to the tty
+        except OSError:
+            pass
         try:
             import faulthandler
             faulthandler.disable()   # a crash is reported by the parent, not dumped here
@@ -372,6 +380,18 @@ def _child_main(compute, shared: _Shared, wfd: int) -> None:
         os._exit(code)
 
 
+#: how often the parent checks whether the child has died without closing the pipe
+REAP_CHECK_SECONDS = 0.25
+
+
+def _kill_group(pid: int) -> None:
+    """SIGKILL the child's process group (the child and whatever its user code forked)."""
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError, OSError):
+        pass
+
+
 #: children that had sent their result and were still exiting when their run returned
 _EXITING: List[int] = []
 
@@ -388,9 +408,18 @@ def _reap_exited() -> None:
             _EXITING.remove(pid)
 
 
+def _is_point_frame(frame: bytes) -> bool:
+    """A pickled ("P"/"b"/"p", ...) frame: a point (notes and the result are not)."""
+    try:
+        return pickle.loads(frame)[0] in ("P", "b", "p")
+    except Exception:  # noqa: BLE001 - not a point frame then
+        return False
+
+
 def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], None], *,
                  timeout: Optional[float] = None, stop: Optional[StopSignals] = None,
-                 grace: float = STOP_GRACE, defer: bool = False) -> Outcome:
+                 grace: float = STOP_GRACE, defer: bool = False,
+                 on_first_point: Optional[Callable[[], None]] = None) -> Outcome:
     """Run `compute(link)` in a forked child; `on_event(("P", point))` and
     `on_event(("M", note))` run here, in the parent, as the child streams them.
     An exception from on_event stops the child (outcome 'callback_error').
@@ -403,7 +432,10 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     the pipe is drained every DRAIN_SECONDS, and the child's exit is seen on a
     second pipe that only it holds open, so its writes wake nobody.  Woken on
     every point, the parent was pulled onto the child's CPU by the scheduler and
-    preempted it there (lor.2: 75 involuntary switches, a quarter more time)."""
+    preempted it there (lor.2: 75 involuntary switches, a quarter more time).
+
+    `on_first_point()` runs here as soon as the first point's frame arrives, deferred
+    or not (the runner puts the new files in place then, outlock.OutputSet)."""
     _warm_cffi()
     _reap_exited()
     shared = _Shared()
@@ -421,6 +453,10 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
             os.close(xfd_r)
         _child_main(compute, shared, wfd)
     fork_seconds = time.perf_counter() - t0
+    try:
+        os.setpgid(pid, pid)   # as the child does itself: whichever runs first
+    except OSError:
+        pass
     os.close(wfd)
     if defer:
         os.close(xfd_w)
@@ -435,10 +471,22 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     callback_error: Optional[BaseException] = None
     reaped = False
     status = 0
+    next_reap_check = time.monotonic() + REAP_CHECK_SECONDS
     try:
         eof = False
         while not eof:
             now = time.monotonic()
+            if not reaped and final is None and now >= next_reap_check:
+                # a process forked by user code may hold the pipe after the child died:
+                # its death then shows here, not as the pipe's end
+                next_reap_check = now + REAP_CHECK_SECONDS
+                done_pid, st = os.waitpid(pid, os.WNOHANG)
+                if done_pid == pid:
+                    reaped, status = True, st
+                    _kill_group(pid)   # the stragglers: the pipe's end follows
+                    if child_running:
+                        child_running = False
+                        os.set_blocking(rfd, True)
             if stop is not None and stop.signal_name is not None and stop_deadline is None:
                 shared.request_stop()
                 stop_deadline = now + (0.0 if stop.urgent else grace)
@@ -479,6 +527,10 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                     break
                 frame = bytes(buf[_HDR.size:_HDR.size + n])
                 del buf[:_HDR.size + n]
+                if on_first_point is not None and (frame[0] == _RECORD_TAG
+                                                   or _is_point_frame(frame)):
+                    first, on_first_point = on_first_point, None
+                    first()
                 if defer and frame[0] == _RECORD_TAG:
                     deferred.append(frame)
                     continue
@@ -507,9 +559,12 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
                     final = msg
             if final is not None:   # the child has said all; it is only exiting now
                 eof = True
-        if kind_forced is not None:
+        if kind_forced is not None and not reaped:
             os.kill(pid, signal.SIGKILL)
-        if final is not None and kind_forced is None:
+        _kill_group(pid)   # what user code forked ends with the run (its output with it)
+        if reaped:
+            pass
+        elif final is not None and kind_forced is None:
             # its exit status does not matter any more: reap it now if it is gone, else
             # later (its address space takes a millisecond or two to tear down)
             reaped = os.waitpid(pid, os.WNOHANG)[0] == pid
@@ -562,26 +617,3 @@ def run_isolated(compute: Callable[[Link], object], on_event: Callable[[tuple], 
     elif os.WIFEXITED(status):
         out.exitcode = os.WEXITSTATUS(status)
     return out
-
-
-class InProcess(Record):
-    """The same Link protocol without a child (isolate=False): events go to
-    `on_event` directly; a stop request is honoured at the next point."""
-    on_event: Callable[[tuple], None]
-    stop: Optional[StopSignals]
-    events: List[tuple]
-    FIELDS = ('on_event', 'stop', 'events')
-    DEFAULTS = {"stop": None, "events": Factory(list)}
-
-    def run(self, compute: Callable[[Link], object]) -> Outcome:
-        link = Link(None, self.on_event,
-                    lambda: self.stop is not None and self.stop.signal_name is not None)
-        try:
-            value = compute(link)
-        except Cancelled:
-            return Outcome(kind="interrupted", files_closed=True)
-        except Exception as exc:  # noqa: BLE001 - raised again with the partial result
-            return Outcome(kind="error", error=exc, files_closed=True)
-        if link.cancelled:
-            return Outcome(kind="interrupted", value=value, files_closed=True)
-        return Outcome(kind="done", value=value, files_closed=True)

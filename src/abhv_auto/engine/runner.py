@@ -24,10 +24,14 @@ from . import io as aio
 from .constants import Constants, effective, parse_constants
 from .errors import ConstantsError, KernelError, RestartError
 from . import isolation
+from .inprocess import InProcess
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
-from .outlock import OutputLock
+from .outlock import OutputLock, OutputSet
 from .record import Factory, Record
 from .results import Point, Solution, ty_code
+from .runfiles import (Files as _Files, active_icp, name_real_files as _name_real_files,
+                       output_dir as _output_dir, rewrite_files as _rewrite_files,
+                       write_errors as _write_errors, write_failed as _write_failed)
 
 PathLike = Union[str, os.PathLike]
 
@@ -193,56 +197,8 @@ class Result(Record):
         return files.paths
 
 
-# ---------------------------------------------------------------- file streaming
-class _Files:
-    def __init__(self, outdir: Optional[Path], name: str, constants: Constants, eff: dict,
-                 paths: Optional[dict] = None):
-        self.paths = paths or {k: outdir / f"{k}.{name}" for k in ("b", "s", "d")}
-        self.constants, self.eff = constants, eff
-        self.b = aio.BWriter(self.paths["b"], constants, eff, active_icp(eff))
-        self.s = aio.SWriter(self.paths["s"], constants, eff)
-        self.d = aio.DWriter(self.paths["d"], constants, eff)
-        self.first = True
-
-    def point(self, p: Point):
-        if self.first or p.new_branch:
-            self.b.start_section(p, first=self.first)
-            self.first = False
-        self.b.write_point(p)
-        self.d.write_point(p)
-        if p.lab > 0:
-            self.s.write_point(p)
-            self.b.flush()
-            self.s.flush()
-
-    def note(self, ibr, ntot, text):
-        self.d.note(ibr, ntot, text)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        for w in (self.b, self.s, self.d):
-            w.close()
-        return False
-
-
 def _effective_for(constants: Constants, restart_npar: Optional[int]) -> dict:
     return effective(constants, restart_npar=restart_npar)
-
-
-def active_icp(eff: dict) -> list:
-    """The parameters the kernel actually frees: the principal one for
-    equilibria (further ICP entries are only printed), principal + period for
-    periodic orbits."""
-    icp = list(eff["ICP"])
-    if eff.get("LOCUS_ICP"):
-        return list(eff["LOCUS_ICP"])   # LPC / PD / TR curves of cycles (IPS = 2, ISW = 2)
-    if int(eff["ISW"]) == 3 and int(eff["IPS"]) in (0, 1):
-        return icp[:3]   # BP curves of a generic problem: three free parameters
-    if abs(int(eff["ISW"])) == 2 and int(eff["IPS"]) in (0, 1):
-        return icp[:2]   # fold / Hopf / (non-generic) BP curves: two free parameters
-    return icp[:2] if int(eff["IPS"]) == 2 else icp[:1]
 
 
 # ---------------------------------------------------------------- start selection
@@ -555,8 +511,13 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     interpreter, and Ctrl-C stops even a run stuck in user code.  The cost is
     one fork per run (see `make bench`); `isolate=False` runs in-process for
     speed-critical callers that trust their user code (Ctrl-C is then honoured
-    at the next accepted point).  `timeout` (seconds, isolated runs only):
-    kill a run that takes longer and raise `RunTimeout`.
+    at the next accepted point).  `timeout` (seconds): stop a run that takes
+    longer and raise `RunTimeout`; in-process at the next accepted point, and a
+    run stuck in user code (no point within a second of the timeout, of SIGTERM
+    or of a second Ctrl-C) ends the process, since C code cannot be interrupted
+    there: the files are saved first, the exit status is 1 (timeout), 143
+    (SIGTERM) or 130 (SIGINT).  (Only from the main thread: a run in another
+    thread stops at its next point, its process stays.)
 
     Ctrl-C (or SIGTERM, when the caller has no handler of its own) stops the
     run within a second and raises `RunInterrupted` (a KeyboardInterrupt)
@@ -642,7 +603,15 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         eff = effective(c, restart_npar=restart_npar, restart_itp=start.itp,
                         restart_ndim=start.width, restart_npari=restart_npari)
         kernel_eff = dict(eff, NDIM=ndim, ISW=(3 if isw == 3 else 2) if eff.get("LOCUS_ICP") else isw)
-    limits.check_run(c, eff, lab0=lab0, start=start)
+    limits.check_run(c, eff, lab0=lab0, start=start, files=outdir is not None, ibr=ibr)
+    slow = limits.slow_run_text(c, eff)
+    if slow:
+        from . import buildlog
+        if buildlog.progress is not None:   # the CLI: one line on stderr
+            buildlog.progress(f"warning: {slow}")
+        else:
+            import warnings
+            warnings.warn(slow, limits.LargeRunWarning, stacklevel=2)
 
     result = Result(name=run_name, constants=c, equations=eq, build_seconds=build_seconds,
                     effective=eff)
@@ -654,11 +623,15 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         raise ValueError(f"writer={writer!r}: use 'c' or 'python'")
     out = None
     c_output = None
+    swap = None
     if outdir is not None:
         out = _output_dir(outdir)
         result.files = {k: out / f"{k}.{run_name}" for k in ("b", "s", "d")}
+        # the new files are written under hidden names until the first accepted point:
+        # a run refused at its start leaves the previous files as they were (outlock.py)
+        swap = OutputSet(result.files)
         if writer == "c":
-            c_output = cwriter.COutput(result.files, c, eff, active_icp(eff))
+            c_output = cwriter.COutput(swap.write_paths, c, eff, active_icp(eff))
 
     def compute(link):
         """Everything that runs user code; in the child when isolated."""
@@ -677,21 +650,23 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
         files = None
         if out is not None and writer == "python":
             try:
-                files = _Files(out, run_name, c, eff)
+                files = _Files(None, "", c, eff, paths=swap.write_paths)
             except OSError as exc:   # as the kernel's writer reports it (ABK_ERR_IO)
                 raise KernelError(-8, f"cannot open {exc.filename or out} for writing: "
                                       f"{exc.strerror or exc}") from None
 
         def on_point(p: Point):
             if files is not None:
-                files.point(p)
+                with _write_errors():
+                    files.point(p)
             link.point(p)
 
         def on_message(level, ibr_, ntot, text):
             # the d. file gets notes only (level >= 1), tagged "NOTE:" by its writer, as the
             # kernel's own writer does; level-0 progress messages stay in result.notes
             if files is not None and level >= 1:
-                files.note(ibr_, ntot, text)
+                with _write_errors():
+                    files.note(ibr_, ntot, text)
             link.message(level, ibr_, ntot, text)
 
         # isolated, with no Python writer: the child only ships each point's record (the
@@ -707,13 +682,16 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
                          user_routine=link.routine_ptr, point_sink=sink, point_pipe=pipe)
         finally:
             if files is not None:
-                files.__exit__(None, None, None)
+                with _write_errors():
+                    files.__exit__(None, None, None)
 
     events: list = []   # points and notes in order, to rebuild the files after a crash
 
     def on_event(ev):
         events.append(ev)
         if ev[0] == "P":
+            if swap is not None and not result.points:
+                swap.promote()
             result.points.append(ev[1])
             if progress is not None:
                 progress(ev[1])
@@ -725,89 +703,78 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
 
     what = f"{c.path}, " if getattr(c, "path", None) else ""
     lock = OutputLock(out, run_name, what) if out is not None else contextlib.nullcontext()
-    with lock, isolation.StopSignals() as stop:
-        retired = _retire_files(result.files) if out is not None else []
-        drop = lambda: _drop_retired(retired)  # noqa: E731
-        if isolate:
-            # nothing looks at the points before run() returns unless there is a progress
-            # callback or live notes: then they are built once the child has ended
-            outcome = isolation.run_isolated(compute, on_event, timeout=timeout, stop=stop,
-                                             defer=progress is None and quiet)
+
+    def on_stuck(reason: str):
+        """In-process, in the watchdog thread: the run is stuck in user code after a
+        timeout or SIGTERM (or a second Ctrl-C), and C code cannot be interrupted in this
+        process.  Save the files from the accepted points, say so, end the process."""
+        pts = list(events)
+        try:
+            if swap is not None:
+                failed = False
+                if swap.promoted:
+                    try:
+                        _rewrite_files(swap.targets, c, eff, pts)
+                    except OSError:   # a full disk: the previous files come back
+                        failed = True
+                swap.finish(write_failed=failed)
+            if out is not None:
+                os.unlink(lock.path)
+        except Exception:  # noqa: BLE001 - ending anyway; the old files are the fallback
+            pass
+        n = sum(1 for tag, _ in pts if tag == "P")
+        where = (f"{n} accepted points are in {', '.join(str(p) for p in result.files.values())}"
+                 if result.files and n else f"{n} points were accepted")
+        if reason == "timeout":
+            head, code = (f"abhv-auto: error: run {run_name!r} did not finish in {timeout:g} s "
+                          f"and is stuck in user code, which an in-process run cannot leave: "
+                          f"the process ends"), 1
         else:
-            outcome = isolation.InProcess(on_event, stop).run(compute)
-        # after the run: freeing their blocks (ext4 with discard) must not contend
-        # with the kernel's own writes in the same directory
-        drop()
-        if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
-                and not outcome.files_closed and out is not None:
-            _rewrite_files(result.files, c, eff, events)
-    return _finish(result, outcome, run_name, quiet, stop)
-
-
-def _retire_files(paths: dict) -> list:
-    """Move the previous run's b./s./d. files (regular files only) out of the way, to
-    hidden names beside them, as AUTO's driver replaces its files by renaming.  A
-    rename is metadata only, where truncating a written file frees its blocks there
-    and then (0.2 ms a file on this ext4, inside the kernel's clock); the old files
-    are deleted by _drop_retired after the run.  A file that cannot be moved stays,
-    and the writer truncates it."""
-    import stat
-    retired = []
-    for p in paths.values():
+            head = (f"abhv-auto: {'terminated' if reason == 'SIGTERM' else 'interrupted'} "
+                    f"({reason}) while run {run_name!r} is stuck in user code")
+            code = 143 if reason == "SIGTERM" else 130
         try:
-            if not stat.S_ISREG(os.lstat(p).st_mode):
-                continue
-            # one fixed name per file: the run's OutputLock keeps other runs of this name
-            # out, and a file left by a killed run is replaced here by the next one
-            old = p.with_name(f".{p.name}.old")
-            os.replace(p, old)
-            retired.append(old)
-        except OSError:
-            continue
-    return retired
-
-
-def _drop_retired(retired: list) -> None:
-    for old in retired:
+            sys.stdout.flush()
+        except Exception:  # noqa: BLE001
+            pass
         try:
-            os.unlink(old)
+            os.write(2, f"{head}; {where}\n".encode())
         except OSError:
             pass
-
-
-def _output_dir(outdir) -> Path:
-    from .errors import OutputError
-    out = Path(outdir)
-    try:
-        if out.exists() and not out.is_dir():
-            raise OutputError(f"output directory {str(out)!r} is not a directory")
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".abhv-write-test-{os.getpid()}"
-        probe.touch()
-        probe.unlink()
-    except OSError as exc:
-        raise OutputError(f"cannot write in the output directory {str(out)!r}: "
-                          f"{exc.strerror or exc}") from None
-    return out
-
-
-def _rewrite_files(paths: dict, constants: Constants, eff: dict, events: list) -> None:
-    """After the child died mid-write: the files again, from the points the
-    parent received, each written beside its target and renamed into place."""
-    tmp = {k: p.with_name(f".{p.name}.{os.getpid()}.tmp") for k, p in paths.items()}
-    try:
-        with _Files(None, "", constants, eff, paths=tmp) as files:
-            for tag, item in events:
-                if tag == "P":
-                    files.point(item)
-                elif item[0] >= 1:   # notes only, as the streaming writers
-                    files.note(*item[1:])
-        for k, p in paths.items():
-            os.replace(tmp[k], p)
-    finally:
-        for t in tmp.values():
-            if t.exists():
-                t.unlink()
+        os._exit(code)
+    outcome = None
+    rewrite_failed = False
+    with lock, isolation.StopSignals() as stop:
+        try:
+            if isolate:
+                # nothing looks at the points before run() returns unless there is a progress
+                # callback or live notes: then they are built once the child has ended
+                outcome = isolation.run_isolated(
+                    compute, on_event, timeout=timeout, stop=stop,
+                    defer=progress is None and quiet,
+                    on_first_point=swap.promote if swap is not None else None)
+            else:
+                outcome = InProcess(on_event, stop, timeout=timeout,
+                                    on_stuck=on_stuck).run(compute)
+            if outcome.kind in ("crash", "timeout", "interrupted", "callback_error") \
+                    and not outcome.files_closed and swap is not None and swap.promoted:
+                try:
+                    _rewrite_files(swap.targets, c, eff, events)
+                except OSError:   # a full disk: the previous files come back
+                    rewrite_failed = True
+        finally:
+            # after the run: freeing the old files' blocks (ext4 with discard) must not
+            # contend with the kernel's own writes in the same directory
+            if swap is not None:
+                swap.finish(write_failed=rewrite_failed or _write_failed(outcome))
+        if swap is not None and swap.error is not None:
+            from .errors import OutputError
+            raise OutputError(f"cannot put the new b./s./d. files in place in {out}: "
+                              f"{swap.error.strerror or swap.error}")
+    if swap is not None:   # messages name the files, not their hidden names of the run
+        _name_real_files(outcome, swap)
+    return _finish(result, outcome, run_name, quiet, stop,
+                   restored=swap is not None and swap.restored)
 
 
 def _last_point_text(p) -> str:
@@ -819,15 +786,20 @@ def _last_point_text(p) -> str:
     return f"the last good point is BR {p.ibr} PT {p.ntot}: {pars}"
 
 
-def _files_text(result) -> str:
+def _files_text(result, kept: str = "") -> str:
+    if kept:   # the run's files were dropped: the previous ones are where they were
+        return f"{len(result.points)} points were accepted{kept}"
     if not result.files:
         return f"{len(result.points)} points are in the partial result"
     return (f"{len(result.points)} points are in {', '.join(str(p) for p in result.files.values())}")
 
 
-def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result:
+def _finish(result: Result, outcome, run_name: str, quiet: bool, stop,
+            restored: bool = False) -> Result:
     from .errors import RunInterrupted, RunTimeout, UserCodeCrash
     last = result.points[-1] if result.points else None
+    kept = (f"; the previous b./s./d. files in {result.files['b'].parent} were kept"
+            if restored and result.files else "")
     if outcome.kind in ("error", "callback_error"):
         err = outcome.error
         if isinstance(err, BaseException):
@@ -835,6 +807,8 @@ def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result
                 err.result = result
             except AttributeError:
                 pass
+            if kept and isinstance(err, KernelError):
+                err.args = (str(err) + kept,)
         raise err
     if outcome.kind == "crash":
         src = getattr(result.equations, "source_path", None)
@@ -848,19 +822,19 @@ def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result
             how = f"called exit({outcome.exitcode})"
         raise UserCodeCrash(
             f"run {run_name!r}: the user code {how}{in_what}; {_last_point_text(last)}; "
-            f"{_files_text(result)}",
+            f"{_files_text(result, kept)}",
             signal=outcome.signal, signal_name=outcome.signal_name, exitcode=outcome.exitcode,
             routine=routine, last_point=last, files=result.files, result=result)
     if outcome.kind == "timeout":
         raise RunTimeout(f"run {run_name!r} did not finish in the time allowed (stopped"
                          f"{' in ' + outcome.routine if outcome.routine else ''}); "
-                         f"{_last_point_text(last)}; {_files_text(result)}",
+                         f"{_last_point_text(last)}; {_files_text(result, kept)}",
                          files=result.files, result=result, routine=outcome.routine)
     if outcome.kind == "interrupted":
         if isinstance(outcome.value, KernelRun):
             result.kernel = outcome.value
         sig = stop.signal_name or "SIGINT"
-        raise RunInterrupted(f"run {run_name!r} stopped by {sig}; {_files_text(result)}",
+        raise RunInterrupted(f"run {run_name!r} stopped by {sig}; {_files_text(result, kept)}",
                              result=result, signal_name=sig)
     kr = outcome.value
     result.kernel = kr
@@ -869,7 +843,8 @@ def _finish(result: Result, outcome, run_name: str, quiet: bool, stop) -> Result
     if kr.status not in (ABK_OK, ABK_MX):
         err = KernelError(kr.status, f"run {run_name!r} failed: {status_text(kr.status, kr.message)}"
                           f" ({len(result.points)} points computed before the failure"
-                          + (f", kept in {result.files['b'].parent}" if result.files else "") + ")")
+                          + (kept if kept else f", kept in {result.files['b'].parent}"
+                             if result.files and result.points else "") + ")")
         err.result = result
         raise err
     return result
