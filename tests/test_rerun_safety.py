@@ -91,13 +91,17 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("isolate", [True, False], ids=["isolated", "in-process"])
-@pytest.mark.parametrize("case", list(CASES))
+# A segfault in user code ends an in-process run's interpreter by design (that is what
+# isolation is for), so that one case runs isolated only.
+START_FAILURES = [pytest.param(case, isolate, id=f"{case}-{'isolated' if isolate else 'in-process'}")
+                  for case in CASES for isolate in (True, False)
+                  if isolate or CASES[case][2] != "func:segv"]
+
+
+@pytest.mark.parametrize("case,isolate", START_FAILURES)
 def test_a_rerun_refused_at_its_start_keeps_the_previous_files(ab, crashy, startfail, tmp_path,
                                                                monkeypatch, case, isolate):
     text, which, mode, restart = CASES[case]
-    if mode == "func:segv" and not isolate:
-        pytest.skip("a segfault in user code ends an in-process run's interpreter")
     eq = {"ab": ab, "crashy": crashy, "startfail": startfail}[which]
     monkeypatch.setenv("ABHV_TEST_START", mode or "")
     monkeypatch.setenv("ABHV_TEST_CRASH", mode or "")
