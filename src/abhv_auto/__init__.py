@@ -8,6 +8,8 @@ user; the kernel is generic and takes any AUTO-style C equations file.
     tr = abhv_auto.trim(phi=0.268, gamma=0.0)                  # level-flight trim
     m = abhv_auto.modal(tr)                                    # eigen-analysis, zeros
     sim = abhv_auto.simulate(tr.state, tr.de_deg, tr.phi, 10.0)
+    bru = abhv_auto.Model([x, y], [a, b], [f1, f2], start={...})  # a model in sympy
+    res = abhv_auto.run("c.brusselator.1", equations=bru)
 
 Layers (imports point down only): `engine` (the generic AUTO-style driver),
 `vehicle` (the ABHV model), `study` (the paper's cases, EBA, figures), `oracle`
@@ -30,6 +32,8 @@ _EXPORTS = {
     "parse_constants": ("engine.constants", "parse_constants"),
     "read_b": ("engine.io", "read_b"), "read_s": ("engine.io", "read_s"),
     "read_d": ("engine.io", "read_d"),
+    # models written in Python (sympy -> generated C with exact Jacobians)
+    "Model": ("engine.symbolic", "Model"),
 }
 
 __all__ = list(_EXPORTS) + ["__version__"]

@@ -23,15 +23,13 @@ bundled kernel allocate ndim x 36).
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 from typing import Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import sympy
-from sympy.printing.c import C99CodePrinter
-from sympy.printing.precedence import precedence
 
 from .. import __version__
+from ..engine.ccode import STUB_ROUTINES, problem_functions
 from .model import (NOMINAL_TRIM, Parameters, PhiSchedule, ScheduleLike, SymbolicRHS,
                     as_schedule, symbolic_rhs)
 
@@ -45,45 +43,9 @@ _SCHED_PHI = "phi_sched"
 _SCHED_DPHI = "dphi_sched"
 
 
-class _Printer(C99CodePrinter):
-    """C99 printer: small integer powers as products, pi as a literal (no M_PI needed)."""
-
-    def _print_Pow(self, expr):
-        base, exp = expr.as_base_exp()
-        if exp.is_Integer and 2 <= abs(int(exp)) <= 4:
-            factor = self.parenthesize(base, precedence(expr), strict=True)
-            prod = "(" + "*".join([factor] * abs(int(exp))) + ")"
-            return prod if exp > 0 else "(1.0/" + prod + ")"
-        return super()._print_Pow(expr)
-
-    def _print_Pi(self, expr):
-        return repr(math.pi)
-
-    def _print_Float(self, expr):
-        return repr(float(expr))
-
-
-_PRINTER = _Printer({"user_functions": {_SCHED_PHI: _SCHED_PHI, _SCHED_DPHI: _SCHED_DPHI}})
-
-
-def _c(expr) -> str:
-    return _PRINTER.doprint(expr)
-
-
-def _block(targets: Sequence[str], exprs: Sequence[sympy.Expr], inputs: Dict[sympy.Symbol, str],
-           indent: str = "    ") -> List[str]:
-    """C statements assigning `exprs` to `targets`, with CSE temporaries.
-
-    Only the inputs that the expressions read are declared (no unused variables).
-    """
-    temps, reduced = sympy.cse(list(exprs), symbols=sympy.numbered_symbols("w"))
-    used = set()
-    for e in [t[1] for t in temps] + list(reduced):
-        used |= sympy.sympify(e).free_symbols
-    lines = [f"{indent}const double {sym} = {src};" for sym, src in inputs.items() if sym in used]
-    lines += [f"{indent}const double {sym} = {_c(e)};" for sym, e in temps]
-    lines += [f"{indent}{t} = {_c(e)};" for t, e in zip(targets, reduced)]
-    return lines
+# The printing (C99, powers as products, CSE temporaries, column-major Jacobians) is the
+# engine's, shared with models written in Python (engine/ccode.py): one printer, one copy.
+_USER_FUNCTIONS = {_SCHED_PHI: _SCHED_PHI, _SCHED_DPHI: _SCHED_DPHI}
 
 
 def _inputs(model: SymbolicRHS) -> Dict[sympy.Symbol, str]:
@@ -95,36 +57,8 @@ def _inputs(model: SymbolicRHS) -> Dict[sympy.Symbol, str]:
 
 def _problem_functions(model: SymbolicRHS) -> List[str]:
     """Static C functions abhv_f<N>, abhv_dfdu<N>, abhv_dfdp<N> for one NDIM."""
-    n = model.ndim
-    inputs = _inputs(model)
-    dfdu = model.dfdu()
-    dfdp = model.dfdp()
-    sig = "const doublereal *u, const doublereal *par"
-    out = [f"/* NDIM = {n}: F(U, PAR) */",
-           f"static void abhv_f{n}({sig}, doublereal *f)", "{"]
-    out += _unused(_block([f"f[{i}]" for i in range(n)], model.f, inputs))
-    out += ["}", "",
-            f"/* NDIM = {n}: dfdu[i + j*{n}] = dF(i+1)/dU(j+1), exact */",
-            f"static void abhv_dfdu{n}({sig}, doublereal *dfdu)", "{"]
-    out += _unused(_block([f"dfdu[{i + j * n}]" for j in range(n) for i in range(n)],
-                          [dfdu[i, j] for j in range(n) for i in range(n)], inputs))
-    out += ["}", "",
-            f"/* NDIM = {n}: dfdp[i + j*{n}] = dF(i+1)/dPAR(j+1), exact, "
-            f"columns PAR(1..{dfdp.shape[1]}) */",
-            f"static void abhv_dfdp{n}({sig}, doublereal *dfdp)", "{"]
-    out += _unused(_block([f"dfdp[{i + j * n}]" for j in range(dfdp.shape[1]) for i in range(n)],
-                          [dfdp[i, j] for j in range(dfdp.shape[1]) for i in range(n)], inputs))
-    out += ["}", ""]
-    return out
-
-
-def _unused(lines: List[str]) -> List[str]:
-    """Prefix `(void)u;` / `(void)par;` when a body does not read them (some augmented
-    problems have Jacobian blocks that are constant), keeping -Wextra quiet."""
-    body = "\n".join(lines)
-    voids = [f"    (void){name};" for name in ("u", "par")
-             if not re.search(rf"\b{name}\[", body)]
-    return voids + lines
+    return problem_functions("abhv", model.f, model.dfdu(), model.dfdp(), _inputs(model),
+                             user_functions=_USER_FUNCTIONS)
 
 
 def _schedule_c(schedule: PhiSchedule) -> List[str]:
@@ -303,31 +237,7 @@ def _auto_routines(ndims: Sequence[int], schedule: Optional[PhiSchedule]) -> Lis
     else:
         phi_src = "par[1]"
     out += ["    return 0;", "}", ""] + _pvls_head(ndim_ok, phi_src)
-    out += ["    return 0;",
-            "}", "",
-            "int bcnd(integer ndim, const doublereal *par, const integer *icp, integer nbc,",
-            "         const doublereal *u0, const doublereal *u1, integer ijac, doublereal *fb,",
-            "         doublereal *dbc)",
-            "{",
-            "    (void)ndim; (void)par; (void)icp; (void)nbc; (void)u0; (void)u1; (void)ijac;",
-            "    (void)fb; (void)dbc;",
-            "    return 0;",
-            "}", "",
-            "int icnd(integer ndim, const doublereal *par, const integer *icp, integer nint,",
-            "         const doublereal *u, const doublereal *uold, const doublereal *udot,",
-            "         const doublereal *upold, integer ijac, doublereal *fi, doublereal *dint)",
-            "{",
-            "    (void)ndim; (void)par; (void)icp; (void)nint; (void)u; (void)uold; (void)udot;",
-            "    (void)upold; (void)ijac; (void)fi; (void)dint;",
-            "    return 0;",
-            "}", "",
-            "int fopt(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,",
-            "         integer ijac, doublereal *fs, doublereal *dfdu, doublereal *dfdp)",
-            "{",
-            "    (void)ndim; (void)u; (void)icp; (void)par; (void)ijac; (void)fs; (void)dfdu;",
-            "    (void)dfdp;",
-            "    return 0;",
-            "}"]
+    out += ["    return 0;", "}", ""] + STUB_ROUTINES
     return out
 
 

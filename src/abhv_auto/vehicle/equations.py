@@ -24,14 +24,16 @@ _FINGERPRINT: Optional[str] = None
 
 def _generator_fingerprint() -> str:
     """Everything besides the inputs that can change the generated text: the generator's
-    version, sympy's, and the source of codegen.py and model.py (as imported)."""
+    version, sympy's, and the source of codegen.py, model.py and the engine's printer
+    ccode.py (as imported)."""
     global _FINGERPRINT
     if _FINGERPRINT is None:
         import sympy
 
+        from ..engine import ccode
         from . import codegen, model
         parts = [codegen.GENERATOR_VERSION, sympy.__version__]
-        parts += [sha(Path(m.__file__).read_bytes()) for m in (codegen, model)]
+        parts += [sha(Path(m.__file__).read_bytes()) for m in (codegen, model, ccode)]
         _FINGERPRINT = sha(json.dumps(parts))
     return _FINGERPRINT
 

@@ -1,0 +1,196 @@
+"""Models written in Python (engine/symbolic.py): a sympy Brusselator, and the same model
+as a traced Python function, against the hand-written C model examples/brusselator.c.
+
+Truths: the hand-written C file's b. files (labels, types, point numbers, values to
+1e-10) for both runs of the guide's worked example (equilibria, then the periodic orbits
+from HB1), and the Brusselator's Jacobian in closed form.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import abhv_auto
+from abhv_auto.engine import io as aio
+from abhv_auto.engine.build import BUILD_STATS
+from abhv_auto.engine.symbolic import Model, xp
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLES = REPO / "examples"
+C1, C2 = EXAMPLES / "c.brusselator.1", EXAMPLES / "c.brusselator.2"
+
+x, y, a, b = sp.symbols("x y a b")
+
+
+def sympy_brusselator(**kw) -> Model:
+    return Model([x, y], [a, b], [a - (b + 1) * x + x**2 * y, b * x - x**2 * y],
+                 start={a: 1.0, b: 0.5, x: 1.0, y: 0.5}, name="brusselator", **kw)
+
+
+def brusselator(u, p, xp):
+    """The Brusselator written with numpy-like operations (runs with xp=numpy too)."""
+    x, y = u[0], u[1]
+    a, b = p.a, p.b
+    return xp.asarray([a - (b + 1) * x + xp.power(x, 2) * y, b * x - x * x * y])
+
+
+def traced_brusselator() -> Model:
+    return Model.from_function(brusselator, ["x", "y"], ["a", "b"],
+                               start={"a": 1.0, "b": 0.5, "x": 1.0, "y": 0.5})
+
+
+def _runs(equations, out: Path):
+    r1 = abhv_auto.run(str(C1), equations=equations, outdir=out)
+    r2 = abhv_auto.run(str(C2), equations=equations, restart=r1, outdir=out)
+    return r1, r2
+
+
+@pytest.fixture(scope="module")
+def hand_written(tmp_path_factory):
+    out = tmp_path_factory.mktemp("c")
+    _runs(EXAMPLES / "brusselator.c", out)
+    return out
+
+
+def _same_b_file(ours: Path, theirs: Path, tol: float = 1e-10) -> None:
+    mine, ref = aio.read_b(ours), aio.read_b(theirs)
+    assert len(mine) == len(ref) > 0
+    for m, r in zip(mine, ref):
+        assert m.br == r.br and m.columns == r.columns
+        assert np.array_equal(m.pt, r.pt)              # point numbers and stability signs
+        assert np.array_equal(m.ty, r.ty) and np.array_equal(m.lab, r.lab)
+        scale = np.maximum(1.0, np.abs(r.data))
+        assert np.max(np.abs(m.data - r.data) / scale) < tol
+
+
+@pytest.mark.parametrize("make", [sympy_brusselator, traced_brusselator],
+                         ids=["sympy", "traced"])
+def test_python_brusselator_gives_the_hand_written_b_files(make, hand_written, tmp_path):
+    model = make()
+    r1, r2 = _runs(model, tmp_path)
+    assert [p.type_name for p in r1.labelled] == ["EP", "HB", "UZ", "EP"]
+    assert r1["HB1"].par[1] == pytest.approx(2.0, abs=1e-8)
+    for name in ("brusselator.1", "brusselator.2"):
+        _same_b_file(tmp_path / f"b.{name}", hand_written / f"b.{name}")
+    assert len(r2.labelled) > 3 and r2.labelled[-1].type_name == "EP"
+    # the run used the generated file, not e='brusselator' from the constants
+    assert r1.equations.source_path == model.source_path()
+    assert model.source_path().parent.name == "src"
+
+
+def test_exact_jacobians_match_the_closed_form():
+    eq = sympy_brusselator().load()
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        (xv, yv), (av, bv) = rng.uniform(-2, 3, 2), rng.uniform(0.1, 3, 2)
+        f, dfdu, dfdp = eq.func([xv, yv], [av, bv], ijac=2)
+        assert f == pytest.approx([av - (bv + 1) * xv + xv * xv * yv, bv * xv - xv * xv * yv],
+                                  rel=1e-15, abs=1e-15)
+        assert dfdu == pytest.approx(np.array([[-(bv + 1) + 2 * xv * yv, xv * xv],
+                                               [bv - 2 * xv * yv, -xv * xv]]), abs=1e-14)
+        assert dfdp[:, :2] == pytest.approx(np.array([[1.0, -xv], [0.0, xv]]), abs=1e-15)
+        assert not dfdp[:, 2:].any()                       # no columns beyond PAR(2)
+        # the traced function, run numerically with numpy itself, agrees
+        num = brusselator(np.array([xv, yv]), _NumPar(av, bv), np)
+        assert f == pytest.approx(num, rel=1e-15, abs=1e-15)
+
+
+class _NumPar:
+    def __init__(self, a, b):
+        self.a, self.b = a, b
+
+
+def test_generated_file_is_cached_by_content():
+    m1, m2 = sympy_brusselator(), sympy_brusselator()
+    p1 = m1.source_path()
+    m1.load()
+    before = dict(BUILD_STATS)
+    assert m2.source_path() == p1                       # same content: same file
+    m2.load()
+    assert BUILD_STATS["generated"] == before["generated"]
+    assert BUILD_STATS["compiles"] == before["compiles"]
+    # a changed start or expression is a new file
+    other = Model([x, y], [a, b], [a - (b + 1) * x + x**2 * y, b * x - x**2 * y],
+                  start={a: 2.0, b: 0.5, x: 2.0, y: 0.25}, name="brusselator")
+    assert other.source_path() != p1
+    assert "par[0] = 2.0;" in other.source_path().read_text()
+    # the generated C has the shared subexpression x*x*y once in F
+    src = m1.c_source()
+    f_body = src[src.index("static void model_f2"):src.index("static void model_dfdu2")]
+    assert f_body.count("(x*x)*y") == 1
+
+
+def test_outputs_are_pvls_parameters():
+    model = sympy_brusselator(outputs={3: x * y, 4: b / a})
+    res = abhv_auto.run(str(C1), equations=model, NMX=15)
+    assert len(res.points) == 15
+    for p in res.points:
+        assert p.par[2] == pytest.approx(p.u[0, 0] * p.u[0, 1], rel=1e-14)
+        assert p.par[3] == pytest.approx(p.par[1] / p.par[0], rel=1e-14)
+
+
+def test_names_that_are_not_c_identifiers_still_compute():
+    # 'if' is a C keyword, 'f' and 'par' are the routines' arguments, 'w0' a CSE temporary
+    s_if, s_f, p_par, p_w0 = sp.symbols("if f par w0")
+    m = Model([s_if, s_f], {1: p_par, 3: p_w0}, [p_par - s_if * s_f, sp.exp(p_w0) * s_if],
+              start={p_par: 1.0, p_w0: 0.0, s_if: 1.0, s_f: 1.0}, name="names")
+    eq = m.load()
+    f, dfdu, dfdp = eq.func([2.0, 3.0], [1.5, 0.0, 0.25], ijac=2)
+    assert f == pytest.approx([1.5 - 6.0, math.exp(0.25) * 2.0], rel=1e-15)
+    assert dfdu == pytest.approx(np.array([[-3.0, -2.0], [math.exp(0.25), 0.0]]), rel=1e-15)
+    assert dfdp[:, :3] == pytest.approx(np.array([[1.0, 0.0, 0.0],
+                                                   [0.0, 0.0, math.exp(0.25) * 2.0]]),
+                                        rel=1e-15)
+
+
+def test_abs_and_piecewise_have_real_derivatives():
+    u, p = sp.symbols("u p")
+    m = Model([u], [p], [p - sp.Abs(u) * u + sp.Max(u, 0)], name="absmax")
+    eq = m.load()
+    for uv in (-1.5, 0.7):
+        f, dfdu, _ = eq.func([uv], [0.3], ijac=1)
+        assert f[0] == pytest.approx(0.3 - abs(uv) * uv + max(uv, 0.0), rel=1e-15)
+        assert dfdu[0, 0] == pytest.approx(-2 * abs(uv) + (1.0 if uv > 0 else 0.0), rel=1e-15)
+
+
+def test_traced_function_with_xp_functions():
+    def f(u, p, xp):
+        return [p[0] * xp.exp(-u[0]) - xp.tanh(u[1]), xp.where(u[0] > 0, u[1], -u[1])]
+    m = Model.from_function(f, ["v", "w"], ["k"])
+    assert m.name == "f"
+    eq = m.load()
+    fv, dfdu, _ = eq.func([0.4, -0.2], [2.0], ijac=1)
+    assert fv == pytest.approx([2.0 * math.exp(-0.4) - math.tanh(-0.2), -0.2], rel=1e-15)
+    assert dfdu[0] == pytest.approx([-2.0 * math.exp(-0.4), -(1 - math.tanh(-0.2) ** 2)],
+                                    rel=1e-14)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: Model([x, y], [a], [a - x, b * y]), "F(2) uses b, which is neither"),
+    (lambda: Model([x, y], [a, b], [a - x]), "1 right-hand side(s) for 2 state(s)"),
+    (lambda: Model([x], [a], [sp.besselj(0, x) - a]), "besselj has no C99 equivalent"),
+    (lambda: Model([x], [x], [x]), "x named twice"),
+    (lambda: Model([x], {40: a}, [a - x]), "PAR(40) is out of range 1..36"),
+    (lambda: Model([x], [a], [a - x], start={"z": 1.0}), "'z' is neither a state nor"),
+    (lambda: Model([x], [a], [a / 0 + x]), "is not finite"),
+    (lambda: Model.from_function(lambda u, p: [p[3] - u[0]], ["x"], ["a"]),
+     "p[3] is PAR(4), which the model does not declare"),
+])
+def test_bad_models_get_one_line_errors(make, message):
+    with pytest.raises((ValueError, IndexError)) as info:
+        make().c_source()
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_model_is_exported_and_pathlike():
+    import os
+    m = sympy_brusselator()
+    assert abhv_auto.Model is Model
+    assert os.fspath(m) == str(m.source_path())
+    assert m.unames == {1: "x", 2: "y"} and m.parnames == {1: "a", 2: "b"}
+    assert isinstance(xp.exp(x), sp.exp)
