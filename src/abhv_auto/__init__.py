@@ -34,6 +34,11 @@ _EXPORTS = {
     "read_d": ("engine.io", "read_d"),
     # models written in Python (sympy -> generated C with exact Jacobians)
     "Model": ("engine.symbolic", "Model"),
+    # results for pandas / xarray / NetCDF (engine/frames.py)
+    "diagram_frame": ("engine.frames", "diagram_frame"),
+    "solutions_dataset": ("engine.frames", "solutions_dataset"),
+    "save_netcdf": ("engine.frames", "save_netcdf"),
+    "load_netcdf": ("engine.frames", "load_netcdf"),
 }
 
 __all__ = list(_EXPORTS) + ["__version__"]

@@ -275,6 +275,21 @@ class SolutionFile(list):
     def _name(self) -> str:
         return str(self.path) if self.path else "the solution file"
 
+    # --- xarray / Jupyter views: engine/frames.py and engine/display.py
+    def to_xarray(self):
+        """The solutions as an xarray Dataset (frames.solutions_dataset)."""
+        from .frames import solutions_dataset
+        return solutions_dataset(self)
+
+    def plot(self, state=None, labels=None, x="t", ax=None, **kw):
+        """The solutions over t (display.plot_solutions); returns the Axes."""
+        from .display import plot_solutions
+        return plot_solutions(self, state, labels, x, ax=ax, **kw)
+
+    def _repr_html_(self) -> str:
+        from .display import solutions_html
+        return solutions_html(self)
+
     def labels(self) -> List[int]:
         """The records' labels, in file order."""
         return [s.lab for s in self]
@@ -435,6 +450,21 @@ class Bifurcation(list):
             if len(rows):
                 return br, int(rows[0])
         raise KeyError(f"label {lab} not found in {self.path or 'the bifurcation diagram'}")
+
+    # --- pandas / Jupyter views: engine/frames.py and engine/display.py
+    def to_dataframe(self):
+        """The diagram as a pandas DataFrame, one row a point (frames.diagram_frame)."""
+        from .frames import diagram_frame
+        return diagram_frame(self)
+
+    def plot(self, x=None, y=None, ax=None, **kw):
+        """A quick bifurcation diagram (display.plot_diagram); returns the Axes."""
+        from .display import plot_diagram
+        return plot_diagram(self, x, y, ax=ax, **kw)
+
+    def _repr_html_(self) -> str:
+        from .display import bifurcation_html
+        return bifurcation_html(self)
 
     def by_type(self, name: str) -> List[Tuple[Branch, int]]:
         """All (branch, row index) whose type is ``name`` ('HB', 'LP', ...)."""

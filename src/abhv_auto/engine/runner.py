@@ -172,6 +172,26 @@ class Result(Record):
                      "res.column('PAR(1)'): points and columns)")
         return "\n".join(lines)
 
+    # --- pandas / xarray / Jupyter views: engine/frames.py and engine/display.py
+    def to_dataframe(self):
+        """The diagram as a pandas DataFrame, one row a point (frames.diagram_frame)."""
+        from .frames import diagram_frame
+        return diagram_frame(self)
+
+    def to_xarray(self):
+        """The labelled solutions as an xarray Dataset (frames.solutions_dataset)."""
+        from .frames import solutions_dataset
+        return solutions_dataset(self)
+
+    def plot(self, x=None, y=None, ax=None, **kw):
+        """A quick bifurcation diagram (display.plot_diagram); returns the Axes."""
+        from .display import plot_diagram
+        return plot_diagram(self, x, y, ax=ax, **kw)
+
+    def _repr_html_(self) -> str:
+        from .display import result_html
+        return result_html(self)
+
     def solution_file(self):
         """The labelled solutions as an s.-file object (for restarts)."""
         return aio.SolutionFile(self.solutions)
