@@ -194,3 +194,28 @@ def test_model_is_exported_and_pathlike():
     assert os.fspath(m) == str(m.source_path())
     assert m.unames == {1: "x", 2: "y"} and m.parnames == {1: "a", 2: "b"}
     assert isinstance(xp.exp(x), sp.exp)
+
+
+def test_guide_chapter_example_runs_as_printed(tmp_path):
+    """docs/guide.md 'Models and results in Python': its two Python blocks, as printed."""
+    import re
+    import shutil
+    import subprocess
+    import sys
+    text = (REPO / "docs" / "guide.md").read_text()
+    chapter = text[text.index("## Models and results in Python"):]
+    blocks = re.findall(r"^```python\n(.*?)^```", chapter, flags=re.S | re.M)[:2]
+    assert "abhv_auto.Model(" in blocks[0] and "Model.from_function" in blocks[1]
+    (tmp_path / "examples").mkdir()
+    for f in ("c.brusselator.1", "c.brusselator.2"):
+        shutil.copy(EXAMPLES / f, tmp_path / "examples" / f)
+    check = ("\nr = abhv_auto.run('examples/c.brusselator.1', equations=traced)\n"
+             "print('traced HB', r['HB1'].par[1], len(frame), list(ds.sizes))\n")
+    (tmp_path / "chapter.py").write_text(blocks[0] + blocks[1] + check)
+    r = subprocess.run([sys.executable, "chapter.py"], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.split("\n")
+    assert float(lines[0]) == pytest.approx(2.0, abs=1e-8)
+    assert lines[1].startswith("traced HB 2.0") and "['label', 'mesh', 'state'" in lines[1]
+    assert (tmp_path / "out" / "brusselator.2.nc").stat().st_size > 1000
