@@ -160,9 +160,9 @@ def test_netcdf_round_trip_is_exact(runs, tmp_path, which):
 
 
 def test_round_trip_keeps_inf_and_nan_multipliers(tmp_path):
-    ds = xr.Dataset({"m": (("label", "ev"), np.array([[complex(1, np.inf), complex(np.nan, -0.0)],
-                                                      [complex(-0.0, 2), complex(np.inf, np.nan)]]))},
-                    coords={"label": [1, 2]})
+    m = np.array([[complex(1, np.inf), complex(np.nan, -0.0)],
+                  [complex(-0.0, 2), complex(np.inf, np.nan)]])
+    ds = xr.Dataset({"m": (("label", "ev"), m)}, coords={"label": [1, 2]})
     _bitwise_equal(ds, frames.load_netcdf(frames.save_netcdf(ds, tmp_path / "m.nc")))
 
 

@@ -219,3 +219,31 @@ def test_guide_chapter_example_runs_as_printed(tmp_path):
     assert float(lines[0]) == pytest.approx(2.0, abs=1e-8)
     assert lines[1].startswith("traced HB 2.0") and "['label', 'mesh', 'state'" in lines[1]
     assert (tmp_path / "out" / "brusselator.2.nc").stat().st_size > 1000
+
+
+def test_public_python_api_is_typed():
+    """PEP 561: the package ships py.typed, and the new public API is annotated (what a
+    type checker of the user's code reads)."""
+    import inspect
+    import re
+
+    from abhv_auto.engine import display, frames
+    src = REPO / "src" / "abhv_auto"
+    assert (src / "py.typed").is_file()
+    pyproject = (REPO / "pyproject.toml").read_text()
+    assert re.search(r'^"abhv_auto" = \["py.typed"\]', pyproject, flags=re.M)
+    funcs = [Model.__init__, Model.from_function, Model.c_source, Model.source_path,
+             Model.load, frames.diagram_frame, frames.solutions_dataset, frames.save_netcdf,
+             frames.load_netcdf, display.plot_diagram, display.plot_solutions]
+    for fn in funcs:
+        sig = inspect.signature(fn)
+        missing = [n for n, p in sig.parameters.items()
+                   if n not in ("self", "cls") and p.annotation is inspect.Parameter.empty]
+        assert not missing and sig.return_annotation is not inspect.Signature.empty, \
+            (fn.__qualname__, missing)
+    # type checkers see the lazily loaded exports through a TYPE_CHECKING import block
+    init = (src / "__init__.py").read_text()
+    block = init[init.index("if TYPE_CHECKING:"):]
+    for name in abhv_auto.__all__:
+        if name != "__version__":
+            assert re.search(rf"\b{name}\b", block), name

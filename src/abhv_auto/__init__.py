@@ -17,6 +17,8 @@ Layers (imports point down only): `engine` (the generic AUTO-style driver),
 `.modal` and `.simulate` are the functions; their modules are
 `abhv_auto.vehicle.trim` etc. (e.g. `from abhv_auto.vehicle.trim import TrimError`).
 """
+from typing import TYPE_CHECKING
+
 __version__ = "0.1.0"
 
 # The names are resolved on first use (PEP 562): `abhv-auto run` with a user file never
@@ -43,8 +45,19 @@ _EXPORTS = {
 
 __all__ = list(_EXPORTS) + ["__version__"]
 
+if TYPE_CHECKING:   # what type checkers see; at run time each name loads on first use
+    from .engine.constants import Constants, parse_constants
+    from .engine.frames import diagram_frame, load_netcdf, save_netcdf, solutions_dataset
+    from .engine.io import read_b, read_d, read_s
+    from .engine.runner import Result, run
+    from .engine.symbolic import Model
+    from .vehicle.model import Parameters
+    from .vehicle.modal import modal
+    from .vehicle.simulate import simulate
+    from .vehicle.trim import trim
 
-def __getattr__(name):
+
+def __getattr__(name: str) -> object:
     try:
         module, attr = _EXPORTS[name]
     except KeyError:
@@ -55,5 +68,5 @@ def __getattr__(name):
     return value
 
 
-def __dir__():
+def __dir__() -> list:
     return sorted(set(globals()) | set(_EXPORTS))

@@ -9,7 +9,15 @@ from __future__ import annotations
 
 import html
 import math
-from typing import Any, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Optional, Sequence
+
+if TYPE_CHECKING:
+    import matplotlib.axes
+    import pandas
+
+    from .frames import DiagramSource, SolutionsSource
+    from .results import Bifurcation, SolutionFile
+    from .runner import Result
 
 __all__ = ["result_html", "bifurcation_html", "solutions_html", "plot_diagram",
            "plot_solutions"]
@@ -26,7 +34,7 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _table(frame, caption: str) -> str:
+def _table(frame: "pandas.DataFrame", caption: str) -> str:
     """A plain HTML table of `frame`'s rows (no pandas styling: it renders anywhere)."""
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
     body = []
@@ -37,11 +45,11 @@ def _table(frame, caption: str) -> str:
             f"</caption><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>")
 
 
-def _labelled(frame):
+def _labelled(frame: "pandas.DataFrame") -> "pandas.DataFrame":
     return frame[frame["label"] > 0].drop(columns=["TY"])
 
 
-def result_html(result) -> str:
+def result_html(result: "Result") -> str:
     """A run: one caption line (name, points, status) and its labelled points."""
     from .frames import diagram_frame
     frame = diagram_frame(result)
@@ -54,7 +62,7 @@ def result_html(result) -> str:
     return _table(_labelled(frame), caption)
 
 
-def bifurcation_html(bif) -> str:
+def bifurcation_html(bif: "Bifurcation") -> str:
     """A b. file: its labelled points."""
     from .frames import diagram_frame
     frame = diagram_frame(bif)
@@ -62,7 +70,7 @@ def bifurcation_html(bif) -> str:
     return _table(_labelled(frame), caption)
 
 
-def solutions_html(sols) -> str:
+def solutions_html(sols: "SolutionFile") -> str:
     """An s. file: one row per labelled solution (label, type, BR, PT, NTPL, PAR)."""
     import pandas as pd
     rows = []
@@ -79,8 +87,9 @@ def solutions_html(sols) -> str:
     return _table(frame, caption) if rows else f"<p>{html.escape(caption)}</p>"
 
 
-def plot_diagram(source, x: Optional[str] = None, y: Optional[str] = None, ax=None,
-                 **line_kw):
+def plot_diagram(source: "DiagramSource", x: Optional[str] = None, y: Optional[str] = None,
+                 ax: Optional["matplotlib.axes.Axes"] = None, **line_kw: Any
+                 ) -> "matplotlib.axes.Axes":
     """The bifurcation diagram of a Result or a Bifurcation: `y` against `x` (default the
     b. file's first two columns: the continuation parameter and the norm), stable
     stretches solid, unstable dashed, bifurcation points marked with their type.
@@ -122,9 +131,12 @@ def plot_diagram(source, x: Optional[str] = None, y: Optional[str] = None, ax=No
     return ax
 
 
-def plot_solutions(source, state: Optional[str] = None, labels: Optional[Sequence[int]] = None,
-                   x: str = "t", ax=None, **line_kw):
-    """The labelled solutions of a Result, a SolutionFile or a solutions Dataset: one
+def plot_solutions(source: Any, state: Optional[str] = None,
+                   labels: Optional[Sequence[int]] = None, x: str = "t",
+                   ax: Optional["matplotlib.axes.Axes"] = None, **line_kw: Any
+                   ) -> "matplotlib.axes.Axes":
+    """The labelled solutions of a Result, a SolutionFile, an s. file or a solutions
+    Dataset (`source`, a SolutionsSource or an xarray.Dataset): one
     state (default the first) against the mesh time t (or another state, x='y'), one
     line per label.  Returns the matplotlib Axes."""
     import matplotlib.pyplot as plt

@@ -27,12 +27,24 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Dict, Optional, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Literal, Optional, Sequence, Tuple, Union
 
 from .lazynp import np
 
 from .constants import AE_IPS, PERIODIC_IPS, Constants, effective as _effective, ty_name
 from .results import Bifurcation, Solution, SolutionFile, point_number
+
+if TYPE_CHECKING:   # pandas and xarray load on first use, not with the package
+    import pandas
+    import xarray
+
+    from .runner import Result
+
+#: what diagram_frame reads: a run, a read_b result, or a b. file
+DiagramSource = Union["Result", Bifurcation, str, "os.PathLike[str]"]
+#: what solutions_dataset reads: a run, a read_s result (or list of Solutions), an s. file
+SolutionsSource = Union["Result", SolutionFile, Sequence[Solution], str, "os.PathLike[str]"]
+_Row = Tuple[int, int, int, str, int, Optional[bool], Any]
 
 __all__ = ["diagram_frame", "solutions_dataset", "save_netcdf", "load_netcdf",
            "FRAME_KEYS", "NETCDF_ENGINE"]
@@ -41,13 +53,13 @@ __all__ = ["diagram_frame", "solutions_dataset", "save_netcdf", "load_netcdf",
 FRAME_KEYS = ("branch", "point", "TY", "type", "label", "stable")
 #: xarray's NetCDF engine: NetCDF-4 (HDF5) files through h5py, no C library to build;
 #: int64, strings and compression (scipy's NetCDF-3 writer has no int64 or strings)
-NETCDF_ENGINE = "h5netcdf"
+NETCDF_ENGINE: Literal["h5netcdf"] = "h5netcdf"
 _COMPLEX_TAG = "abhv_auto_complex_parts"
 
 
 # ---------------------------------------------------------------- diagrams
-def diagram_frame(source, *, constants: Optional[Constants] = None
-                  ) -> "pandas.DataFrame":  # noqa: F821
+def diagram_frame(source: DiagramSource, *, constants: Optional[Constants] = None
+                  ) -> "pandas.DataFrame":
     """The bifurcation diagram of a Result, a Bifurcation or a b. file as a DataFrame,
     one row per point (see the module docstring for the columns); `constants` gives a
     b. file without a header its parnames/unames."""
@@ -82,7 +94,7 @@ def diagram_frame(source, *, constants: Optional[Constants] = None
     return frame
 
 
-def _bifurcation_rows(bif: Bifurcation):
+def _bifurcation_rows(bif: Bifurcation) -> Tuple[List[str], List[_Row]]:
     titles = list(bif[0].columns) if len(bif) else []
     rows = []
     for br in bif:
@@ -97,7 +109,7 @@ def _bifurcation_rows(bif: Bifurcation):
     return titles, rows
 
 
-def _shows_stability_header(br) -> bool:
+def _shows_stability_header(br: Any) -> bool:
     """Whether PT's sign means stability in this section: from the IPS and ISW of its
     header (AUTO's rule, io._shows_stability); a headerless section says yes."""
     from .io import _shows_stability
@@ -120,7 +132,7 @@ def _shows_stability_header(br) -> bool:
     return _shows_stability(ips, isw or 1)
 
 
-def _result_rows(result):
+def _result_rows(result: "Result") -> Tuple[List[str], List[_Row]]:
     from . import io as aio
     c: Constants = result.constants
     eff = result.effective if result.effective is not None else _effective(c)
@@ -146,7 +158,8 @@ class _Record:
         self.ev, self.stable = ev, stable
 
 
-def _records(source, constants):
+def _records(source: Any, constants: Optional[Constants]
+             ) -> Tuple[List["_Record"], Dict[int, str], Dict[int, str], str]:
     """(records, unames, parnames, name) of a Result, a SolutionFile or an s. file."""
     if isinstance(source, (str, os.PathLike)):
         from .io import read_s
@@ -163,8 +176,8 @@ def _records(source, constants):
         first = source[0] if len(source) else None
         unames = dict(getattr(first, "unames", {}) or {})
         parnames = dict(getattr(first, "parnames", {}) or {})
-        path = getattr(source, "path", None)
-        return recs, unames, parnames, (Path(path).name if path else name)
+        where = getattr(source, "path", None)
+        return recs, unames, parnames, (Path(where).name if where else name)
     if hasattr(source, "labelled") and hasattr(source, "constants"):
         c = source.constants
         eff = source.effective if source.effective is not None else _effective(c)
@@ -188,8 +201,8 @@ def _records(source, constants):
                     f"file path, not {type(source).__name__}")
 
 
-def solutions_dataset(source, *, constants: Optional[Constants] = None
-                      ) -> "xarray.Dataset":  # noqa: F821
+def solutions_dataset(source: SolutionsSource, *, constants: Optional[Constants] = None
+                      ) -> "xarray.Dataset":
     """The labelled solutions of a Result, a SolutionFile or an s. file as an xarray
     Dataset with dims label x mesh x state (see the module docstring); `constants`
     gives an s. file (which has no names) its unames/parnames."""
@@ -254,7 +267,7 @@ def solutions_dataset(source, *, constants: Optional[Constants] = None
 
 
 # ---------------------------------------------------------------- NetCDF
-def save_netcdf(ds, path: Union[str, os.PathLike]) -> Path:
+def save_netcdf(ds: "xarray.Dataset", path: Union[str, "os.PathLike[str]"]) -> Path:
     """Write `ds` (a solutions_dataset, or any Dataset) as NetCDF-4 (h5netcdf); complex
     variables go as <name>_real/<name>_imag and come back joined in load_netcdf."""
     path = Path(path)
@@ -263,18 +276,18 @@ def save_netcdf(ds, path: Union[str, os.PathLike]) -> Path:
         var = out[name]
         if np.iscomplexobj(var.values):
             attrs = dict(var.attrs)
-            out = out.drop_vars(name)
+            out = out.drop_vars([name])
             out[f"{name}_real"] = (var.dims, var.values.real.copy(),
                                    dict(attrs, **{_COMPLEX_TAG: f"{name} real"}))
             out[f"{name}_imag"] = (var.dims, var.values.imag.copy(),
                                    {_COMPLEX_TAG: f"{name} imag"})
     # the variables' order, so the loaded Dataset lists them as the saved one did
-    out.attrs["abhv_auto_variable_order"] = " ".join(ds.data_vars)
+    out.attrs["abhv_auto_variable_order"] = " ".join(str(v) for v in ds.data_vars)
     out.to_netcdf(path, engine=NETCDF_ENGINE)
     return path
 
 
-def load_netcdf(path: Union[str, os.PathLike]) -> "xarray.Dataset":  # noqa: F821
+def load_netcdf(path: Union[str, "os.PathLike[str]"]) -> "xarray.Dataset":
     """A Dataset written by save_netcdf, complex variables joined again (loaded into
     memory: the file is closed on return)."""
     import xarray as xr

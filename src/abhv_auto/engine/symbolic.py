@@ -42,6 +42,8 @@ __all__ = ["Model", "xp"]
 GENERATOR_VERSION = "abhv_auto-symbolic 1"
 
 SymbolLike = Union[sympy.Symbol, str]
+#: PAR(1), PAR(2), ... in order, or {index: symbol-or-name} (or {symbol-or-name: index})
+ParametersLike = Union[Sequence[SymbolLike], Mapping[Any, Any]]
 
 # identifiers of the generated C that a model's symbol may not take (C keywords, the
 # routines' arguments, the CSE temporaries w0, w1, ..., the math library's names)
@@ -72,7 +74,7 @@ def _as_symbol(s: SymbolLike, what: str) -> sympy.Symbol:
     raise TypeError(f"{what}: expected a sympy Symbol or a name, got {type(s).__name__} {s!r}")
 
 
-def _parameter_table(parameters) -> Dict[int, sympy.Symbol]:
+def _parameter_table(parameters: ParametersLike) -> Dict[int, sympy.Symbol]:
     """{AUTO index: symbol} from a sequence (PAR(1), PAR(2), ...) or a mapping
     {index: symbol-or-name} (or {symbol-or-name: index})."""
     if isinstance(parameters, Mapping):
@@ -112,9 +114,11 @@ class Model:
     is that file, so ``run(constants, equations=model)`` runs it.
     """
 
-    def __init__(self, states: Sequence[SymbolLike], parameters, rhs, *,
-                 start: Optional[Mapping[Any, float]] = None,
-                 outputs: Optional[Mapping[Any, Any]] = None, name: str = "model"):
+    def __init__(self, states: Sequence[SymbolLike], parameters: ParametersLike,
+                 rhs: Union[Sequence[Any], Mapping[SymbolLike, Any]], *,
+                 start: Optional[Mapping[SymbolLike, float]] = None,
+                 outputs: Optional[Mapping[Union[int, SymbolLike], Any]] = None,
+                 name: str = "model") -> None:
         self.name = str(name)
         if not re.match(r"^[A-Za-z0-9_.+-]+$", self.name):
             raise ValueError(f"model name {self.name!r}: use letters, digits and _ . + - "
@@ -138,8 +142,8 @@ class Model:
 
     # ------------------------------------------------------------ construction
     @classmethod
-    def from_function(cls, fn: Callable, states: Sequence[SymbolLike], parameters, **kwargs
-                      ) -> "Model":
+    def from_function(cls, fn: Callable[..., Any], states: Sequence[SymbolLike],
+                      parameters: ParametersLike, **kwargs: Any) -> "Model":
         """A Model from a Python function ``fn(u, p)`` or ``fn(u, p, xp)`` returning
         F(1..NDIM), traced with sympy symbols: ``u`` an array of the states, ``p`` of
         PAR(1..max index) (0-based: p[1] is PAR(2); also p.b, p['b']), ``xp`` the
@@ -163,7 +167,7 @@ class Model:
         kwargs.setdefault("name", getattr(fn, "__name__", "model").strip("<>") or "model")
         return cls(sts, table, out, **kwargs)
 
-    def _rhs_list(self, rhs) -> List[sympy.Expr]:
+    def _rhs_list(self, rhs: Any) -> List[sympy.Expr]:
         if isinstance(rhs, Mapping):
             by_state = {self._symbol(k, "rhs"): v for k, v in rhs.items()}
             missing = [s.name for s in self.states if s not in by_state]
@@ -178,8 +182,9 @@ class Model:
         return [self._expr(e, f"F({i + 1})") for i, e in enumerate(rhs)]
 
     def _outputs(self, outputs: Mapping) -> Dict[int, sympy.Expr]:
-        out = {}
+        out: Dict[int, sympy.Expr] = {}
         for k, e in outputs.items():
+            index: Optional[int]
             if isinstance(k, int) and not isinstance(k, bool):
                 index = k
             else:
@@ -195,7 +200,7 @@ class Model:
         return dict(sorted(out.items()))
 
     def _start(self, start: Mapping) -> Dict[sympy.Symbol, float]:
-        out = {}
+        out: Dict[sympy.Symbol, float] = {}
         for k, v in start.items():
             sym = self._symbol(k, "start")
             try:
@@ -206,14 +211,14 @@ class Model:
             out[sym] = value
         return out
 
-    def _symbol(self, key, where: str) -> sympy.Symbol:
+    def _symbol(self, key: Any, where: str) -> sympy.Symbol:
         name = key.name if isinstance(key, sympy.Symbol) else str(key)
         if name not in self._by_name:
             raise ValueError(f"model {self.name!r}: {where}: {name!r} is neither a state nor "
                              f"a parameter (known: {', '.join(self._by_name)})")
         return self._by_name[name]
 
-    def _expr(self, e, where: str) -> sympy.Expr:
+    def _expr(self, e: Any, where: str) -> sympy.Expr:
         try:
             expr = sympy.sympify(e)
         except (sympy.SympifyError, TypeError) as exc:
@@ -377,7 +382,7 @@ def _generator_sources() -> str:
     """The hash of this module's and the printer's source: a change regenerates."""
     global _SOURCES
     if _SOURCES is None:
-        _SOURCES = sha(json.dumps([sha(Path(m.__file__).read_bytes())
+        _SOURCES = sha(json.dumps([sha(Path(str(m.__file__)).read_bytes())
                                    for m in (ccode, __import__(__name__, fromlist=["_"]))]))
     return _SOURCES
 
