@@ -82,6 +82,26 @@ def test_python_brusselator_gives_the_hand_written_b_files(make, hand_written, t
     assert model.source_path().parent.name == "src"
 
 
+def test_python_lorenz_gives_the_hand_written_b_files(tmp_path):
+    """A second model: examples/lor.c (Lorenz, 3 states, PAR(1..3)) with both runs, the
+    equilibria in r and the orbits from the Hopf point up to period 40, at JAC = 1."""
+    xs, ys, zs, r, s, bb = sp.symbols("x y z r sigma b")
+    c_plus = math.sqrt(8.0 / 3.0 * (2.0 - 1.0))          # stpnt's C+ at r = 2, as lor.c
+    lorenz = Model([xs, ys, zs], [r, s, bb],
+                   [s * (ys - xs), r * xs - ys - xs * zs, xs * ys - bb * zs],
+                   start={r: 2.0, s: 10.0, bb: 8.0 / 3.0, xs: c_plus, ys: c_plus, zs: 1.0},
+                   name="lorenz")
+    for tag, equations in (("c", EXAMPLES / "lor.c"), ("py", lorenz)):
+        out = tmp_path / tag
+        r1 = abhv_auto.run(str(EXAMPLES / "c.lor.1"), equations=equations, outdir=out, JAC=1)
+        r2 = abhv_auto.run(str(EXAMPLES / "c.lor.2"), equations=equations, restart=r1,
+                           outdir=out, JAC=1)
+    assert [p.type_name for p in r1.labelled] == ["EP", "UZ", "HB", "EP"]
+    assert r2.labelled[-1].type_name == "UZ" and r2.labelled[-1].period == pytest.approx(40)
+    for name in ("lor.1", "lor.2"):
+        _same_b_file(tmp_path / "py" / f"b.{name}", tmp_path / "c" / f"b.{name}")
+
+
 def test_exact_jacobians_match_the_closed_form():
     eq = sympy_brusselator().load()
     rng = np.random.default_rng(7)
