@@ -199,9 +199,11 @@ def test_traced_function_with_xp_functions():
     (lambda: Model([x], [a], [a / 0 + x]), "is not finite"),
     (lambda: Model.from_function(lambda u, p: [p[3] - u[0]], ["x"], ["a"]),
      "p[3] is PAR(4), which the model does not declare"),
+    (lambda: Model.from_function(lambda u, p: [np.exp(u[0]) - p[0]], ["x"], ["a"]),
+     "use xp.exp, xp.sin, ... of the third argument"),
 ])
 def test_bad_models_get_one_line_errors(make, message):
-    with pytest.raises((ValueError, IndexError)) as info:
+    with pytest.raises((ValueError, IndexError, TypeError)) as info:
         make().c_source()
     assert message in str(info.value)
     assert "\n" not in str(info.value)

@@ -301,7 +301,7 @@ class Model:
                 "int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)",
                 "{",
                 "    (void)t;",
-                f"    if (ndim != {n}) return -1;"]
+                f"    if (ndim != {n}) return -1; /* NDIM = {n} only */"]
         for k, s in self.parameters.items():
             if s in self.start:
                 out.append(f"    par[{k - 1}] = {self.start[s]!r}; /* {s.name} */")
@@ -310,7 +310,7 @@ class Model:
         out += ["    return 0;", "}", "",
                 "int pvls(integer ndim, const doublereal *u, doublereal *par)",
                 "{",
-                f"    if (ndim != {n}) return -1;"]
+                f"    if (ndim != {n}) return -1; /* NDIM = {n} only */"]
         out += ccode.void_unused(pvls) if pvls else ["    (void)u; (void)par;"]
         out += ["    return 0;", "}", ""] + ccode.STUB_ROUTINES
         return "\n".join(out) + "\n"
