@@ -145,7 +145,10 @@ def test_generated_file_is_cached_by_content():
 
 
 def test_outputs_are_pvls_parameters():
-    model = sympy_brusselator(outputs={3: x * y, 4: b / a})
+    xy = sp.Symbol("xy")      # a parameter declared only to name an output column
+    model = Model([x, y], [a, b, xy], [a - (b + 1) * x + x**2 * y, b * x - x**2 * y],
+                  start={a: 1.0, b: 0.5, x: 1.0, y: 0.5}, outputs={xy: x * y, 4: b / a})
+    assert model.parnames == {1: "a", 2: "b", 3: "xy"} and list(model.outputs) == [3, 4]
     res = abhv_auto.run(str(C1), equations=model, NMX=15)
     assert len(res.points) == 15
     for p in res.points:
@@ -197,6 +200,8 @@ def test_traced_function_with_xp_functions():
     (lambda: Model([x], {40: a}, [a - x]), "PAR(40) is out of range 1..36"),
     (lambda: Model([x], [a], [a - x], start={"z": 1.0}), "'z' is neither a state nor"),
     (lambda: Model([x], [a], [a / 0 + x]), "is not finite"),
+    (lambda: Model([x], [a], [a - x], outputs={a: x**2}),
+     "output PAR(1) is a, which the right-hand side reads"),
     (lambda: Model.from_function(lambda u, p: [p[3] - u[0]], ["x"], ["a"]),
      "p[3] is PAR(4), which the model does not declare"),
     (lambda: Model.from_function(lambda u, p: [np.exp(u[0]) - p[0]], ["x"], ["a"]),

@@ -51,7 +51,9 @@ _C_RESERVED = set("""auto break case char const continue default do double else 
 float for goto if inline int long register restrict return short signed sizeof static struct
 switch typedef union unsigned void volatile while _Bool _Complex _Imaginary
 u par f dfdu dfdp ndim icp ijac t integer doublereal main exp log sin cos tan sqrt pow fabs
-fmax fmin atan2 sinh cosh tanh asin acos atan erf tgamma floor ceil""".split())
+fmax fmin atan2 sinh cosh tanh asin acos atan asinh acosh atanh erf erfc tgamma lgamma floor
+ceil round trunc fmod hypot cbrt log10 log2 log1p exp2 expm1 abs M_PI M_E NAN INFINITY
+HUGE_VAL""".split())
 _C_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 
@@ -196,6 +198,12 @@ class Model:
             if not 1 <= index <= NPARX:
                 raise ValueError(f"model {self.name!r}: output PAR({index}) is out of range "
                                  f"1..{NPARX}")
+            read = set().union(*(f.free_symbols for f in self.rhs))
+            if self.parameters.get(index) in read:
+                raise ValueError(f"model {self.name!r}: output PAR({index}) is "
+                                 f"{self.parameters[index].name}, which the right-hand side "
+                                 "reads: pvls would overwrite it (give the output its own "
+                                 "PAR index)")
             out[index] = self._expr(e, f"output PAR({index})")
         return dict(sorted(out.items()))
 
