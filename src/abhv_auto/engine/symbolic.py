@@ -233,8 +233,13 @@ class Model:
             raise ValueError(f"model {self.name!r}: {where} is not an expression: {exc}") from None
         if not isinstance(expr, sympy.Expr):
             raise ValueError(f"model {self.name!r}: {where} is not a scalar expression: {expr!r}")
-        extra = sorted(s.name for s in expr.free_symbols if s.name not in self._by_name
-                       or self._by_name[s.name] != s)
+        twins = sorted(s.name for s in expr.free_symbols
+                       if s.name in self._by_name and self._by_name[s.name] != s)
+        if twins:
+            raise ValueError(f"model {self.name!r}: {where} uses a symbol {', '.join(twins)} "
+                             "with other assumptions than the declared one of that name: use "
+                             "the same Symbol in both places")
+        extra = sorted(s.name for s in expr.free_symbols if s.name not in self._by_name)
         if extra:
             raise ValueError(f"model {self.name!r}: {where} uses {', '.join(extra)}, which "
                              "is neither a state nor a parameter")
