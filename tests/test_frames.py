@@ -192,3 +192,26 @@ def test_quick_plots_draw_the_branches(runs):
     with pytest.raises(KeyError, match="no column 'nope'"):
         r1.plot(y="nope")
     plt.close("all")
+
+
+GOLDEN = Path(__file__).resolve().parent / "data" / "auto07p"
+
+
+def test_stability_is_unknown_where_pt_carries_none(tmp_path):
+    """AUTO's fold curves (ab run 3: IPS 1, ISW 2): PT's sign is no stability, in the first
+    section and in a later one that repeats only the column titles."""
+    lines = (GOLDEN / "ab" / "b.ab.3").read_text().splitlines()
+    header = [ln for ln in lines if ln.split()[0] == "0"]
+    rows = [ln for ln in lines if ln.split()[0] != "0"]
+    second = [ln.replace(ln[:4], "%4d" % 9, 1) for ln in rows]      # BR 9: a new section
+    path = tmp_path / "b.two"
+    path.write_text("\n".join(header + rows + ["   0", header[-1]] + second) + "\n")
+    frame = frames.diagram_frame(path)
+    assert len(aio.read_b(path)) == 2 and len(frame) == 2 * len(rows)
+    assert frame["stable"].isna().all()
+    assert sorted(set(frame["branch"])) == sorted({int(rows[0][:4]), 9})
+    # the pf example's three sections (IPS 1, ISW 1) all carry stability
+    pf = frames.diagram_frame(GOLDEN / "pf" / "b.pf")
+    raw = _raw_rows(GOLDEN / "pf" / "b.pf")
+    assert pf["stable"].notna().all()
+    assert pf["stable"].tolist() == [r[1] < 0 for r in raw]

@@ -97,11 +97,14 @@ def diagram_frame(source: DiagramSource, *, constants: Optional[Constants] = Non
 def _bifurcation_rows(bif: Bifurcation) -> Tuple[List[str], List[_Row]]:
     titles = list(bif[0].columns) if len(bif) else []
     rows = []
+    shown = True
     for br in bif:
         if list(br.columns) != titles:
             raise ValueError(f"the sections of {bif.path or 'the diagram'} have different "
                              f"columns ({titles} and {br.columns}): one frame per section")
-        shown = _shows_stability_header(br)
+        # a later section repeats only the column titles: it keeps the run's IPS and ISW
+        here = _shows_stability_header(br)
+        shown = shown if here is None else here
         for i in range(len(br)):
             pt = int(br.pt[i])
             rows.append((br.br, abs(pt), int(br.ty[i]), ty_name(int(br.ty[i])),
@@ -109,9 +112,9 @@ def _bifurcation_rows(bif: Bifurcation) -> Tuple[List[str], List[_Row]]:
     return titles, rows
 
 
-def _shows_stability_header(br: Any) -> bool:
+def _shows_stability_header(br: Any) -> Optional[bool]:
     """Whether PT's sign means stability in this section: from the IPS and ISW of its
-    header (AUTO's rule, io._shows_stability); a headerless section says yes."""
+    header (AUTO's rule, io._shows_stability); None when the header has no IPS."""
     from .io import _shows_stability
     ips = isw = None
     for line in br.header:
@@ -128,7 +131,7 @@ def _shows_stability_header(br: Any) -> bool:
                 else:
                     isw = value
     if ips is None:
-        return True
+        return None
     return _shows_stability(ips, isw or 1)
 
 
