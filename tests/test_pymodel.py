@@ -154,6 +154,12 @@ def test_outputs_are_pvls_parameters():
     for p in res.points:
         assert p.par[2] == pytest.approx(p.u[0, 0] * p.u[0, 1], rel=1e-14)
         assert p.par[3] == pytest.approx(p.par[1] / p.par[0], rel=1e-14)
+    # on periodic orbits pvls sees the orbit's first mesh point (as AUTO's U)
+    full = abhv_auto.run(str(C1), equations=model)
+    orbits = abhv_auto.run(str(C2), equations=model, restart=full, NMX=30, UZR={})
+    assert len(orbits.points) == 30
+    for p in orbits.points:
+        assert p.par[2] == pytest.approx(p.u[0, 0] * p.u[0, 1], rel=1e-14)
 
 
 def test_names_that_are_not_c_identifiers_still_compute():
