@@ -206,6 +206,7 @@ def test_traced_function_with_xp_functions():
     (lambda: Model([x], {40: a}, [a - x]), "PAR(40) is out of range 1..36"),
     (lambda: Model([x], [a], [a - x], start={"z": 1.0}), "'z' is neither a state nor"),
     (lambda: Model([x], [a], [a / 0 + x]), "is not finite"),
+    (lambda: Model([x], [a], [a - x], start={x: float("nan")}), "start value of x is not finite"),
     (lambda: Model([x], [a], [a - sp.Symbol("x", positive=True)]),
      "F(1) uses a symbol x with other assumptions than the declared one"),
     (lambda: Model([x], [a], [a - x], outputs={a: x**2}),

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import math
 import re
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
@@ -216,6 +217,9 @@ class Model:
             except (TypeError, ValueError):
                 raise ValueError(f"model {self.name!r}: start value of {sym.name} is not a "
                                  f"number: {v!r}") from None
+            if not math.isfinite(value):
+                raise ValueError(f"model {self.name!r}: start value of {sym.name} is not "
+                                 f"finite: {value!r}")
             out[sym] = value
         return out
 
@@ -250,6 +254,7 @@ class Model:
     # ------------------------------------------------------------ views
     @property
     def ndim(self) -> int:
+        """NDIM: the number of states."""
         return len(self.states)
 
     @property
