@@ -8,6 +8,8 @@ user; the kernel is generic and takes any AUTO-style C equations file.
     tr = abhv_auto.trim(phi=0.268, gamma=0.0)                  # level-flight trim
     m = abhv_auto.modal(tr)                                    # eigen-analysis, zeros
     sim = abhv_auto.simulate(tr.state, tr.de_deg, tr.phi, 10.0)
+    bru = abhv_auto.Model([x, y], [a, b], [f1, f2], start={...})  # a model in sympy
+    res = abhv_auto.run("c.brusselator.1", equations=bru)
 
 Layers (imports point down only): `engine` (the generic AUTO-style driver),
 `vehicle` (the ABHV model), `study` (the paper's cases, EBA, figures), `oracle`
@@ -15,6 +17,8 @@ Layers (imports point down only): `engine` (the generic AUTO-style driver),
 `.modal` and `.simulate` are the functions; their modules are
 `abhv_auto.vehicle.trim` etc. (e.g. `from abhv_auto.vehicle.trim import TrimError`).
 """
+from typing import TYPE_CHECKING
+
 __version__ = "0.1.0"
 
 # The names are resolved on first use (PEP 562): `abhv-auto run` with a user file never
@@ -30,12 +34,30 @@ _EXPORTS = {
     "parse_constants": ("engine.constants", "parse_constants"),
     "read_b": ("engine.io", "read_b"), "read_s": ("engine.io", "read_s"),
     "read_d": ("engine.io", "read_d"),
+    # models written in Python (sympy -> generated C with exact Jacobians)
+    "Model": ("engine.symbolic", "Model"),
+    # results for pandas / xarray / NetCDF (engine/frames.py)
+    "diagram_frame": ("engine.frames", "diagram_frame"),
+    "solutions_dataset": ("engine.frames", "solutions_dataset"),
+    "save_netcdf": ("engine.frames", "save_netcdf"),
+    "load_netcdf": ("engine.frames", "load_netcdf"),
 }
 
 __all__ = list(_EXPORTS) + ["__version__"]
 
+if TYPE_CHECKING:   # what type checkers see; at run time each name loads on first use
+    from .engine.constants import Constants, parse_constants
+    from .engine.frames import diagram_frame, load_netcdf, save_netcdf, solutions_dataset
+    from .engine.io import read_b, read_d, read_s
+    from .engine.runner import Result, run
+    from .engine.symbolic import Model
+    from .vehicle.model import Parameters
+    from .vehicle.modal import modal
+    from .vehicle.simulate import simulate
+    from .vehicle.trim import trim
 
-def __getattr__(name):
+
+def __getattr__(name: str) -> object:
     try:
         module, attr = _EXPORTS[name]
     except KeyError:
@@ -46,5 +68,5 @@ def __getattr__(name):
     return value
 
 
-def __dir__():
+def __dir__() -> list:
     return sorted(set(globals()) | set(_EXPORTS))
