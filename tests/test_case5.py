@@ -165,3 +165,90 @@ def test_level_flight_findings_in_numbers(ours):
     assert 0.0 < d < 0.05
     end = [ln for ln in lines if "schedule ends" in ln]
     assert len(end) == 1 and "not a Hopf point of level flight" in end[0]
+
+
+# ----------------------------------------------------------------------------- envelope-aware shading
+
+def _stable_trims_inside_slow(de_deg: float, phi: float, env) -> int:
+    """Independent count of the stable trims at (de, phi) that lie inside the validity
+    envelope, from the reference model's right-hand side alone (vehicle/reference.py):
+    for each alpha of a fine scan over the envelope's alpha range, Ma from the pitching
+    moment (linear in Ma^2 at fixed alpha), then the gravity direction (sin, cos gamma)
+    from the Ma and alpha equations (each affine in sin and cos gamma); a trim is a zero
+    of sin^2 + cos^2 - 1.  Roots by brentq, stability by finite-difference eigenvalues."""
+    from scipy.optimize import brentq
+    de = np.radians(de_deg)
+
+    def solve(alpha):
+        m1 = reference.rhs([1.0, alpha, alpha, 0.0], de, phi)[3]
+        m2 = reference.rhs([2.0, alpha, alpha, 0.0], de, phi)[3]
+        b = (m2 - m1) / 3.0
+        ma2 = -(m1 - b) / b if b != 0 else -1.0
+        if not ma2 > 0:
+            return None
+        ma = np.sqrt(ma2)
+        f = [reference.rhs([ma, alpha, alpha + g, 0.0], de, phi)[:2] for g in (0.0, np.pi / 2, np.pi)]
+        f0 = 0.5 * (f[0] + f[2])          # f(g) = f0 + fs sin g + fc cos g
+        fc = 0.5 * (f[0] - f[2])
+        fs = f[1] - f0
+        sc = np.linalg.solve(np.array([[fs[0], fc[0]], [fs[1], fc[1]]]), -f0)
+        return ma, sc
+
+    def h(alpha):
+        r = solve(alpha)
+        return np.nan if r is None else float(r[1] @ r[1] - 1.0)
+
+    lo, hi = env.ranges["alpha_deg"].lo, env.ranges["alpha_deg"].hi
+    grid = np.radians(np.arange(lo - 0.2, hi + 0.2 + 1e-9, 0.05))
+    hv = np.array([h(a) for a in grid])
+    count = 0
+    for k in range(len(grid) - 1):
+        if not (np.isfinite(hv[k]) and np.isfinite(hv[k + 1])) or (hv[k] > 0) == (hv[k + 1] > 0):
+            continue
+        a = brentq(h, grid[k], grid[k + 1], xtol=1e-14)
+        ma, (s, c) = solve(a)
+        x = np.array([ma, a, a + np.arctan2(s, c), 0.0])
+        assert np.abs(reference.rhs(x, de, phi)).max() < 1e-8
+        stable = np.linalg.eigvals(reference.jacobian(x, de, phi)).real.max() < 0
+        inside = lo <= np.degrees(a) <= hi and env.mach[0] <= ma <= env.mach[1]
+        count += int(stable and inside)
+    return count
+
+
+def test_shading_counts_stable_trims_inside_the_envelope_against_a_slow_recount():
+    """Issue 21 item 2: the map shades 'a stable trim inside the envelope'.  Per node of three
+    grid rows (phi 0.2, 0.6, 1.2: bottom, middle and the bound of the envelope) the grid's
+    count of stable trims inside the envelope equals an independent recount from the
+    reference model; the region codes follow, and the counts over the whole envelope box
+    are the ones the findings state (48 of 5445 nodes with a stable trim inside, 2011 more
+    with stable trims only outside it)."""
+    from abhv_auto.study.trim_sheets import STABLE_INSIDE, STABLE_OUTSIDE_ONLY
+    from abhv_auto.vehicle.envelope import envelope
+    env = envelope()
+    g = sm.trim_grid()
+    jj = np.nonzero((g.de >= -15.0) & (g.de <= 15.0))[0]
+    assert len(jj) == 121
+    nonzero = 0
+    for phi in (0.2, 0.6, 1.2):
+        i = int(np.nonzero(g.phi == phi)[0][0])    # the grid holds the bound exactly
+        for j in jj:
+            slow = _stable_trims_inside_slow(float(g.de[j]), phi, env)
+            assert g.n_stable_inside[i, j] == slow, (g.de[j], phi)
+            nonzero += slow > 0
+            reg = g.valid_region()[i, j]
+            if slow:
+                assert reg == STABLE_INSIDE
+            elif g.n_stable[i, j]:
+                assert reg == STABLE_OUTSIDE_ONLY
+    assert nonzero >= 3   # the rows do cross the small valid-stable region
+    c = sm.shading_counts(g)
+    assert c["nodes"] == 5445
+    assert c["stable_inside"] + c["stable_outside_only"] == int((g.region()[_box(g)] == 2).sum())
+    line = sm.shading_findings()[0]
+    assert f"{c['stable_inside']} have a stable trim inside the envelope" in line
+    assert f"{c['stable_outside_only']} have stable trims only outside it" in line
+
+
+def _box(g):
+    from abhv_auto.study.trim_sheets import envelope_nodes
+    return envelope_nodes(g)

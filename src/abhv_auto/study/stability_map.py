@@ -25,6 +25,10 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
+from ..vehicle.envelope import envelope
+from .figures.style import OUTSIDE_COLOR
+from .trim_sheets import ALL_UNSTABLE, STABLE_INSIDE, STABLE_OUTSIDE_ONLY, envelope_nodes
+
 #: the runs of Case 5 and the run each restarts from (cases.CASES["5"] uses them)
 CASE5_RUNS = [("case5a", "case1a"), ("case5b", "case1a"), ("case5c", "case2a"), ("case5d", "case2a"),
               ("case5s", "case1a"), ("case5e", "case5s"), ("case5f", "case5s"), ("case5g", "case5s"),
@@ -32,7 +36,10 @@ CASE5_RUNS = [("case5a", "case1a"), ("case5b", "case1a"), ("case5c", "case2a"), 
 FOLD_RUNS = ("case5a", "case5b")
 HOPF_CASE2 = ("case5c", "case5d")
 HOPF_CASE1 = ("case5e", "case5f", "case5g", "case5h")
-ENVELOPE = {"de": (-15.0, 15.0), "phi": (0.1, 1.2)}
+#: the input box of the one validity envelope (vehicle/envelope.py), as the map draws it
+_ENV = envelope()
+ENVELOPE = {"de": (_ENV.ranges["de_deg"].lo, _ENV.ranges["de_deg"].hi),
+            "phi": (_ENV.ranges["phi"].lo, _ENV.ranges["phi"].hi)}
 CASE3_DE = 8.79
 
 
@@ -81,10 +88,16 @@ def _crossings(curve: np.ndarray, poly: np.ndarray) -> list:
     return out
 
 
-#: the shading grid: 0.25 deg in de and 0.025 in phi over the drawn area
-GRID_DE = np.linspace(-16.0, 16.0, 129)
-GRID_PHI = np.linspace(0.0, 2.7, 109)
-REGION_COLORS = {1: "#f6d5d5", 2: "#d9eed9"}   # every trim unstable / a stable trim exists
+#: the shading grid: 0.25 deg in de and 0.025 in phi over the drawn area; rounded so that
+#: nodes on the envelope's bounds are the bounds (linspace gives phi 1.2000000000000002,
+#: which the envelope rightly calls outside)
+GRID_DE = np.round(np.linspace(-16.0, 16.0, 129), 12)
+GRID_PHI = np.round(np.linspace(0.0, 2.7, 109), 12)
+#: every trim unstable / a stable trim inside the envelope / stable trims only outside it
+REGION_COLORS = {ALL_UNSTABLE: "#f6d5d5", STABLE_INSIDE: "#8fd18f",
+                 STABLE_OUTSIDE_ONLY: "#e3f1e3"}
+#: the hatch over STABLE_OUTSIDE_ONLY (so it differs from STABLE_INSIDE in grey print too)
+OUTSIDE_HATCH = "//"
 
 
 @lru_cache(maxsize=1)
@@ -127,6 +140,14 @@ def _curve_phi_at(xy: np.ndarray, de: float) -> Optional[float]:
         if (a[0] - de) * (b[0] - de) <= 0 and a[0] != b[0]:
             return float(a[1] + (de - a[0]) / (b[0] - a[0]) * (b[1] - a[1]))
     return None
+
+
+def _trim_violations(p) -> List[str]:
+    """The envelope ranges the trim of a point of a two-parameter curve leaves.  Not
+    Envelope.point_violations: the extended system of a fold / Hopf curve (ISW = 2) has
+    U(5..) = the null vector and omega, not phi; phi is PAR(2) here."""
+    u = np.atleast_2d(np.asarray(p.u, float))[0]
+    return _ENV.violations(de_deg=p.par[0], phi=p.par[1], alpha_deg=math.degrees(u[1]), Ma=u[0])
 
 
 def _gamma_deg(u) -> float:
@@ -191,34 +212,47 @@ def level_flight_findings(results: dict) -> List[str]:
 
 def _left_edge_vs_curve(g, xy: np.ndarray):
     """Per grid row crossed by the curve `xy` (monotone in phi): the de of the leftmost node
-    with a stable trim against the curve's de at that phi; (rows, max |difference|)."""
+    with a stable trim (inside the envelope or not) against the curve's de at that phi;
+    (rows, max |difference|, rows whose edge node has a stable trim inside the envelope)."""
     order = np.argsort(xy[:, 1])
     phis, des = xy[order, 1], xy[order, 0]
-    reg = g.region()
-    diffs = []
+    reg, valid = g.region(), g.valid_region()
+    diffs, n_valid = [], 0
     for i, phi in enumerate(g.phi):
         if not (phis[0] <= phi <= phis[-1]) or not np.any(reg[i] == 2):
             continue
-        diffs.append(abs(g.de[np.argmax(reg[i] == 2)] - float(np.interp(phi, phis, des))))
-    return len(diffs), (max(diffs) if diffs else math.nan)
+        j = int(np.argmax(reg[i] == 2))
+        diffs.append(abs(g.de[j] - float(np.interp(phi, phis, des))))
+        n_valid += int(valid[i, j] == STABLE_INSIDE)
+    return len(diffs), (max(diffs) if diffs else math.nan), n_valid
+
+
+def shading_counts(g=None) -> dict:
+    """Grid nodes inside the envelope's (delta_e, phi) box and how many of them have a stable
+    trim inside the envelope, stable trims only outside it (alpha or Mach out of range),
+    only unstable trims, or no trim."""
+    g = trim_grid() if g is None else g
+    box = envelope_nodes(g)
+    reg = g.valid_region()[box]
+    return {"nodes": int(box.sum()), "stable_inside": int((reg == STABLE_INSIDE).sum()),
+            "stable_outside_only": int((reg == STABLE_OUTSIDE_ONLY).sum()),
+            "unstable": int((reg == ALL_UNSTABLE).sum()), "none": int((reg == 0).sum())}
 
 
 def shading_findings(results: Optional[dict] = None) -> List[str]:
-    """How much of the envelope has a stable trim, from the shading grid; with `results`,
-    how closely the left edge of the stable region follows the HB2 Hopf curve."""
+    """How much of the envelope has a stable trim inside the envelope, from the shading grid;
+    with `results`, how closely the left edge of the stable region follows the HB2 Hopf
+    curve."""
     g = trim_grid()
-    lo, hi = ENVELOPE["de"], ENVELOPE["phi"]
-    jj = (g.de >= lo[0] - 1e-9) & (g.de <= lo[1] + 1e-9)
-    ii = (g.phi >= hi[0] - 1e-9) & (g.phi <= hi[1] + 1e-9)
-    reg = g.region()[np.ix_(ii, jj)]
-    n = reg.size
-    return [f"Case 5: shading: of the {n} grid nodes inside the envelope (de step "
-            f"{g.de[1] - g.de[0]:.2f} deg, phi step {g.phi[1] - g.phi[0]:.3f}), {int((reg == 2).sum())} "
-            f"have a stable trim and {int((reg == 1).sum())} only unstable trims "
-            f"({int((reg == 0).sum())} none); every trim with |alpha| <= 45 deg, up to "
-            f"{int(g.n_trims.max())} per point, from the roots of the trim equation, stability from "
-            f"the eigenvalues of the model's Jacobian (numpy; largest trim residual "
-            f"{g.max_residual:.1e})"] + _edge_line(g, results)
+    c = shading_counts(g)
+    return [f"Case 5: shading: of the {c['nodes']} grid nodes inside the envelope's (delta_e, phi) "
+            f"box (de step {g.de[1] - g.de[0]:.2f} deg, phi step {g.phi[1] - g.phi[0]:.3f}), "
+            f"{c['stable_inside']} have a stable trim inside the envelope ({_ENV.describe()}), "
+            f"{c['stable_outside_only']} have stable trims only outside it (alpha or Mach out of "
+            f"range: the inverted branch), {c['unstable']} only unstable trims ({c['none']} none); "
+            f"every trim with |alpha| <= 45 deg, up to {int(g.n_trims.max())} per point, from the "
+            f"roots of the trim equation, stability from the eigenvalues of the model's Jacobian "
+            f"(numpy; largest trim residual {g.max_residual:.1e})"] + _edge_line(g, results)
 
 
 def _edge_line(g, results: Optional[dict]) -> List[str]:
@@ -228,11 +262,12 @@ def _edge_line(g, results: Optional[dict]) -> List[str]:
     xy = _de_phi(pts)
     if not np.all(np.diff(xy[np.argsort(xy[:, 0]), 1]) >= 0):
         return []
-    rows, worst = _left_edge_vs_curve(g, xy)
+    rows, worst, valid = _left_edge_vs_curve(g, xy)
     return [f"Case 5: shading: in {rows} grid rows (phi {xy[:, 1].min():.2f}..{xy[:, 1].max():.2f}) the "
             f"leftmost node with a stable trim lies within {worst:.3f} deg of the Case 1 Hopf (HB2) "
             f"curve (grid step {g.de[1] - g.de[0]:.2f} deg): the supercritical Hopf curve bounds the "
-            f"stable region on its left"]
+            f"stable region on its left; a statement about the model's dynamics: at {rows - valid} "
+            f"of those {rows} edge nodes every stable trim lies outside the validity envelope"]
 
 
 def findings(results: dict) -> List[str]:
@@ -276,11 +311,17 @@ def findings(results: dict) -> List[str]:
                      f"hysteresis inside the envelope)")
     for p in _special(results, HOPF_CASE1 + HOPF_CASE2 + FOLD_RUNS):
         where = "inside" if (ENVELOPE["phi"][0] <= p.par[1] <= ENVELOPE["phi"][1]) else "outside"
+        # the (de, phi) box is not the envelope: say where the point's trim itself lies
+        u = p.u[0]
+        off = _trim_violations(p)
+        trim_txt = (f"; its trim (alpha {math.degrees(u[1]):.2f} deg, Ma {u[0]:.3f}) is "
+                    + ("inside the validity envelope" if not off else
+                       "outside the validity envelope (" + ", ".join(off) + ")"))
         lines.append(f"Case 5: {p.type_name} point at de {p.par[0]:.5f} deg, phi {p.par[1]:.6f} "
                      f"({where} the phi envelope) on the Hopf curve of the Case 1 Hopf points"
-                     if p in _special(results, HOPF_CASE1) else
+                     + trim_txt if p in _special(results, HOPF_CASE1) else
                      f"Case 5: {p.type_name} point at de {p.par[0]:.5f} deg, phi {p.par[1]:.6f} ({where} "
-                     f"the phi envelope)")
+                     f"the phi envelope)" + trim_txt)
     sched = _schedule(results)
     if len(sched):
         # each curve on its own: joining two curves into one polyline would add a segment
@@ -300,6 +341,16 @@ def findings(results: dict) -> List[str]:
     return lines
 
 
+def _draw_runs(ax, xy: np.ndarray, styles: list) -> None:
+    """The polyline xy with styles[k] (plot keywords) for its segment k, drawn as one line per
+    run of equal style (a dash pattern restarted at every segment would look solid)."""
+    a = 0
+    for k in range(1, len(styles) + 1):
+        if k == len(styles) or styles[k] != styles[a]:
+            ax.plot(xy[a:k + 1, 0], xy[a:k + 1, 1], **styles[a])
+            a = k
+
+
 def stability_map_figure(results: dict, path: Path) -> Path:
     import matplotlib
     matplotlib.use("Agg")
@@ -307,12 +358,19 @@ def stability_map_figure(results: dict, path: Path) -> Path:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Rectangle
 
+    plt.rcParams.update({"hatch.color": "0.62", "hatch.linewidth": 0.5})
     fig, ax = plt.subplots(figsize=(9.0, 6.4))
     lo, hi = ENVELOPE["de"], ENVELOPE["phi"]
     # stability of the trims under the curves: every trim unstable / a stable trim exists
     g = trim_grid()
-    ax.contourf(g.de, g.phi, g.region(), levels=[0.5, 1.5, 2.5],
-                colors=[REGION_COLORS[1], REGION_COLORS[2]], zorder=0)
+    reg = g.valid_region()
+    ax.contourf(g.de, g.phi, reg, levels=[0.5, 1.5, 2.5, 3.5],
+                colors=[REGION_COLORS[ALL_UNSTABLE], REGION_COLORS[STABLE_INSIDE],
+                        REGION_COLORS[STABLE_OUTSIDE_ONLY]], zorder=0)
+    # the stable-only-outside region hatched: a stable trim there is no valid flight condition
+    ax.contourf(g.de, g.phi, (reg == STABLE_OUTSIDE_ONLY).astype(float), levels=[0.5, 1.5],
+                colors="none", hatches=[OUTSIDE_HATCH], zorder=0.2)
+    counts = shading_counts(g)
     ax.add_patch(Rectangle((lo[0], hi[0]), lo[1] - lo[0], hi[1] - hi[0], facecolor="none",
                            edgecolor="0.35", linestyle="--", linewidth=0.9, zorder=0.5))
     # one-parameter cuts of Cases 1-3: solid where the trim is stable, dotted where unstable
@@ -325,31 +383,47 @@ def stability_map_figure(results: dict, path: Path) -> Path:
             for sec in results[n].sections:
                 xy = _de_phi(sec)
                 st = np.array([bool(p.stable) for p in sec])
-                for k in range(len(sec) - 1):
-                    ax.plot(xy[k:k + 2, 0], xy[k:k + 2, 1], color="tab:green",
-                            linestyle="-" if st[k + 1] else ":", linewidth=1.6 if st[k + 1] else 1.0,
-                            zorder=1)
+                ok = [not _trim_violations(p) for p in sec]
+                _draw_runs(ax, xy, [dict(color="tab:green" if ok[k] and ok[k + 1] else OUTSIDE_COLOR,
+                                         linestyle="-" if st[k + 1] else ":",
+                                         linewidth=1.6 if st[k + 1] else 1.0,
+                                         zorder=1.2 if ok[k] and ok[k + 1] else 1)
+                                    for k in range(len(sec) - 1)])
             for p in results[n].labelled:
                 if p.type_name in ("LP", "HB"):
                     ax.plot(p.par[0], p.par[1], marker="s" if p.type_name == "LP" else "D",
                             color="black", markerfacecolor="white", markersize=6, zorder=4)
-    sched = _schedule(results)
-    if len(sched):
-        ax.plot(sched[:, 0], sched[:, 1], color="tab:orange", linewidth=1.8, zorder=2)
+    lf = sorted((p for n in ("case4a", "case4b") if n in results for p in results[n].points),
+                key=lambda p: p.par[0])
+    if lf:
+        xy = np.array([[p.par[0], p.par[6]] for p in lf])
+        ok = [not _ENV.violations(de_deg=p.par[0], phi=p.par[6], alpha_deg=math.degrees(p.u[0, 1]),
+                                  Ma=p.u[0, 0]) for p in lf]
+        _draw_runs(ax, xy, [dict(color="tab:orange" if ok[k] and ok[k + 1] else OUTSIDE_COLOR,
+                                 linewidth=1.8, zorder=2.2 if ok[k] and ok[k + 1] else 2)
+                            for k in range(len(lf) - 1)])
+    # fold and Hopf curves keep their colours (the criticality); where the curve's trim leaves
+    # the envelope the line is dashed
     fold = _curve(results, FOLD_RUNS)
-    if fold:
-        xy = _de_phi(fold)
-        ax.plot(xy[:, 0], xy[:, 1], color="black", linewidth=2.0, zorder=3)
-    for names in (HOPF_CASE2, ("case5e", "case5f"), ("case5g", "case5h")):
-        pts = _curve(results, names)
+    curves = [(fold, None)] if fold else []
+    curves += [(_curve(results, names), "l1") for names in
+               (HOPF_CASE2, ("case5e", "case5f"), ("case5g", "case5h"))]
+    for pts, kind in curves:
         if not pts:
             continue
         xy = _de_phi(pts)
         l1 = np.array([p.l1 for p in pts])
+        ok = [not _trim_violations(p) for p in pts]
+        styles = []
         for k in range(len(pts) - 1):
-            v = l1[k + 1] if np.isfinite(l1[k + 1]) else l1[k]
-            col = "tab:red" if v > 0 else ("tab:blue" if v < 0 else "0.6")
-            ax.plot(xy[k:k + 2, 0], xy[k:k + 2, 1], color=col, linewidth=2.0, zorder=3)
+            if kind is None:
+                col = "black"
+            else:
+                v = l1[k + 1] if np.isfinite(l1[k + 1]) else l1[k]
+                col = "tab:red" if v > 0 else ("tab:blue" if v < 0 else "0.6")
+            styles.append(dict(color=col, linewidth=2.0, zorder=3,
+                               linestyle="-" if ok[k] and ok[k + 1] else (0, (3.0, 1.6))))
+        _draw_runs(ax, xy, styles)
     marks = {"BT": ("*", 13), "GH": ("P", 10), "CP": ("^", 9), "ZH": ("X", 9), "HH": ("h", 9)}
     for p in _special(results, FOLD_RUNS + HOPF_CASE2 + HOPF_CASE1):
         m, s = marks[p.type_name]
@@ -366,16 +440,26 @@ def stability_map_figure(results: dict, path: Path) -> Path:
                Line2D([], [], color="tab:red", lw=2, label=r"Hopf curve, subcritical ($l_1 > 0$)"),
                Line2D([], [], color="tab:blue", lw=2, label=r"Hopf curve, supercritical ($l_1 < 0$)"),
                Line2D([], [], color="0.6", lw=2, label=r"neutral saddle ($\omega^2 < 0$, past a BT)"),
+               Line2D([], [], color="0.3", lw=2, ls=(0, (3.0, 1.6)),
+                      label="fold / Hopf curve, its trim outside the envelope"),
                Line2D([], [], color="tab:green", lw=1.6, label="Cases 1-3 cuts, stable trim"),
                Line2D([], [], color="tab:green", lw=1.0, ls=":", label="Cases 1-3 cuts, unstable trim"),
                Line2D([], [], color="tab:orange", lw=1.8, label=r"level flight $\phi(\delta_e)$ (Case 4, unstable)"),
+               Line2D([], [], color=OUTSIDE_COLOR, lw=1.6,
+                      label="cuts / level flight outside the envelope (grey)"),
                Line2D([], [], marker="s", color="black", mfc="white", ls="", label="LP / HB (cuts: square / diamond)"),
                Line2D([], [], marker="*", color="gold", mec="black", ms=11, ls="", label="codim-2 points"),
-               Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[1], edgecolor="none",
-                         label="every trim unstable (shaded)"),
-               Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[2], edgecolor="none",
-                         label="a stable trim exists (shaded)"),
-               Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.35", ls="--", label="validity envelope")]
+               Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[ALL_UNSTABLE], edgecolor="none",
+                         label=f"every trim unstable ({counts['unstable']} nodes in the box)"),
+               Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[STABLE_INSIDE], edgecolor="none",
+                         label=f"a stable trim inside the envelope ({counts['stable_inside']})"),
+               Rectangle((0, 0), 1, 1, facecolor=REGION_COLORS[STABLE_OUTSIDE_ONLY],
+                         edgecolor="0.55", hatch=OUTSIDE_HATCH, lw=0,
+                         label="stable trims only outside the envelope\n(alpha or Mach out of "
+                               f"range; {counts['stable_outside_only']} nodes in the box)"),
+               Rectangle((0, 0), 1, 1, facecolor="none", edgecolor="0.35", ls="--",
+                         label=r"validity envelope: $\delta_e$, $\phi$ box"
+                               "\n" r"(also $|\alpha| \leq$ 10 deg, Ma %.2f..%.2f)" % _ENV.mach)]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8.5,
               frameon=False)
     ax.set_title(r"Case 5: stability map of the trims in ($\delta_e$, $\phi$)")

@@ -165,20 +165,36 @@ def trims_at(de_deg: float, phi: float) -> Trims:
     return Trims(float(de_deg), float(phi), states, lam, st)
 
 
+#: valid_region() codes: no trim / every trim unstable / a stable trim inside the validity
+#: envelope / stable trims, but none of them inside the envelope
+NO_TRIM, ALL_UNSTABLE, STABLE_INSIDE, STABLE_OUTSIDE_ONLY = 0, 1, 2, 3
+
+
 @dataclass
 class TrimGrid:
-    """Counts of trims and of stable trims on a grid: n_trims[i, j], n_stable[i, j] at
-    (de[j], phi[i]); max_residual: the largest |F| of a polished trim (a check)."""
+    """Counts of trims on a grid, at (de[j], phi[i]): n_trims[i, j], n_stable[i, j] (stable
+    ones), n_stable_inside[i, j] (stable ones inside the validity envelope,
+    vehicle/envelope.py: state alpha and Mach and the inputs de, phi); max_residual: the
+    largest |F| of a polished trim (a check)."""
 
     de: np.ndarray
     phi: np.ndarray
     n_trims: np.ndarray
     n_stable: np.ndarray
     max_residual: float
+    n_stable_inside: Optional[np.ndarray] = None
 
     def region(self) -> np.ndarray:
-        """0 no trim, 1 every trim unstable, 2 at least one stable trim."""
+        """0 no trim, 1 every trim unstable, 2 at least one stable trim (anywhere: the
+        dynamics, whether or not the curve fits hold there)."""
         return np.where(self.n_trims == 0, 0, np.where(self.n_stable > 0, 2, 1))
+
+    def valid_region(self) -> np.ndarray:
+        """NO_TRIM, ALL_UNSTABLE, STABLE_INSIDE (a stable trim inside the envelope) or
+        STABLE_OUTSIDE_ONLY (stable trims, every one outside the envelope)."""
+        reg = self.region()
+        return np.where(reg == 2, np.where(self.n_stable_inside > 0, STABLE_INSIDE,
+                                           STABLE_OUTSIDE_ONLY), reg)
 
     def at(self, de_deg: float, phi: float) -> int:
         """region() at the grid node nearest (de, phi)."""
@@ -188,12 +204,16 @@ class TrimGrid:
 
 
 def trim_grid(de_values: Sequence[float], phi_values: Sequence[float]) -> TrimGrid:
-    """Trims and their stability at every node of the grid de_values x phi_values."""
+    """Trims and their stability at every node of the grid de_values x phi_values, and
+    which stable ones lie inside the validity envelope."""
+    from ..vehicle.envelope import envelope
+    env = envelope(_model()[0])
     p = _model()[0]
     de = np.asarray(de_values, dtype=float)
     phis = np.asarray(phi_values, dtype=float)
     n_trims = np.zeros((len(phis), len(de)), dtype=int)
     n_stable = np.zeros_like(n_trims)
+    n_inside = np.zeros_like(n_trims)
     worst = 0.0
     for i, phi in enumerate(phis):
         node, states = _roots(de, float(phi), p)
@@ -208,7 +228,10 @@ def trim_grid(de_values: Sequence[float], phi_values: Sequence[float]) -> TrimGr
         _, st = _eigs(states, de[node], float(phi))
         np.add.at(n_trims[i], node, 1)
         np.add.at(n_stable[i], node, st.astype(int))
-    return TrimGrid(de, phis, n_trims, n_stable, worst)
+        for j in np.unique(node[st]):   # the envelope asks per node: its inputs differ
+            sel = (node == j) & st
+            n_inside[i, j] = int(env.state_inside(states[sel], float(de[j]), float(phi)).sum())
+    return TrimGrid(de, phis, n_trims, n_stable, worst, n_inside)
 
 
 def level_flight_stability(points) -> Optional[dict]:
@@ -228,11 +251,10 @@ def level_flight_stability(points) -> Optional[dict]:
             "pair_re": (float(re_c.min()), float(re_c.max())) if len(re_c) else None}
 
 
-def trim_summary(grid: TrimGrid, envelope: dict) -> List[str]:
-    """Area fractions of the regions inside the envelope (grid nodes counted)."""
-    lo, hi = envelope["de"], envelope["phi"]
-    jj = (grid.de >= lo[0]) & (grid.de <= lo[1])
-    ii = (grid.phi >= hi[0]) & (grid.phi <= hi[1])
-    reg = grid.region()[np.ix_(ii, jj)]
-    tot = reg.size
-    return [f"{int((reg == k).sum())} of {tot}" for k in (0, 1, 2)]
+def envelope_nodes(grid: TrimGrid) -> np.ndarray:
+    """[i, j]: is the grid node (de[j], phi[i]) inside the envelope's input box (delta_e,
+    phi)?  The same envelope (vehicle/envelope.py) that judges the trims."""
+    from ..vehicle.envelope import envelope
+    env = envelope(_model()[0])
+    return np.array([[env.inside(de_deg=float(d), phi=float(f)) for d in grid.de]
+                     for f in grid.phi])
