@@ -6,7 +6,8 @@ of a branch outside the model's validity envelope (vehicle/envelope.py, paper Ta
 grey in the same line style.  Special points are marked and labelled by the label placer
 (LP fold, H Hopf, LPC fold of periodic orbits, BP, PD, TR); user output points (UZ) are
 not drawn.  Quantities are named as a flight-dynamics reader would ('de', 'phi', 'Ma',
-'alpha', 'theta', 'Q', 'gamma'); angles in degrees, theta wrapped to (-180, 180].
+'alpha', 'theta', 'Q', 'gamma'); angles in degrees, theta continuous along each branch
+(its first point in (-180, 180]).
 """
 from __future__ import annotations
 
@@ -43,17 +44,27 @@ STYLE_LABELS = {("eq", True): "stable equilibria", ("eq", False): "unstable equi
                 ("po", True): "stable periodic orbits (max/min)",
                 ("po", False): "unstable periodic orbits (max/min)",
                 }
+MAXMIN = " (max/min)"
 OUTSIDE_SUFFIX = ", outside the validity envelope"
 LEGEND_ORDER = (["start"] + [v + s for v in STYLE_LABELS.values() for s in ("", OUTSIDE_SUFFIX)]
+                + [v.replace(MAXMIN, "") + s for v in STYLE_LABELS.values() if MAXMIN in v
+                   for s in ("", OUTSIDE_SUFFIX)]
                 + [v[3] for v in SPECIAL.values()]
                 + [LPC[3]])
-WRAPPED = {"theta"}   # angles shown wrapped to (-180, 180]
+WRAPPED = {"theta"}   # angles: continuous along a branch, its first point in (-180, 180]
 
 
 def quantity_values(points, name: str, which: str = "max") -> np.ndarray:
-    """values() with the figures' angle convention (theta wrapped to (-180, 180])."""
+    """values() with the figures' angle convention: theta unwrapped along the branch (one
+    connected branch stays one curve where it passes +-180 deg), shifted by whole turns so
+    that its first point lies in (-180, 180]; a single point wrapped to (-180, 180]."""
     v = values(points, name, which)
-    return wrap_deg(v) if name in WRAPPED else v
+    if name not in WRAPPED:
+        return v
+    if len(v) < 2:
+        return wrap_deg(v)
+    u = np.degrees(np.unwrap(np.radians(np.asarray(v, float))))
+    return u - (u[0] - float(wrap_deg(u[0])))
 
 
 def _segment_stability(points) -> list:
@@ -97,13 +108,18 @@ def plot_branch(ax, points, x: str, y: str, *, annotate=True, texts=True, env=No
     periodic = points[0].ips == 2
     ys_list = ([quantity_values(points, y, "max"), quantity_values(points, y, "min")]
                if periodic else [quantity_values(points, y)])
+    # a quantity of the whole orbit (the period, a parameter) has max = min: one curve
+    scalar = periodic and np.allclose(ys_list[0], ys_list[1], rtol=0, atol=0, equal_nan=True)
+    if scalar:
+        ys_list = ys_list[:1]
     inside = [env.point_inside(p) for p in points]
     kind = "po" if periodic else "eq"
     col = PERIODIC_COLOR if periodic else EQUILIBRIUM_COLOR
     for ys in ys_list:
         for a, b, st, ok in _runs(points, inside):
             ls = "-" if st else (":" if periodic else "--")
-            lab = STYLE_LABELS[(kind, st)] + ("" if ok else OUTSIDE_SUFFIX)
+            lab = STYLE_LABELS[(kind, st)]
+            lab = (lab.replace(MAXMIN, "") if scalar else lab) + ("" if ok else OUTSIDE_SUFFIX)
             px, py = xs[a:b + 1], ys[a:b + 1]
             if y in WRAPPED:
                 px, py = break_jumps(px, py)

@@ -16,6 +16,10 @@ _RADII = (6, 11, 18, 27, 38, 52, 70, 92)
 _ANGLES = (45, 135, -45, -135, 90, -90, 0, 180, 22, 158, -22, -158, 67, 113, -67, -113)
 #: A leader line is drawn when the label sits farther than this [points].
 _LEADER_FROM = 10.0
+#: Labelled points closer than this [points] share one label ("LP, 2 H", "3 LPC"): one
+#: label each would pile up around the same spot ("LPC LPC LPC") or, with no clean place
+#: left, be put over each other.
+_CLUSTER = 14.0
 
 
 def mark(ax, x: float, y: float, text: Optional[str], *, color="k", marker="o", ms=6.0,
@@ -175,6 +179,40 @@ def _overlap(a, b) -> bool:
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
+def merge_crowded(pending, anchors: np.ndarray, radius_px: float):
+    """Group labelled points whose markers lie within `radius_px` of another of the group
+    (single linkage) into one label each: the texts in the order drawn with their counts
+    ("LP, 2 H"), at the group's first point, in its colour when the group shares one (else
+    black).  Returns (labels, anchors)."""
+    n = len(pending)
+    group = list(range(n))
+
+    def root(i):
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.hypot(*(anchors[i] - anchors[j])) < radius_px:
+                group[root(j)] = root(i)
+    members: dict = {}
+    for i in range(n):
+        members.setdefault(root(i), []).append(i)
+    out, where = [], []
+    for idx in members.values():
+        counts: dict = {}
+        for i in idx:
+            counts[pending[i]["text"]] = counts.get(pending[i]["text"], 0) + 1
+        text = ", ".join(t if c == 1 else f"{c} {t}" for t, c in counts.items())
+        colors = {str(pending[i]["color"]) for i in idx}
+        first = dict(pending[idx[0]])
+        first.update(text=text, color=pending[idx[0]]["color"] if len(colors) == 1 else "k")
+        out.append(first)
+        where.append(anchors[idx[0]])
+    return out, np.array(where)
+
+
 def _place(ax, pending, renderer) -> None:
     fig = ax.figure
     ppx = fig.dpi / 72.0
@@ -190,6 +228,14 @@ def _place(ax, pending, renderer) -> None:
         hard.append((b.x0, b.y0, b.x1, b.y1))
     placed: List[Tuple[float, float, float, float]] = []
     anchors = np.array([ax.transData.transform((p["x"], p["y"])) for p in pending])
+    # only the points inside the axes get a label (a marker outside is not drawn)
+    keep = [k for k, a in enumerate(anchors) if box.x0 <= a[0] <= box.x1 and box.y0 <= a[1] <= box.y1]
+    pending, anchors = [pending[k] for k in keep], anchors[keep]
+    if not pending:
+        return
+    # an inset is there to pull crowded points apart: merge only nearly coincident ones
+    radius = _CLUSTER * ppx * (0.4 if ax.get_label() == "inset" else 1.0)
+    pending, anchors = merge_crowded(pending, anchors, radius)
     # labels of crowded points first: they have the fewest good places
     crowd = [int(np.sum(np.hypot(*(anchors - a).T) < 40 * ppx)) for a in anchors]
     for i in sorted(range(len(pending)), key=lambda k: -crowd[k]):
@@ -212,7 +258,7 @@ def _place(ax, pending, renderer) -> None:
                         and bb[3] <= inner[3]):
                     continue
                 if any(_overlap(bb, o) for o in placed) or any(_overlap(bb, o) for o in hard):
-                    continue
+                    continue   # never over another label: that is what piled them up
                 pad = 2.5
                 if len(near_s):
                     inside = ((near_s[:, 0] > bb[0] - pad) & (near_s[:, 0] < bb[2] + pad)
