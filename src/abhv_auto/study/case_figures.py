@@ -10,7 +10,7 @@ import numpy as np
 
 from ..vehicle.envelope import ENVELOPE_NOTE, envelope
 from .figures import figure_legend, mark, new_figure, save_figure
-from .figures.style import break_jumps, spans_decade, wrap_deg
+from .figures.style import OUTSIDE_COLOR, spans_decade, wrap_deg
 from .plotting import LEGEND_ORDER, LPC, SPECIAL, diagram_figure, plot_branch, values
 
 DEG = 180.0 / math.pi
@@ -120,12 +120,19 @@ def periodic_figures(res, outdir: Path, hopf=()) -> List[Path]:
     a = env.ranges["alpha_deg"]
     axes[0].fill_between([m0, m1], a.lo, a.hi, color="tab:green", alpha=0.10, lw=0,
                          label=ENVELOPE_NOTE, zorder=0)
-    # the largest orbit first, the smaller ones drawn over it: each stays visible
+    # the largest orbit first, the smaller ones drawn over it; each orbit in its colour where
+    # inside the envelope, grey where not, in its own line style, and a marker of its colour at
+    # its largest Mach number (so even the smallest orbit, a few pixels wide, is seen)
     for k, (p, lab) in reversed(list(enumerate(zip(chosen, labels)))):
-        kw = dict(color=f"C{k}", ls=styles[k % len(styles)], lw=1.5, label=lab,
-                  zorder=10 - k)
-        axes[0].plot(p.u[:, 0], p.u[:, 1] * DEG, **kw)
-        axes[1].plot(*break_jumps(wrap_deg(p.u[:, 2] * DEG), p.u[:, 3] * DEG), **kw)
+        ok = env.state_inside(p.u[:, :4], p.par[0], p.par[1])
+        th = np.degrees(np.unwrap(p.u[:, 2]))
+        th = th - (th[0] - float(wrap_deg(th[0])))
+        for ax, (x, y) in zip(axes, ((p.u[:, 0], p.u[:, 1] * DEG), (th, p.u[:, 3] * DEG))):
+            _orbit_by_envelope(ax, x, y, ok, color=f"C{k}", ls=styles[k % len(styles)], lw=1.5,
+                               zorder=10 - k)
+            i = int(np.argmax(p.u[:, 0]))
+            ax.plot([x[i]], [y[i]], ls="", marker=ORBIT_MARKERS[k % len(ORBIT_MARKERS)], ms=7,
+                    color=f"C{k}", mec="k", mew=0.6, zorder=20 - k, label=lab)
     axes[0].set_xlabel("Mach number [-]")
     axes[0].set_ylabel(r"$\alpha$ [deg]")
     axes[1].set_xlabel(r"$\theta$ [deg]")
@@ -133,7 +140,7 @@ def periodic_figures(res, outdir: Path, hopf=()) -> List[Path]:
     axes[0].set_title("(a) Mach number and angle of attack", loc="left")
     axes[1].set_title("(b) pitch angle and pitch rate", loc="left")
     fig.suptitle(r"Case 2: periodic orbits (unstable), $\delta_e$ = 12.5 deg")
-    figure_legend(fig, order=[ENVELOPE_NOTE] + labels)
+    figure_legend(fig, order=[ENVELOPE_NOTE] + labels + [_OUTSIDE_ORBIT])
     made.append(save_figure(fig, outdir / "case2_phase.png"))
 
     fig, axes = new_figure(4, 1, figsize=(8.5, 10.0), sharex=True)
@@ -141,14 +148,17 @@ def periodic_figures(res, outdir: Path, hopf=()) -> List[Path]:
              (r"$Q$ [deg/s]", 3, DEG)]
     for k, (p, lab) in reversed(list(enumerate(zip(chosen, labels)))):
         tt = p.t * p.par[10]
+        ok = env.state_inside(p.u[:, :4], p.par[0], p.par[1])
         for ax, (nm, i, sc) in zip(axes, names):
             y = p.u[:, i] * sc
-            if i == 2:
-                tt_, y = break_jumps(tt, wrap_deg(y))
-            else:
-                tt_ = tt
-            ax.plot(tt_, y, color=f"C{k}", ls=styles[k % len(styles)], lw=1.4, label=lab,
-                    zorder=10 - k)
+            if i == 2:   # continuous over the orbit
+                y = np.degrees(np.unwrap(p.u[:, 2]))
+                y = y - (y[0] - float(wrap_deg(y[0])))
+            _orbit_by_envelope(ax, tt, y, ok, color=f"C{k}", ls=styles[k % len(styles)], lw=1.4,
+                               zorder=10 - k)
+            j = int(np.argmax(p.u[:, 0]))
+            ax.plot([tt[j]], [y[j]], ls="", marker=ORBIT_MARKERS[k % len(ORBIT_MARKERS)], ms=6,
+                    color=f"C{k}", mec="k", mew=0.6, zorder=20 - k, label=lab)
     for lo, hi, ax in ((m0, m1, axes[0]), (a.lo, a.hi, axes[1])):
         for b in (lo, hi):
             ax.axhline(b, color="tab:green", ls=(0, (1, 2)), lw=1.0,
@@ -156,11 +166,28 @@ def periodic_figures(res, outdir: Path, hopf=()) -> List[Path]:
     for ax, (nm, _, _) in zip(axes, names):
         ax.set_ylabel(nm)
     axes[-1].set_xlabel("time over one period t [s]")
-    fig.suptitle(r"Case 2: time histories of the periodic orbits over one period, "
-                 r"$\delta_e$ = 12.5 deg")
-    figure_legend(fig, order=labels)
+    fig.suptitle(r"Case 2: periodic orbits over one period, $\delta_e$ = 12.5 deg")
+    figure_legend(fig, order=labels + [_OUTSIDE_ORBIT])
     made.append(save_figure(fig, outdir / "case2_orbits_time.png"))
     return made
+
+
+ORBIT_MARKERS = ("o", "s", "^", "D", "v")
+_OUTSIDE_ORBIT = "grey: outside the validity envelope (markers: the largest Mach number)"
+
+
+def _orbit_by_envelope(ax, x, y, inside, **kw) -> None:
+    """One orbit: its colour where `inside`, grey where not (same line style); the grey
+    part carries the one legend entry of all grey parts."""
+    inside = np.asarray(inside, bool)
+    n, a = len(x), 0
+    col = kw.pop("color")
+    for k in range(1, n + 1):
+        if k == n or inside[k] != inside[a]:
+            seg = slice(a, min(k + 1, n))
+            ax.plot(x[seg], y[seg], color=col if inside[a] else OUTSIDE_COLOR,
+                    label="_nolegend_" if inside[a] else _OUTSIDE_ORBIT, **kw)
+            a = k
 
 
 def pick_orbits(pts, fractions=(0.04, 0.2, 0.55, 1.0)) -> list:

@@ -111,17 +111,17 @@ def make_figures(res, outdir) -> List[Path]:
     ax.set_xlabel(r"$\delta_e$ [deg]")
     ax.set_ylabel(r"$\gamma - \gamma_c$ [$10^{-6}$ deg]")
     err1 = float(np.max(np.abs(dev1)))
-    ax.set_title(f"(a) flight-path angle: $\\gamma$ = $\\gamma_c$ = {res.gamma_c:g} deg along "
-                 "the schedule;\nshown: the deviation of step 2 (step 1: "
+    ax.set_title(f"(a) deviation of step 2 from $\\gamma_c$ = {res.gamma_c:g} deg (step 1: "
                  + (f"|$\\gamma - \\gamma_c$| $\\leq$ {err1:.0e} deg)" if err1 > 0 else
                     "exactly $\\gamma_c$)"), loc="left")
     ax = axes[1]
     ax.axhspan(env.mach[0], env.mach[1], color="tab:green", alpha=0.10, lw=0,
                label=f"Mach range of the envelope ({env.mach[0]:.2f}-{env.mach[1]:.2f})")
     ax.axvline(rde.hi, color="0.45", lw=0.8, ls="-.", label=r"$\delta_e$ = 15 deg (envelope)")
-    sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=9, zorder=2,
+    # step 1 as large light dots under the step-2 line (dots on top hid the line)
+    sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=22, alpha=0.45, lw=0, zorder=1,
                     label=r"step 1 (colour: $\phi$)")
-    draw_styled(ax, de2, v2["Ma"], v2["stable"], v2["inside"], color="k", lw=1.0,
+    draw_styled(ax, de2, v2["Ma"], v2["stable"], v2["inside"], color="k", lw=1.3,
                 what="trims (step 2)")
     cb = fig.colorbar(sc, ax=ax)
     cb.set_label(r"$\phi$ on the schedule [-]")

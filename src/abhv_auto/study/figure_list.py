@@ -14,18 +14,21 @@ PAPER_FIGURES: List[Tuple[str, str, Sequence[str], str]] = [
     ("3 (a-d)", "aerodynamic coefficients C_L, C_D, C_M at three elevator settings; thrust vs "
      "phi for alpha = -5, 0, 5 deg", ("aero_data",),
      "same content; drawn over the validity ranges of alpha and phi only; C_D is almost even "
-     "in delta_e, so its +-15 deg curves coincide (said in the panel title)."),
+     "in delta_e, so its +-15 deg curves coincide (said in the panel title; staggered markers "
+     "keep both visible)."),
     ("4", "total vs aerodynamic pitching-moment coefficient", ("cm_total_vs_aero",),
      "C_M,total for five phi against C_M,aero, qbar of the nominal trim; the level trim marked."),
     ("5 (a)", "pole / transmission-zero map of the Jacobian linearisation", ("pole_zero_map",),
      "an inset magnifies the lightly damped phugoid pair (modulus ~ 0.006 1/s), which sits on "
      "the origin at the scale of the short-period poles."),
     ("5 (b)", "open-loop time simulation around the nominal condition", ("open_loop_nominal",),
-     "the run stops where alpha reaches 10 deg, the edge of the validity envelope (about "
-     "3 s): beyond it the curve fits would be extrapolated; the title says so."),
+     "the whole 15 s run, grey from where alpha leaves the validity envelope (t = 2.97 s): "
+     "beyond it the curve fits are extrapolated, so the tumbling that follows is the shape of "
+     "the departure, not its numbers; theta as integrated (continuous)."),
     ("6 (a-d)", "Case 1: bifurcation diagram in delta_e (alpha, Ma, theta, Q)", ("case1_states",),
-     "Q = 0 at every equilibrium: no panel (the title says so); theta wrapped to (-180, 180] "
-     "(the stable branch near +175 deg, not -185); insets magnify the fold with the two Hopf "
+     "Q = 0 at every equilibrium: no panel (the title says so); theta continuous along the "
+     "branch (the stable branch at -185 deg, joined to the nominal trim); crowded special "
+     "points share one label ('2 H, LP'); insets magnify the fold with the two Hopf "
      "points beside it; branch parts outside the validity envelope are grey (the whole "
      "stable branch: alpha < -10 deg, qbar < 500 psf)."),
     ("7 (a)", "flight-path angle vs delta_e", ("case1_gamma",), "grey outside the envelope."),
@@ -36,15 +39,17 @@ PAPER_FIGURES: List[Tuple[str, str, Sequence[str], str]] = [
                                                                               "case2_period",
                                                                               "case2_phase",
                                                                               "case2_orbits_time"),
-     "periodic orbits drawn as max/min envelopes (dotted: unstable); their folds marked LPC; "
+     "periodic orbits drawn as max/min envelopes (dotted: unstable); their folds marked LPC "
+     "(folds a few pixels apart share one label, '3 LPC'); "
      "almost all of it lies above the Mach range of the envelope (qbar > 2000 psf), so it is "
      "grey. Extra: the period along the branch, phase plots and time histories of four orbits "
-     "of different size."),
+     "of different size, each grey where outside the envelope, in its own line style and with "
+     "a marker of its colour."),
     ("9 (a, b)", "time simulation near the Hopf point at phi = 0.8", ("hopf_case2_response",),
-     "the Hopf equilibrium itself lies outside the envelope (Ma 7.68 > 6.84); the run stops at "
-     "t = 4.9 s where alpha leaves -10..10 deg. The paper shows the long-time aperiodic "
-     "response (erratic oscillations, theta diverging); integrated on, it reaches alpha of "
-     "+-120 deg and Mach 1, far outside the curve fits' range, so we do not draw that part."),
+     "the whole 500 s aperiodic response the paper shows (erratic oscillations, theta "
+     "diverging to -3800 deg), grey where outside the envelope: the Hopf equilibrium itself "
+     "lies outside it (Ma 7.68 > 6.84) and the response reaches alpha of +-120 deg and Mach 1, "
+     "far outside the curve fits' range -- its shape, not its numbers."),
     ("10", "flight-path angle in the phi continuation", ("case2_gamma",),
      "grey outside the envelope."),
     ("11 (a-d)", "Case 3: phi continuation around alpha = 0", ("case3_states", "case3_gamma"),

@@ -24,7 +24,7 @@ from ..vehicle.simulate import Simulation, simulate  # noqa: E402
 from ..vehicle.trim import Trim, trim  # noqa: E402
 from ..vehicle.envelope import ENVELOPE_NOTE, envelope  # noqa: E402
 from .figures import figure_legend, mark, new_figure, place_inset, save_figure  # noqa: E402
-from .figures.style import break_jumps, wrap_deg  # noqa: E402
+from .figures.style import OUTSIDE_COLOR, wrap_deg  # noqa: E402
 
 __all__ = ["make_model_figures", "fig_aero_data", "fig_cm_total_vs_aero", "fig_pole_zero",
            "fig_open_loop", "fig_settling", "fig_hopf_response", "case1_stable_equilibrium",
@@ -68,18 +68,21 @@ def fig_aero_data(outdir: PathLike, params: Optional[Parameters] = None,
     alpha_deg = np.linspace(a_rng.lo, a_rng.hi, 201)
     alpha = alpha_deg * _DEG
     fig, axes = new_figure(2, 2, figsize=(10, 8.6), flat=False)
-    titles = [r"(a) lift coefficient $C_L$", r"(b) drag coefficient $C_D$" "\n"
-              r"(almost even in $\delta_e$: the $\pm\delta_e$ curves coincide)",
+    titles = [r"(a) lift coefficient $C_L$", r"(b) drag coefficient $C_D$ ($\pm\delta_e$ coincide)",
               r"(c) pitching-moment coefficient $C_M = C_{M,\alpha} + c_e\,\delta_e$"]
     ylabels = [r"$C_L$ [-]", r"$C_D$ [-]", r"$C_M$ [-]"]
     styles = ("-", "--", "-.", ":")
+    # markers at staggered samples: C_D is nearly even in delta_e, so the -15 and +15 deg
+    # curves coincide; the markers of both stay visible on the one line
+    markers = ("o", "s", "^", "v")
     for k, de_deg in enumerate(de_settings_deg):
         cl, cd, cm = aero_coefficients(alpha, de_deg * _DEG, p)
         cm = cm + p.c_e * de_deg * _DEG
         # distinct dashes: C_D is nearly even in delta_e, so +-de curves overlap
         for ax, y in zip(axes.flat[:3], (cl, cd, cm)):
-            ax.plot(alpha_deg, y, lw=1.8, ls=styles[k % len(styles)],
-                    label=rf"$\delta_e$ = {de_deg:g} deg")
+            ax.plot(alpha_deg, y, lw=1.8, ls=styles[k % len(styles)], zorder=3 + k,
+                    marker=markers[k % len(markers)], ms=6, mfc="none", mew=1.3,
+                    markevery=(10 + 10 * k, 30), label=rf"$\delta_e$ = {de_deg:g} deg")
     for ax, title, yl in zip(axes.flat[:3], titles, ylabels):
         ax.set_xlabel(r"angle of attack $\alpha$ [deg]")
         ax.set_ylabel(yl)
@@ -114,8 +117,10 @@ def fig_cm_total_vs_aero(outdir: PathLike, params: Optional[Parameters] = None,
     for i, phi in enumerate(phis):
         cm_total, cm_aero = pitching_moment_coefficients(alpha, tr.de_rad, phi, p, Ma=tr.Ma)
         ax.plot(alpha_deg, cm_total, lw=1.8, color=cmap(0.85 * i / max(len(phis) - 1, 1)),
+                marker="o", ms=4.5, markevery=(8 * i, 40), zorder=3,
                 label=rf"$C_{{M,total}}$, $\phi$ = {phi:g}")
-    ax.plot(alpha_deg, cm_aero, "k--", lw=2.0, label=r"$C_{M,aero}$ (no thrust moment)")
+    # under the C_M,total curves (the smallest phi is close to it), thin: both stay visible
+    ax.plot(alpha_deg, cm_aero, "k--", lw=1.1, zorder=2.5, label=r"$C_{M,aero}$ (no thrust moment)")
     ax.axhline(0.0, color="0.3", lw=0.8)
     ax.plot([tr.alpha_deg], [0.0], "ro", ms=6, zorder=5, label=rf"level trim ($\phi$ = {tr.phi:g}): $C_{{M,total}}$ = 0")
     ax.set_xlabel(r"angle of attack $\alpha$ [deg]")
@@ -192,37 +197,54 @@ def _exit_text(sim: Simulation) -> str:
     return f"leaves the {ENVELOPE_NOTE} at t = {ex['t']:.3g} s ({what})"
 
 
+def draw_by_envelope(ax, x, y, inside, *, color="tab:blue", label="simulation", **kw):
+    """y(x) in `color` where `inside` (per sample: inside the validity envelope), grey where
+    not; each part ends on the first sample of the next, so the curve has no gaps."""
+    inside = np.asarray(inside, bool)
+    n = len(x)
+    a = 0
+    for k in range(1, n + 1):
+        if k == n or inside[k] != inside[a]:
+            seg = slice(a, min(k + 1, n))
+            ok = bool(inside[a])
+            ax.plot(x[seg], y[seg], color=color if ok else OUTSIDE_COLOR,
+                    label=label + ("" if ok else ", outside the validity envelope"),
+                    zorder=3 if ok else 2, **kw)
+            a = k
+
+
 def _time_histories(sim: Simulation, title: str, reference: Optional[Trim] = None,
                     axes=None, fig=None):
-    """Ma, alpha, theta, Q against time on a 2 x 2 grid, with the envelope bounds of Ma and
-    alpha, and the moment the state leaves the envelope; returns (fig, axes)."""
+    """Ma, alpha, theta, Q against time on a 2 x 2 grid, grey where the state is outside the
+    validity envelope, with the envelope bounds of Ma and alpha; returns (fig, axes).
+    theta is drawn as integrated (continuous: a tumbling vehicle's theta keeps growing)."""
     if axes is None:
         fig, axes = new_figure(2, 2, figsize=(10, 7.6), sharex=True)
     env = envelope(sim.params)
+    inside = sim.inside
     series = [(sim.Ma, "Mach number Ma [-]", None if reference is None else reference.Ma),
               (sim.alpha_deg, r"angle of attack $\alpha$ [deg]",
                None if reference is None else reference.alpha_deg),
-              (wrap_deg(sim.theta_deg), r"pitch angle $\theta$ [deg]",
-               None if reference is None else float(wrap_deg(reference.theta_deg))),
+              (sim.theta_deg, r"pitch angle $\theta$ [deg]",
+               None if reference is None else reference.theta_deg),
               (sim.Q_deg, r"pitch rate $Q$ [deg/s]", None if reference is None else 0.0)]
     for k, (ax, (y, lab, ref)) in enumerate(zip(axes, series)):
-        t, yy = break_jumps(sim.t, y) if k == 2 else (sim.t, y)
-        ax.plot(t, yy, lw=1.3, color="tab:blue", label="simulation")
+        draw_by_envelope(ax, sim.t, y, inside, lw=1.3)
         if ref is not None:
-            ax.axhline(ref, color="tab:green", ls="--", lw=1.2, label="equilibrium")
+            ax.axhline(ref, color="tab:green", ls="--", lw=1.0, label="equilibrium", zorder=1)
         ax.set_ylabel(lab)
     a = env.ranges["alpha_deg"]
     for ax, (lo, hi) in ((axes[0], env.mach), (axes[1], (a.lo, a.hi))):
         y0, y1 = ax.get_ylim()
         for b in (lo, hi):
             if y0 - 0.05 * (y1 - y0) <= b <= y1 + 0.05 * (y1 - y0):
-                ax.axhline(b, color="tab:red", ls=":", lw=1.2,
+                ax.axhline(b, color="tab:red", ls=":", lw=1.2, zorder=1,
                            label="bound of the " + ENVELOPE_NOTE)
     ex = sim.envelope_exit
     if ex is not None and not ex["at_start"]:
         for ax in axes:
-            ax.axvline(ex["t"], color="tab:red", lw=1.0, ls="--",
-                       label="the state leaves the envelope")
+            ax.axvline(ex["t"], color="tab:red", lw=0.9, ls="--", zorder=1,
+                       label="the state first leaves the envelope")
     for ax in axes[-2:]:
         ax.set_xlabel("time t [s]")
     if title:
@@ -232,20 +254,16 @@ def _time_histories(sim: Simulation, title: str, reference: Optional[Trim] = Non
 
 def fig_open_loop(outdir: PathLike, params: Optional[Parameters] = None,
                   dalpha_deg: float = 0.1, t_end: float = 15.0) -> Path:
-    """Open loop from the nominal level trim with alpha nudged: divergent, it stops where it
-    leaves the validity envelope."""
+    """Open loop from the nominal level trim with alpha nudged: divergent.  The whole run is
+    drawn, grey from where it leaves the validity envelope (there the curve fits are
+    extrapolated: the shape of the departure, not its numbers)."""
     tr = trim(phi=0.268, gamma=0.0, params=params)
     x0 = tr.state + np.array([0.0, dalpha_deg * _DEG, 0.0, 0.0])
     sim = simulate(x0, tr.de_deg, tr.phi, t_end, t_eval=np.linspace(0.0, t_end, 1501),
-                   equations=tr.equations)
-    stop = (f"stopped at t = {sim.t[-1]:.3g} s: {sim.event['limit'].replace('_deg', '')} reached "
-            f"{sim.event['bound']:g}{' deg' if 'deg' in sim.event['limit'] else ''}, the edge of "
-            f"the {ENVELOPE_NOTE}"
-            if sim.status == "limit" else sim.message)
+                   limits=None, equations=tr.equations)
     fig, axes = _time_histories(
-        sim, f"Open-loop response from the nominal level trim (Ma {tr.Ma:.2f}, "
-             f"$\\delta_e$ = {tr.de_deg:.3f} deg, $\\phi$ = {tr.phi:g}), "
-             f"$\\Delta\\alpha_0$ = {dalpha_deg:g} deg\n{stop}", tr)
+        sim, f"Open loop from the nominal level trim, $\\Delta\\alpha_0$ = {dalpha_deg:g} deg: "
+             f"{_exit_text(sim)}", tr)
     figure_legend(fig)
     return _save(fig, outdir, "open_loop_nominal.png")
 
@@ -260,27 +278,25 @@ def fig_settling(outdir: PathLike, params: Optional[Parameters] = None,
                    t_eval=np.linspace(0.0, t_end, 4001), limits=None, equations=eq.equations)
     lam = ", ".join(f"{e.real:.4f}{e.imag:+.4f}i" for e in m.eigenvalues if e.imag >= 0)
     fig, axes = _time_histories(
-        sim, f"Settling onto the stable Case 1 equilibrium (Ma {eq.Ma:.3f}, "
-             f"$\\alpha$ = {eq.alpha_deg:.2f} deg, $\\theta$ = {float(wrap_deg(eq.theta_deg)):.2f} deg;"
-             f" $\\delta_e$ = {eq.de_deg:.3f} deg, $\\phi$ = {eq.phi:g})\n"
-             f"from a {100 * perturbation:g} % perturbation; eigenvalues {lam} (and conjugates)\n"
-             f"the run {_exit_text(sim)}:\nthis equilibrium is not a valid flight condition "
-             "of the model, simulated without limits", eq)
+        sim, f"Settling onto the stable Case 1 equilibrium (Ma {eq.Ma:.3f}, $\\alpha$ = "
+             f"{eq.alpha_deg:.2f} deg: outside the validity envelope, grey)\nfrom a "
+             f"{100 * perturbation:g} % perturbation; eigenvalues {lam}", eq)
     figure_legend(fig)
     return _save(fig, outdir, "settling_case1_stable.png")
 
 
 def fig_hopf_response(outdir: PathLike, params: Optional[Parameters] = None,
                       perturbation: float = 1e-3, t_end: float = 500.0) -> Path:
-    """Near the Case 2 Hopf point (phi ~ 0.8, delta_e = 12.5 deg).  The equilibrium itself
-    lies above the Mach range of the envelope (qbar > 2000 psf); the run stops when alpha
-    leaves the envelope too (t ~ 4.9 s): beyond it the curve fits are extrapolated."""
+    """Near the Case 2 Hopf point (phi ~ 0.8, delta_e = 12.5 deg): the whole aperiodic
+    response the paper's figure is about (erratic oscillations, theta diverging), grey
+    where the state is outside the validity envelope -- the equilibrium itself lies above
+    its Mach range (qbar > 2000 psf), and alpha leaves -10..10 deg after ~4.9 s, so the
+    curve fits are extrapolated over most of the run: its shape, not its numbers."""
     eq = case2_hopf_equilibrium(params)
     m = modal(eq)
     x0 = eq.state * (1.0 + perturbation)
-    a = envelope(eq.params).ranges["alpha_deg"]
     sim = simulate(x0, eq.de_deg, eq.phi, t_end, t_eval=np.linspace(0.0, t_end, 50001),
-                   limits={"alpha_deg": (a.lo, a.hi)}, equations=eq.equations)
+                   limits=None, equations=eq.equations)
     fig = matplotlib.pyplot.figure(figsize=(13, 7.4), layout="constrained")
     grid = fig.add_gridspec(2, 3)
     axes = [fig.add_subplot(grid[i, j]) for i in range(2) for j in range(2)]
@@ -289,24 +305,21 @@ def fig_hopf_response(outdir: PathLike, params: Optional[Parameters] = None,
         ax.tick_params(labelbottom=False)
     _time_histories(sim, "", eq, axes=axes, fig=fig)
     ph = fig.add_subplot(grid[:, 2])
-    ph.plot(sim.alpha_deg, sim.Q_deg, lw=0.8, color="tab:purple", label="trajectory")
+    draw_by_envelope(ph, sim.alpha_deg, sim.Q_deg, sim.inside, color="tab:purple",
+                     label="trajectory", lw=0.6)
     ph.plot([eq.alpha_deg], [0.0], "go", ms=6, ls="", label="equilibrium (start)", zorder=5)
     ph.plot([sim.alpha_deg[-1]], [sim.Q_deg[-1]], "x", color="tab:red", ms=8, mew=2, ls="",
-            label="end of the run (envelope left)", zorder=5)
+            label=f"end of the run (t = {sim.t[-1]:.0f} s)", zorder=5)
     ph.set_xlabel(r"angle of attack $\alpha$ [deg]")
     ph.set_ylabel(r"pitch rate $Q$ [deg/s]")
     ph.set_title(r"phase portrait ($\alpha$, Q)", fontsize=10)
     phug = [md for md in m.modes if md.name == "phugoid"]
     lam = f"{phug[0].eigenvalue.real:+.2e}{phug[0].eigenvalue.imag:+.5f}i" if phug else ""
-    ex = sim.envelope_exit or {}
-    stop = (f"stopped at t = {sim.t[-1]:.3g} s, where alpha reaches {sim.event['bound']:g} deg"
-            if sim.status == "limit" else sim.message)
-    fig.suptitle(f"Response near the Case 2 Hopf point: $\\delta_e$ = {eq.de_deg:g} deg, "
-                 f"$\\phi$ = {eq.phi:g} (Ma {eq.Ma:.3f}, $\\alpha$ = {eq.alpha_deg:.3f} deg, "
-                 f"$\\theta$ = {eq.theta_deg:.2f} deg),\n{perturbation:g} relative perturbation; "
-                 f"phugoid {lam}\nthe equilibrium lies outside the {ENVELOPE_NOTE} "
-                 f"(Ma > {envelope(eq.params).mach[1]:.2f}: qbar > 2000 psf);\nthe run is "
-                 f"{stop}: beyond it the curve fits would be extrapolated", fontsize=10)
+    fig.suptitle(f"Response near the Case 2 Hopf point ($\\delta_e$ = {eq.de_deg:g} deg, "
+                 f"$\\phi$ = {eq.phi:g}, Ma {eq.Ma:.2f}), {perturbation:g} relative perturbation, "
+                 f"phugoid {lam}\ngrey: outside the {ENVELOPE_NOTE}, the equilibrium too "
+                 f"(Ma > {envelope(eq.params).mach[1]:.2f}, qbar > 2000 psf)",
+                 fontsize=10)
     figure_legend(fig)
     return _save(fig, outdir, "hopf_case2_response.png")
 

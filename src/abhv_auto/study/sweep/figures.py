@@ -60,6 +60,34 @@ def _histogram(values: dict, nominal: Optional[float], xlabel: str, title: str, 
     return out
 
 
+def _schedule_inside(gamma_c: float, de, phi, ex: dict) -> np.ndarray:
+    """Per schedule node: inside the validity envelope (vehicle/envelope.py: delta_e, phi,
+    alpha and the Mach range)?  The node's trim (Ma, alpha) from the variant's extras when
+    it has them ('schedule_ma', 'schedule_alpha_deg'), else re-solved: the trim at that
+    delta_e and gamma = gamma_c (default parameters), continued from the previous node and
+    accepted only where it gives the node's phi back -- a node whose trim is not found
+    counts as outside (not shown as valid)."""
+    from ...vehicle.envelope import envelope
+    from ...vehicle.trim import trim
+    env = envelope()
+    if "schedule_ma" in ex and "schedule_alpha_deg" in ex:
+        ma, al = np.asarray(ex["schedule_ma"], float), np.asarray(ex["schedule_alpha_deg"], float)
+    else:
+        ma, al = np.full(len(de), np.nan), np.full(len(de), np.nan)
+        guess = None
+        for k, (d, f) in enumerate(zip(de, phi)):
+            try:
+                tr = trim(de=float(d), gamma=float(gamma_c), guess=guess, check_validity=False)
+            except Exception:   # no trim from here: the node stays unverified (outside)
+                guess = None
+                continue
+            if abs(tr.phi - f) <= 1e-6 * max(1.0, abs(f)):
+                ma[k], al[k] = tr.Ma, tr.alpha_deg
+                guess = tr
+    return np.array([np.isfinite(m) and not env.violations(de_deg=d, phi=f, alpha_deg=a, Ma=m)
+                     for d, f, a, m in zip(de, phi, al, ma)], bool)
+
+
 def _eba_family(res, path: Path, fmt: str) -> Optional[Path]:
     rows = []
     for vid, ex in res.extras.items():
@@ -68,22 +96,28 @@ def _eba_family(res, path: Path, fmt: str) -> Optional[Path]:
         vals = res.variants.loc[res.variants["variant"] == vid]
         g = float(vals["gamma_c"].iloc[0]) if "gamma_c" in vals and len(vals) else 0.0
         g = 0.0 if np.isnan(g) else g
-        rows.append((g, np.array(ex["schedule_de"]), np.array(ex["schedule_phi"])))
+        de, phi = np.array(ex["schedule_de"]), np.array(ex["schedule_phi"])
+        rows.append((g, de, phi, _schedule_inside(g, de, phi, ex)))
     if not rows:
         return None
-    from ...vehicle.model import VALIDITY
+    from ...vehicle.envelope import envelope
+    from ..figures.style import OUTSIDE_COLOR
+    env = envelope()
     plt = _mpl()
     rows.sort(key=lambda r: r[0])
-    fig, ax = plt.subplots(figsize=(6.8, 4.4), layout="constrained")
+    fig, ax = plt.subplots(figsize=(6.8, 4.6), layout="constrained")
     cmap = plt.get_cmap("viridis")
     gs = [r[0] for r in rows]
     lo, hi = min(gs), max(gs)
-    for g, de, phi in rows:
+    for g, de, phi, inside in rows:
         c = cmap(0.0 if hi == lo else (g - lo) / (hi - lo))
-        inside = VALIDITY["de_deg"].contains(de)
-        ax.plot(np.where(inside, de, np.nan), phi, color=c, lw=1.6)
-        ax.plot(np.where(inside, np.nan, de), phi, color=c, lw=1.0, ls=":")
-    dv, pv = VALIDITY["de_deg"], VALIDITY["phi"]
+        # a segment is inside when both its nodes are; grey dotted elsewhere
+        seg_in = inside[:-1] & inside[1:]
+        for k in range(len(de) - 1):
+            ax.plot(de[k:k + 2], phi[k:k + 2], color=c if seg_in[k] else OUTSIDE_COLOR,
+                    lw=1.8 if seg_in[k] else 1.0, ls="-" if seg_in[k] else ":",
+                    zorder=3 if seg_in[k] else 2)
+    dv, pv = env.ranges["de_deg"], env.ranges["phi"]
     ax.axhspan(pv.lo, pv.hi, color="0.85", alpha=0.35, zorder=0)
     ax.axvline(dv.lo, color="0.4", lw=0.8, ls="--")
     ax.axvline(dv.hi, color="0.4", lw=0.8, ls="--")
@@ -91,9 +125,11 @@ def _eba_family(res, path: Path, fmt: str) -> Optional[Path]:
     fig.colorbar(sm, ax=ax, label=r"constrained flight-path angle $\gamma_c$ [deg]")
     ax.set_xlabel(r"elevator $\delta_e$ [deg]")
     ax.set_ylabel(r"fuel-equivalence ratio $\phi$ [-]")
+    n_in = sum(int(r[3].sum()) for r in rows)
+    n_all = sum(len(r[3]) for r in rows)
     ax.set_title("EBA schedules $\\phi(\\delta_e)$ for trimmed flight at $\\gamma_c$\n"
-                 "(dotted: outside the elevator validity range $|\\delta_e| \\leq 15$ deg; "
-                 "grey band: valid $\\phi$)", fontsize=9)
+                 f"grey dotted: outside the validity envelope (Ma {env.mach[0]:.2f}..{env.mach[1]:.2f}, "
+                 f"|$\\alpha$|, $\\delta_e$, $\\phi$); {n_in} of {n_all} nodes inside", fontsize=9)
     out = path.with_suffix("." + fmt)
     fig.savefig(out, dpi=200, bbox_inches="tight")
     plt.close(fig)
