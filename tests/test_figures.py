@@ -185,3 +185,114 @@ def test_vector_output(tmp_path, fmt):
             rows = subprocess.run(["pdffonts", str(path)], capture_output=True, text=True,
                                   check=True).stdout.splitlines()[2:]
             assert rows and all(r.split()[-5] == "yes" for r in rows), rows
+
+
+# ----------------------------------------------------------------------------- issue 21 item 8
+
+_POINT_TOKENS = {"LP", "H", "LPC", "BP", "PD", "TR"}
+
+
+def _point_labels(ax):
+    """The special-point labels the placer put on `ax` (Annotations of LP/H/LPC/... texts)."""
+    import re
+    from matplotlib.text import Annotation
+    out = []
+    for t in ax.texts:
+        words = set(re.sub(r"\b\d+\b", " ", t.get_text()).replace(",", " ").split())
+        if isinstance(t, Annotation) and words and words <= _POINT_TOKENS:
+            out.append(t)
+    return out
+
+
+def test_point_labels_do_not_pile_up(all_figures):
+    """No two special-point labels of one panel overlap (text boxes as rendered), and points
+    whose markers crowd each other share one label ('3 LPC', '2 H, LP') instead of one label
+    each piled around the spot (the Case 1 and Case 2 figures showed 'LPC LPC LPC')."""
+    from abhv_auto.study.figures import placement
+    _, _, figs = all_figures
+    by_name = {p.stem: fig for p, fig in figs}
+    seen = 0
+    for name, fig in by_name.items():
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        for ax in [a for top in fig.axes for a in [top] + list(top.child_axes)]:
+            labels = _point_labels(ax)
+            seen += len(labels)
+            boxes = [t.get_window_extent(r) for t in labels]
+            radius = placement._CLUSTER * fig.dpi / 72.0 * (0.4 if ax.get_label() == "inset" else 1)
+            for i in range(len(labels)):
+                for j in range(i + 1, len(labels)):
+                    assert not boxes[i].overlaps(boxes[j]), (name, labels[i].get_text(),
+                                                             labels[j].get_text())
+                    a = ax.transData.transform(labels[i].xy)
+                    b = ax.transData.transform(labels[j].xy)
+                    assert np.hypot(*(a - b)) >= radius, (name, labels[i].get_text(),
+                                                          labels[j].get_text())
+    assert seen >= 20
+    # the Case 2 panel (a): the three folds of the periodic branch lie within a few pixels
+    lpc = [t.get_text() for t in _point_labels(by_name["case2_states"].axes[0]) if "LPC" in t.get_text()]
+    assert lpc == ["3 LPC"]
+
+
+def test_theta_of_the_case1_branch_is_one_connected_curve(all_figures):
+    """theta along Case 1 is continuous (unwrapped): the branch from the nominal trim through
+    the fold to the stable inverted branch is one curve, no jump of ~360 deg."""
+    from abhv_auto.study.plotting import quantity_values
+    _, results, _ = all_figures
+    th = quantity_values(results["case1a"].points, "theta")
+    assert np.max(np.abs(np.diff(th))) < 30.0
+    assert -180.0 < th[0] <= 180.0 and th.min() < -180.0   # passes -180 deg without a jump
+
+
+def test_no_named_curve_is_hidden_under_another(all_figures):
+    """Each labelled curve of the figures where curves coincide keeps a visible share of its
+    pixels (delta_e -15 and +15 deg in C_D, phi 0.1 against C_M,aero, the smallest periodic
+    orbit, the step-2 line over the step-1 dots)."""
+    from abhv_auto.study.figures.layout import visible_fractions
+    _, _, figs = all_figures
+    by_name = {p.stem: fig for p, fig in figs}
+    low = {}
+    for name in ("aero_data", "cm_total_vs_aero", "case2_phase", "case2_orbits_time",
+                 "case4_gamma_mach"):
+        fig = by_name[name]
+        for k, ax in enumerate(fig.axes):
+            if ax.get_label() == "<colorbar>":
+                continue
+            for lab, frac in visible_fractions(fig, ax).items():
+                if frac < 0.2:
+                    low[(name, k, lab)] = round(frac, 3)
+    assert not low, low
+
+
+def test_period_legend_names_one_curve():
+    """The period is one number per orbit: the period plot draws one curve and its legend
+    does not say '(max/min)'."""
+    from abhv_auto.study.plotting import MAXMIN, plot_branch
+
+    class P:   # a periodic Point: period PAR(11), phi PAR(2)
+        def __init__(self, k):
+            self.ips, self.lab, self.type_name, self.stable = 2, 0, "", False
+            self.par = np.zeros(12)
+            self.par[1], self.par[10] = 0.7 + 0.01 * k, 1000.0 + k
+            self.u = np.tile([7.0, 0.01, 0.3, 0.0], (5, 1))
+            self.umax, self.umin = self.u.max(axis=0), self.u.min(axis=0)
+
+    fig, (ax,) = new_figure()
+    plot_branch(ax, [P(k) for k in range(5)], "phi", "period")
+    labels = [ln.get_label() for ln in ax.lines]
+    plt.close(fig)
+    assert len(ax.lines) == 1 and MAXMIN not in labels[0]
+
+
+def test_sweep_eba_schedule_validity_uses_mach():
+    """The sweep's EBA figure judges a schedule node by the whole envelope: the nominal level
+    trim (de 12.55, phi 0.268, Ma 6.84) is inside; a level trim at de = 8 deg (inputs inside,
+    Ma above 6.84) is outside; a node whose phi is not a level trim is not shown as valid."""
+    from abhv_auto.study.sweep.figures import _schedule_inside
+    from abhv_auto.vehicle import reference
+    from abhv_auto.vehicle.trim import trim
+    t8 = trim(de=8.0, gamma=0.0)
+    assert t8.Ma > envelope().mach[1]
+    de = np.array([reference.REFERENCE_TRIM_DE_DEG, 8.0, 12.0])
+    phi = np.array([reference.REFERENCE_TRIM_PHI, t8.phi, 0.9])
+    assert list(_schedule_inside(0.0, de, phi, {})) == [True, False, False]

@@ -121,8 +121,13 @@ def make_figures(res, outdir) -> List[Path]:
     # step 1 as large light dots under the step-2 line (dots on top hid the line)
     sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=22, alpha=0.45, lw=0, zorder=1,
                     label=r"step 1 (colour: $\phi$)")
+    n0 = len(ax.lines)
     draw_styled(ax, de2, v2["Ma"], v2["stable"], v2["inside"], color="k", lw=1.3,
                 what="trims (step 2)")
+    import matplotlib.patheffects as pe
+    for ln in ax.lines[n0:]:   # a white halo: the line stays visible over the dots
+        ln.set_path_effects([pe.Stroke(linewidth=3.4, foreground="white"), pe.Normal()])
+        ln.set_zorder(4)
     cb = fig.colorbar(sc, ax=ax)
     cb.set_label(r"$\phi$ on the schedule [-]")
     ax.set_xlabel(r"$\delta_e$ [deg]")

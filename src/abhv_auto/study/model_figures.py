@@ -119,8 +119,8 @@ def fig_cm_total_vs_aero(outdir: PathLike, params: Optional[Parameters] = None,
         ax.plot(alpha_deg, cm_total, lw=1.8, color=cmap(0.85 * i / max(len(phis) - 1, 1)),
                 marker="o", ms=4.5, markevery=(8 * i, 40), zorder=3,
                 label=rf"$C_{{M,total}}$, $\phi$ = {phi:g}")
-    # under the C_M,total curves (the smallest phi is close to it), thin: both stay visible
-    ax.plot(alpha_deg, cm_aero, "k--", lw=1.1, zorder=2.5, label=r"$C_{M,aero}$ (no thrust moment)")
+    # thin and dashed over the C_M,total curves (the smallest phi lies close to it): both show
+    ax.plot(alpha_deg, cm_aero, "k--", lw=1.0, zorder=4, label=r"$C_{M,aero}$ (no thrust moment)")
     ax.axhline(0.0, color="0.3", lw=0.8)
     ax.plot([tr.alpha_deg], [0.0], "ro", ms=6, zorder=5, label=rf"level trim ($\phi$ = {tr.phi:g}): $C_{{M,total}}$ = 0")
     ax.set_xlabel(r"angle of attack $\alpha$ [deg]")

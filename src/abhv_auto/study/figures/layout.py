@@ -174,3 +174,43 @@ def check_layout(fig) -> List[str]:
                     problems.append(f"an inset covers data of panel {ax.get_ylabel()!r} "
                                     f"({n} samples)")
     return problems
+
+
+def _pixels(fig) -> np.ndarray:
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(np.int16).copy()
+
+
+def visible_fractions(fig, ax) -> dict:
+    """{legend label: fraction of its pixels that show} for the labelled lines and
+    collections of `ax` (artists of one label taken together): the pixels that change when
+    the label's artists are hidden, over the pixels they change when drawn alone.  A curve
+    drawn under another one of the same shape scores near 0."""
+    from matplotlib.collections import Collection
+    from matplotlib.lines import Line2D
+    groups: dict = {}
+    for a in list(ax.lines) + list(ax.collections):
+        lab = a.get_label()
+        if isinstance(a, (Line2D, Collection)) and lab and not lab.startswith("_") \
+                and a.get_visible() and _has_data(a):
+            groups.setdefault(lab, []).append(a)
+    everything = [a for a in list(ax.lines) + list(ax.collections) if a.get_visible()]
+    full = _pixels(fig)
+    out = {}
+    for lab, arts in groups.items():
+        for a in arts:
+            a.set_visible(False)
+        without = _pixels(fig)
+        others = [a for a in everything if a not in arts]
+        for a in others:
+            a.set_visible(False)
+        blank = _pixels(fig)
+        for a in arts:
+            a.set_visible(True)
+        alone = _pixels(fig)
+        for a in others:
+            a.set_visible(True)
+        shown = int(np.count_nonzero(np.any(np.abs(full - without) > 24, axis=-1)))
+        own = int(np.count_nonzero(np.any(np.abs(alone - blank) > 24, axis=-1)))
+        out[lab] = shown / own if own else 1.0
+    return out
