@@ -48,3 +48,39 @@ def test_case2_equilibrium_is_near_the_hopf_point():
     assert sim.status == "completed"
     assert abs(sim.theta_deg[-1] - eq.theta_deg) > 90.0
     assert np.max(np.abs(sim.alpha_deg - eq.alpha_deg)) > 10.0
+
+
+def _sim_lines(ax):
+    return [ln for ln in ax.lines if ln.get_label().startswith("simulation")]
+
+
+@pytest.mark.parametrize("which, t_end", [("hopf", 500.0), ("open_loop", 15.0)])
+def test_responses_are_drawn_whole_with_the_invalid_part_grey(tmp_path, which, t_end):
+    """Issue 21 item 8: Figs 5b and 9 draw the whole response (the paper's Fig 9 is about the
+    long aperiodic oscillation), grey where the state is outside the validity envelope; every
+    sample drawn in colour is inside the envelope's alpha and Mach ranges (checked on the
+    drawn data against the bounds of paper Table 1)."""
+    import matplotlib.pyplot as plt
+    from abhv_auto.study.figures import capture
+    from abhv_auto.study.figures.style import OUTSIDE_COLOR
+    from abhv_auto.study.model_figures import fig_hopf_response, fig_open_loop
+    from abhv_auto.vehicle.envelope import envelope
+    env = envelope()
+    with capture() as figs:
+        (fig_hopf_response if which == "hopf" else fig_open_loop)(tmp_path)
+    (_, fig), = figs
+    try:
+        ma_ax, alpha_ax = fig.axes[0], fig.axes[1]
+        t_max = max(np.nanmax(ln.get_xdata()) for ln in _sim_lines(alpha_ax))
+        assert t_max == pytest.approx(t_end)
+        grey = [ln for ln in _sim_lines(alpha_ax) if "outside" in ln.get_label()]
+        assert grey and all(matplotlib.colors.same_color(ln.get_color(), OUTSIDE_COLOR) for ln in grey)
+        alpha_all = np.concatenate([ln.get_ydata() for ln in _sim_lines(alpha_ax)])
+        assert np.ptp(alpha_all) > 100.0      # the large excursions are drawn, not cut
+        for ax, (lo, hi) in ((alpha_ax, (-10.0, 10.0)), (ma_ax, env.mach)):
+            for ln in _sim_lines(ax):
+                if "outside" not in ln.get_label():
+                    y = np.asarray(ln.get_ydata())
+                    assert np.all((y >= lo - 1e-9) & (y <= hi + 1e-9)), ln.get_label()
+    finally:
+        plt.close(fig)

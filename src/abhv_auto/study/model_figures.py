@@ -199,14 +199,15 @@ def _exit_text(sim: Simulation) -> str:
 
 def draw_by_envelope(ax, x, y, inside, *, color="tab:blue", label="simulation", **kw):
     """y(x) in `color` where `inside` (per sample: inside the validity envelope), grey where
-    not; each part ends on the first sample of the next, so the curve has no gaps."""
+    not; a grey part takes in the samples on either side of it, so the curve has no gaps
+    and every sample drawn in colour is inside."""
     inside = np.asarray(inside, bool)
     n = len(x)
     a = 0
     for k in range(1, n + 1):
         if k == n or inside[k] != inside[a]:
-            seg = slice(a, min(k + 1, n))
             ok = bool(inside[a])
+            seg = slice(a, k) if ok else slice(max(a - 1, 0), min(k + 1, n))
             ax.plot(x[seg], y[seg], color=color if ok else OUTSIDE_COLOR,
                     label=label + ("" if ok else ", outside the validity envelope"),
                     zorder=3 if ok else 2, **kw)
