@@ -245,23 +245,39 @@ def test_theta_of_the_case1_branch_is_one_connected_curve(all_figures):
 
 
 def test_no_named_curve_is_hidden_under_another(all_figures):
-    """Each labelled curve of the figures where curves coincide keeps a visible share of its
-    pixels (delta_e -15 and +15 deg in C_D, phi 0.1 against C_M,aero, the smallest periodic
-    orbit, the step-2 line over the step-1 dots)."""
-    from abhv_auto.study.figures.layout import visible_fractions
+    """No labelled curve lies under another of the same shape without markers or a wider line
+    (delta_e -15 under +15 deg in C_D, phi 0.1 under C_M,aero, the periodic orbits on one
+    another in the Mach-alpha plane, the step-2 line under the step-1 dots), and every
+    labelled curve keeps a visible share of its pixels."""
+    from abhv_auto.study.figures.layout import hidden_curves, visible_fractions
     _, _, figs = all_figures
     by_name = {p.stem: fig for p, fig in figs}
-    low = {}
+    bad = []
     for name in ("aero_data", "cm_total_vs_aero", "case2_phase", "case2_orbits_time",
-                 "case4_gamma_mach"):
+                 "case4_gamma_mach", "case4_loci"):
         fig = by_name[name]
         for k, ax in enumerate(fig.axes):
-            if ax.get_label() == "<colorbar>":
+            if ax.get_label() == "<colorbar>" or not ax.axison:
                 continue
-            for lab, frac in visible_fractions(fig, ax).items():
-                if frac < 0.2:
-                    low[(name, k, lab)] = round(frac, 3)
-    assert not low, low
+            bad += [f"{name} panel {k}: {t}" for t in hidden_curves(fig, ax)]
+            bad += [f"{name} panel {k}: {lab!r} shows {frac:.2f} of its pixels"
+                    for lab, frac in visible_fractions(fig, ax).items() if frac < 0.2]
+    assert not bad, "\n".join(bad)
+
+
+def test_hidden_curve_rule_catches_a_covered_curve():
+    """The rule on a drawn figure: equal curves, the lower one plain -> named; with markers or
+    drawn wider -> not."""
+    from abhv_auto.study.figures.layout import hidden_curves
+    x = np.linspace(0, 1, 50)
+    for kw, expect in (({}, 1), ({"marker": "o", "markevery": 7}, 0), ({"lw": 4.0}, 0)):
+        fig, (ax,) = new_figure()
+        ax.plot(x, x ** 2, color="C0", label="under", **{"lw": 1.8, **kw})
+        ax.plot(x, x ** 2, color="C1", lw=1.8, ls="-.", label="over")
+        ax.plot(x, 1 - x, color="C2", label="elsewhere")
+        got = hidden_curves(fig, ax)
+        plt.close(fig)
+        assert len(got) == expect and (not got or "'under' is hidden under 'over'" in got[0]), got
 
 
 def test_period_legend_names_one_curve():

@@ -214,3 +214,83 @@ def visible_fractions(fig, ax) -> dict:
         own = int(np.count_nonzero(np.any(np.abs(alone - blank) > 24, axis=-1)))
         out[lab] = shown / own if own else 1.0
     return out
+
+
+def _group_samples(ax, arts, step_px: float = 2.0) -> np.ndarray:
+    """Display coordinates along the artists of one label (lines resampled, scatter points)."""
+    from matplotlib.collections import Collection
+    pts = []
+    for a in arts:
+        if isinstance(a, Collection):
+            off = np.asarray(a.get_offsets(), float)
+            if off.size:
+                pts.append(a.get_offset_transform().transform(off))
+            continue
+        xy = np.column_stack([np.asarray(a.get_xdata(), float), np.asarray(a.get_ydata(), float)])
+        d = ax.transData.transform(xy)
+        for s, e in zip(d[:-1], d[1:]):
+            if np.all(np.isfinite(s)) and np.all(np.isfinite(e)):
+                n = max(1, int(np.hypot(*(e - s)) / step_px))
+                pts.append(s + np.outer(np.arange(n) / n, e - s))
+        if len(d) and np.all(np.isfinite(d[-1])):
+            pts.append(d[-1:])
+    return np.vstack(pts) if pts else np.empty((0, 2))
+
+
+def _width_pt(a) -> float:
+    """How wide an artist draws [points]: a line's width, a scatter's marker diameter."""
+    from matplotlib.collections import Collection
+    if isinstance(a, Collection):
+        s = np.asarray(a.get_sizes(), float)
+        return float(np.sqrt(s.max())) if s.size else 0.0
+    return float(a.get_linewidth())
+
+
+def _has_markers(a) -> bool:
+    from matplotlib.lines import Line2D
+    return isinstance(a, Line2D) and a.get_marker() not in (None, "", " ", "None", "none") \
+        and a.get_markersize() > 0
+
+
+def hidden_curves(fig, ax, px: float = 2.5, share: float = 0.8) -> List[str]:
+    """Sentences naming each labelled curve of `ax` that another curve drawn above it covers:
+    at least `share` of its length lies within `px` pixels of the upper curve, and it shows
+    neither markers nor a wider line than the one on top (a curve under another of the same
+    shape and width cannot be seen, e.g. C_D at delta_e = -15 under +15 deg)."""
+    from matplotlib.collections import Collection
+    from matplotlib.lines import Line2D
+    fig.canvas.draw()
+    order = {id(a): k for k, a in enumerate(ax.get_children())}
+    groups: dict = {}
+    for a in list(ax.lines) + list(ax.collections):
+        lab = a.get_label()
+        if not (lab and not lab.startswith("_") and a.get_visible() and _has_data(a)):
+            continue
+        if isinstance(a, Line2D) and a.get_linestyle() in ("None", "", " ", "none") \
+                and not _has_markers(a):
+            continue
+        if isinstance(a, (Line2D, Collection)):
+            groups.setdefault(lab, []).append(a)
+    samples = {lab: _group_samples(ax, arts) for lab, arts in groups.items()}
+    rank = {lab: max((a.get_zorder(), order.get(id(a), 0)) for a in arts)
+            for lab, arts in groups.items()}
+    out = []
+    for low, arts_low in groups.items():
+        s_low = samples[low]
+        if not len(s_low) or any(_has_markers(a) for a in arts_low):
+            continue
+        for top, arts_top in groups.items():
+            if top == low or rank[top] <= rank[low] or not len(samples[top]):
+                continue
+            s_top = samples[top]
+            near = np.zeros(len(s_low), bool)
+            for k in range(0, len(s_low), 2000):   # chunks: the pairwise distances stay small
+                blk = s_low[k:k + 2000]
+                d = np.min(np.hypot(blk[:, None, 0] - s_top[None, :, 0],
+                                    blk[:, None, 1] - s_top[None, :, 1]), axis=1)
+                near[k:k + 2000] = d <= px
+            wider = max(_width_pt(a) for a in arts_low) >= max(_width_pt(a) for a in arts_top) + 0.8
+            if near.mean() >= share and not wider:
+                out.append(f"{low!r} is hidden under {top!r} ({100 * near.mean():.0f} % of it "
+                           f"within {px:g} px)")
+    return out
