@@ -252,3 +252,27 @@ def test_shading_counts_stable_trims_inside_the_envelope_against_a_slow_recount(
 def _box(g):
     from abhv_auto.study.trim_sheets import envelope_nodes
     return envelope_nodes(g)
+
+
+def test_curve_validity_findings_count_trims_inside_the_envelope(ours):
+    """Per fold / Hopf curve the findings count the points whose trim is inside the envelope;
+    recounted here from the points' own states against the bounds of paper Table 1 (alpha
+    -10..10 deg, qbar 500..2000 psf from Ma with the model's rho and v), not through
+    vehicle/envelope.py."""
+    from abhv_auto.vehicle.model import Parameters
+    prm = Parameters.default()
+    lines = sm.curve_validity_findings(ours)
+    for name, runs in (("fold", sm.FOLD_RUNS), ("Case 2 Hopf", sm.HOPF_CASE2),
+                       ("Case 1 Hopf (HB2)", ("case5g", "case5h"))):
+        pts = sm._curve(ours, runs)
+        box = [p for p in pts if -15 <= p.par[0] <= 15 and 0.1 <= p.par[1] <= 1.2]
+        qbar = [0.5 * prm.rho * (p.u[0, 0] * prm.v) ** 2 for p in box]
+        ok = sum(1 for p, q in zip(box, qbar)
+                 if abs(np.degrees(p.u[0, 1])) <= 10 and 500 <= q <= 2000)
+        line = [ln for ln in lines if f"the {name} curve" in ln]
+        assert len(line) == 1
+        assert f"of the {len(box)} points" in line[0] and f", {ok} have their trim inside" in line[0]
+    # the Case 2 Hopf point itself (Ma 7.68) is outside: the curve is inside only in part
+    c2 = [ln for ln in lines if "Case 2 Hopf curve" in ln][0]
+    n_box, n_ok = map(int, re.search(r"of the (\d+) points .*?, (\d+) have", c2).groups())
+    assert 0 < n_ok < n_box

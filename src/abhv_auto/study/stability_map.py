@@ -270,6 +270,29 @@ def _edge_line(g, results: Optional[dict]) -> List[str]:
             f"of those {rows} edge nodes every stable trim lies outside the validity envelope"]
 
 
+def curve_validity_findings(results: dict) -> List[str]:
+    """Per fold / Hopf curve: how much of it (its points in the envelope's (de, phi) box) has
+    its trim inside the validity envelope, and the de range of those points -- the curves are
+    drawn over the box, but a bifurcation of a trim outside the envelope is the model's, not
+    the vehicle's."""
+    lines = []
+    for name, names in (("fold", FOLD_RUNS), ("Case 2 Hopf", HOPF_CASE2),
+                        ("Case 1 Hopf (HB1)", ("case5e", "case5f")),
+                        ("Case 1 Hopf (HB2)", ("case5g", "case5h"))):
+        pts = _curve(results, names)
+        box = [p for p in pts if not _ENV.violations(de_deg=p.par[0], phi=p.par[1])]
+        if not box:
+            continue
+        ok = [p for p in box if not _trim_violations(p)]
+        where = (f", de {min(p.par[0] for p in ok):.3f}..{max(p.par[0] for p in ok):.3f} deg, phi "
+                 f"{min(p.par[1] for p in ok):.3f}..{max(p.par[1] for p in ok):.3f}" if ok else "")
+        off = sorted({v for p in box for v in _trim_violations(p)})
+        lines.append(f"Case 5: validity: of the {len(box)} points of the {name} curve inside the "
+                     f"envelope's (delta_e, phi) box, {len(ok)} have their trim inside the validity "
+                     f"envelope{where}" + (f"; the others leave it in {', '.join(off)}" if off else ""))
+    return lines
+
+
 def findings(results: dict) -> List[str]:
     """The map's statements, one line each, with their numbers."""
     lines = []
@@ -309,6 +332,7 @@ def findings(results: dict) -> List[str]:
                      f"{inside[:, 0].min():.4f} to {inside[:, 0].max():.4f} deg with "
                      f"{len([p for p in cps if p.type_name == 'CP'])} cusp points (no end of the "
                      f"hysteresis inside the envelope)")
+    lines.extend(curve_validity_findings(results))
     for p in _special(results, HOPF_CASE1 + HOPF_CASE2 + FOLD_RUNS):
         where = "inside" if (ENVELOPE["phi"][0] <= p.par[1] <= ENVELOPE["phi"][1]) else "outside"
         # the (de, phi) box is not the envelope: say where the point's trim itself lies
