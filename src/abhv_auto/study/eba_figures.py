@@ -118,16 +118,16 @@ def make_figures(res, outdir) -> List[Path]:
     ax.axhspan(env.mach[0], env.mach[1], color="tab:green", alpha=0.10, lw=0,
                label=f"Mach range of the envelope ({env.mach[0]:.2f}-{env.mach[1]:.2f})")
     ax.axvline(rde.hi, color="0.45", lw=0.8, ls="-.", label=r"$\delta_e$ = 15 deg (envelope)")
-    # step 1 as large light dots under the step-2 line (dots on top hid the line)
-    sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=22, alpha=0.45, lw=0, zorder=1,
+    # step 1 as light dots under the step-2 line (dark dots over it hid the line)
+    sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=30, alpha=0.3, lw=0, zorder=1,
                     label=r"step 1 (colour: $\phi$)")
     n0 = len(ax.lines)
-    draw_styled(ax, de2, v2["Ma"], v2["stable"], v2["inside"], color="k", lw=1.3,
+    draw_styled(ax, de2, v2["Ma"], v2["stable"], v2["inside"], color="k", lw=1.5,
                 what="trims (step 2)")
-    import matplotlib.patheffects as pe
-    for ln in ax.lines[n0:]:   # a white halo: the line stays visible over the dots
-        ln.set_path_effects([pe.Stroke(linewidth=3.4, foreground="white"), pe.Normal()])
+    for ln in ax.lines[n0:]:
         ln.set_zorder(4)
+        if ln.get_color() != "k":
+            ln.set_color("0.45")   # darker than the usual grey: it runs over coloured dots
     cb = fig.colorbar(sc, ax=ax)
     cb.set_label(r"$\phi$ on the schedule [-]")
     ax.set_xlabel(r"$\delta_e$ [deg]")

@@ -24,7 +24,7 @@ from ..vehicle.simulate import Simulation, simulate  # noqa: E402
 from ..vehicle.trim import Trim, trim  # noqa: E402
 from ..vehicle.envelope import ENVELOPE_NOTE, envelope  # noqa: E402
 from .figures import figure_legend, mark, new_figure, place_inset, save_figure  # noqa: E402
-from .figures.style import OUTSIDE_COLOR, wrap_deg  # noqa: E402
+from .figures.style import OUTSIDE_COLOR  # noqa: E402
 
 __all__ = ["make_model_figures", "fig_aero_data", "fig_cm_total_vs_aero", "fig_pole_zero",
            "fig_open_loop", "fig_settling", "fig_hopf_response", "case1_stable_equilibrium",
