@@ -81,12 +81,13 @@ def make_figures(res, outdir) -> List[Path]:
     # 1. the schedule with the optimal combination.  The axes are drawn to the scale the
     # distance is measured in (OPTIMAL_SCALE), so the least distance is seen as drawn:
     # the circle about the origin through the optimum touches the schedule there.
-    fig, (ax,) = new_figure(figsize=(8.0, 6.2))
+    fig, (ax,) = new_figure(figsize=(8.0, 6.9))
     ok = np.array(in1)
     ax.plot(de1, np.where(ok, phi1, np.nan), "-", color="C0", lw=1.9,
             label=r"schedule $\phi = p_1(\delta_e)$ (step 1), inside the " + ENVELOPE_NOTE)
     ax.plot(de1, np.where(ok, np.nan, phi1), "-", color=OUTSIDE_COLOR, lw=1.9,
-            label=r"schedule $\phi = p_1(\delta_e)$, outside the envelope")
+            label=r"schedule $\phi = p_1(\delta_e)$, outside the envelope (there Ma > "
+                  f"{env.mach[1]:.2f}, i.e. qbar > 2000 psf, or $\\delta_e$ > 15 deg)")
     th = np.linspace(0.0, math.pi / 2, 200)
     ax.plot(o.distance * o.scale[0] * np.cos(th), o.distance * o.scale[1] * np.sin(th), ":",
             color="tab:red", lw=1,
@@ -115,9 +116,8 @@ def make_figures(res, outdir) -> List[Path]:
     ax.set_aspect(o.scale[0] / o.scale[1])
     ax.set_xlabel(r"elevator deflection $\delta_e$ [deg]")
     ax.set_ylabel(r"fuel-equivalence ratio $\phi$ [-]")
-    ax.set_title(f"EBA step 1: $\\delta_e$-$\\phi$ schedule for {gtxt}\n"
-                 "grey: outside the validity envelope (there Ma > "
-                 f"{env.mach[1]:.2f}, i.e. qbar > 2000 psf, or $\\delta_e$ > 15 deg)")
+    # one title line: what grey means is in the legend (the schedule's two entries)
+    ax.set_title(f"EBA step 1: $\\delta_e$-$\\phi$ schedule for {gtxt}")
     figure_legend(fig)
     made.append(save_figure(fig, outdir / f"{pre}_schedule.png"))
 
@@ -134,18 +134,23 @@ def make_figures(res, outdir) -> List[Path]:
     ax.set_xlabel(r"$\delta_e$ [deg]")
     ax.set_ylabel(r"$\gamma - \gamma_c$ [$10^{-6}$ deg]")
     err1 = float(np.max(np.abs(dev1)))
-    ax.set_title(f"(a) flight-path angle: $\\gamma$ = $\\gamma_c$ = {res.gamma_c:g} deg along "
-                 "the schedule;\nshown: the deviation of step 2 (step 1: "
+    ax.set_title(f"(a) deviation of step 2 from $\\gamma_c$ = {res.gamma_c:g} deg (step 1: "
                  + (f"|$\\gamma - \\gamma_c$| $\\leq$ {err1:.0e} deg)" if err1 > 0 else
                     "exactly $\\gamma_c$)"), loc="left")
     ax = axes[1]
     ax.axhspan(env.mach[0], env.mach[1], color="tab:green", alpha=0.10, lw=0,
                label=f"Mach range of the envelope ({env.mach[0]:.2f}-{env.mach[1]:.2f})")
     ax.axvline(rde.hi, color="0.45", lw=0.8, ls="-.", label=r"$\delta_e$ = 15 deg (envelope)")
-    sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=9, zorder=2,
+    # step 1 as light dots under the step-2 line (dark dots over it hid the line)
+    sc = ax.scatter(de1, ma1, c=phi1, cmap="viridis", s=30, alpha=0.3, lw=0, zorder=1,
                     label=r"step 1 (colour: $\phi$)")
-    draw_styled(ax, de2, v2["Ma"], v2["stable"], v2["inside"], color="k", lw=1.0,
+    n0 = len(ax.lines)
+    draw_styled(ax, de2, v2["Ma"], v2["stable"], v2["inside"], color="k", lw=1.5,
                 what="trims (step 2)")
+    for ln in ax.lines[n0:]:
+        ln.set_zorder(4)
+        if ln.get_color() != "k":
+            ln.set_color("0.45")   # darker than the usual grey: it runs over coloured dots
     cb = fig.colorbar(sc, ax=ax)
     cb.set_label(r"$\phi$ on the schedule [-]")
     ax.set_xlabel(r"$\delta_e$ [deg]")
