@@ -234,8 +234,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     e.set_defaults(fn=_cmd_eba)
 
     cm = sub.add_parser("compare", help="labelled points: bundled kernel vs stock AUTO-07p")
-    cm.add_argument("--rtol", type=float, default=1e-6,
-                    help="relative tolerance for labelled-point values (default 1e-6)")
+    cm.add_argument("--rtol", type=float, default=5e-7,
+                    help="relative tolerance for labelled-point values (default 5e-7)")
     cm.add_argument("--out", default="out/compare",
                     help="where both engines' files go (default out/compare)")
     cm.add_argument("--only", help="comma-separated job names (e.g. case1a,ab.1)")

@@ -15,12 +15,15 @@ Both b. files are read and their labelled points compared:
   running Hopf-period estimate, not a property of the solution);
 * for periodic orbits, instead of the b. file's MAX U(i) (a maximum over the grid points
   of each engine's own adapted mesh), the maximum and minimum of every component over the
-  orbit, from the s. record's collocation polynomials (see :func:`orbit_extremes`).
+  orbit, from the s. record's collocation polynomials (see :func:`orbit_extremes`),
+  each compared relative to the orbit's extent in that component (:func:`extreme_scales`).
 
 Two values a, b agree when |a - b| <= rtol * max(|a|, |b|, VALUE_FLOOR), VALUE_FLOOR = 1e-2:
-a relative tolerance, which turns into an absolute floor of rtol * 1e-2 (1e-8 at the default
-rtol 1e-6, the Newton tolerance EPSU of the cases) for values near 0, such as gamma at a
-UZ on gamma = 0 (1e-10 from AUTO) or Q on an equilibrium (1e-27).
+a relative tolerance, which turns into an absolute floor of rtol * 1e-2 (5e-9 at the default
+rtol 5e-7, half the Newton tolerance EPSU of the cases) for values near 0, such as gamma at
+a UZ on gamma = 0 (1e-10 from AUTO) or Q on an equilibrium (1e-27).  The default is below
+1e-6 so that the mutation check (:func:`mutation_escapes`: every point of ours removed or
+moved by 1e-6 must fail some check) cannot pass by the rounding of a tolerance edge.
 
 The sequences are aligned by dynamic programming (same type required; a pair that agrees
 scores more than one that does not), so an extra point on one side shows up as 'only ours'
@@ -42,16 +45,20 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 from . import auto07p
 from ..engine.constants import fortran_mod, ty_name
 from ..engine.errors import AbhvAutoError
 
-DEFAULT_RTOL = 1e-6
+# 5e-7: below the mutation size, so a point moved by 1e-6 either way leaves the tolerance
+# (see mutation_escapes); the matched points of the 59 jobs agree to 3.3e-7 or better.
+DEFAULT_RTOL = 5e-7
 VALUE_FLOOR = 1e-2
+# How far mutation_escapes moves each of our labelled points (relative, with VALUE_FLOOR).
+MUTATION = 1e-6
 ENGINES = ("ours", "auto")
 ENGINE_TITLES = {"ours": "ours", "auto": "AUTO", "golden": "golden"}
 # bookkeeping labels: where a run stops or prints depends on step counts, not on the solution
@@ -521,11 +528,33 @@ def orbit_extremes(t, u, ncol: int) -> Tuple["np.ndarray", "np.ndarray"]:
     return samples.max(axis=(0, 1)), samples.min(axis=(0, 1))
 
 
-def deviation(a: float, b: float) -> float:
-    """|a - b| / max(|a|, |b|, VALUE_FLOOR); inf when exactly one is NaN."""
+def deviation(a: float, b: float, scale: float = 0.0) -> float:
+    """|a - b| / max(|a|, |b|, VALUE_FLOOR, scale); inf when exactly one is NaN."""
     if math.isnan(a) or math.isnan(b):
         return 0.0 if math.isnan(a) and math.isnan(b) else math.inf
-    return abs(a - b) / max(abs(a), abs(b), VALUE_FLOOR)
+    return abs(a - b) / max(abs(a), abs(b), VALUE_FLOOR, scale)
+
+
+_EXTREME = re.compile(r"s:(max|min) (U\(\d+\))$")
+
+
+def extreme_scales(a: "LabelledPoint", b: "LabelledPoint") -> Dict[str, float]:
+    """For an orbit's extremes (s:max/s:min U(i)): the larger of the two orbits' extents
+    max U(i) - min U(i).  An extreme is compared relative to that extent, so that a minimum
+    near 0 of an orbit that spans 20 (the Lorenz orbit's min z, 5e-6 in ours, -0.0107 in
+    AUTO's coarse mesh) is not a 100 % difference against the floor 1e-2."""
+    scales = {}
+    for name in a.values:
+        m = _EXTREME.match(name)
+        if m is None:
+            continue
+        hi, lo = f"s:max {m.group(2)}", f"s:min {m.group(2)}"
+        extents = [abs(p.values[hi] - p.values[lo]) for p in (a, b)
+                   if hi in p.values and lo in p.values]
+        extents = [e for e in extents if not math.isnan(e)]
+        if extents:
+            scales[name] = max(extents)
+    return scales
 
 
 @dataclass
@@ -555,11 +584,12 @@ class Pair:
 def compare_values(a: LabelledPoint, b: LabelledPoint, rtol: float) -> Pair:
     pair = Pair(a, b)
     names = list(a.values) + [k for k in b.values if k not in a.values]
+    scales = extreme_scales(a, b)
     for name in names:
         if name not in a.values or name not in b.values:
             pair.missing_columns.append(name)
             continue
-        dev = deviation(a.values[name], b.values[name])
+        dev = deviation(a.values[name], b.values[name], scales.get(name, 0.0))
         if dev > pair.worst[1] or not pair.worst[0]:
             pair.worst = (name, dev)
         if dev > rtol:
@@ -616,7 +646,9 @@ class KnownDifference:
     rtol, none by more than ``max_dev``.  ``within`` ({column: [lo, hi]}) restricts the
     entry to the points inside (ours' values where both sides have the point); several
     entries for one job, kind and type are told apart by it.  ``truth`` ({column: value}, an independent exact answer) with
-    ``truth_dev``: ours must lie within truth_dev of it (the difference is AUTO's error).
+    ``truth_dev``: ours must lie within truth_dev of it (the difference is AUTO's error);
+    truth_dev is one bound for every truth column or a {column: bound} for each (a fold's
+    parameter is located far more accurately than its state).
     """
 
     job: str
@@ -627,7 +659,12 @@ class KnownDifference:
     within: Dict[str, Tuple[float, float]] = field(default_factory=dict)
     max_dev: Optional[float] = None
     truth: Dict[str, float] = field(default_factory=dict)
-    truth_dev: Optional[float] = None
+    truth_dev: Union[None, float, Dict[str, float]] = None
+
+    def truth_bound(self, column: str) -> float:
+        if isinstance(self.truth_dev, dict):
+            return self.truth_dev[column]
+        return self.truth_dev
 
     def describe(self) -> str:
         side = {"only_ours": "only in ours", "only_auto": "only in AUTO",
@@ -654,7 +691,7 @@ def load_known(path: Optional[Path] = None) -> List[KnownDifference]:
                 within={c: (float(lo), float(hi)) for c, (lo, hi) in item.get("within", {}).items()},
                 max_dev=None if item.get("max_dev") is None else float(item["max_dev"]),
                 truth={c: float(v) for c, v in item.get("truth", {}).items()},
-                truth_dev=None if item.get("truth_dev") is None else float(item["truth_dev"]))
+                truth_dev=_truth_dev(item.get("truth_dev"), item.get("truth", {})))
         except (KeyError, TypeError, ValueError) as exc:
             raise CompareError(f"{where}: bad entry ({exc!r})") from exc
         if kd.kind not in KINDS:
@@ -673,6 +710,20 @@ def load_known(path: Optional[Path] = None) -> List[KnownDifference]:
     return out
 
 
+def _truth_dev(value, truth) -> Union[None, float, Dict[str, float]]:
+    """truth_dev of a known_differences.json entry: None, a number, or a number for each
+    truth column (KeyError naming a truth column without one)."""
+    if value is None:
+        return None
+    if isinstance(value, dict):
+        bounds = {str(c): float(v) for c, v in value.items()}
+        for c in truth:
+            if c not in bounds:
+                raise KeyError(f"truth_dev has no bound for the truth column {c!r}")
+        return bounds
+    return float(value)
+
+
 def _entry_problems(kd: KnownDifference, seen: List[Pair]) -> List[str]:
     """How the points a known difference took differ from what it lists ([] = exactly)."""
     problems = []
@@ -682,9 +733,9 @@ def _entry_problems(kd: KnownDifference, seen: List[Pair]) -> List[str]:
         point = p.a or p.b
         for col, exact in kd.truth.items():
             v = p.a.values.get(col, math.nan)
-            if not deviation(v, exact) <= kd.truth_dev:
+            if not deviation(v, exact) <= kd.truth_bound(col):
                 problems.append(f"ours {point.where()} has {col} = {v:.10g}, not within "
-                                f"{kd.truth_dev:g} of the exact {exact:.10g}")
+                                f"{kd.truth_bound(col):g} of the exact {exact:.10g}")
         worst = max((d[3] for d in p.diffs), default=0.0)
         if kd.kind == "value" and worst > kd.max_dev:
             problems.append(f"{point.where()} differs by {worst:.2e} > listed {kd.max_dev:g}")
@@ -744,6 +795,35 @@ def _check_known(job: str, pairs: List[Pair], known: Sequence[KnownDifference],
                           for name, va, vb, dev in p.diffs]
                 failures.append("\n".join(lines))
     return failures
+
+
+# ============================================================================ mutations
+
+def mutation_escapes(job: str, ours: Sequence[LabelledPoint], theirs: Sequence[LabelledPoint],
+                     known: Sequence[KnownDifference], rtol: float = DEFAULT_RTOL,
+                     size: float = MUTATION) -> List[str]:
+    """The mutations of our labelled points that no check catches ([] = all caught).
+
+    Each of our points in turn is removed, and moved by +size and by -size (every value v
+    of the point to v +- size * max(|v|, VALUE_FLOOR), the comparison's own measure); each
+    mutated copy is aligned with AUTO's points and checked against the known differences
+    as a real run would be.  A mutation that passes means that point is pinned by nothing:
+    neither AUTO within rtol (a matched point) nor an independent truth within truth_dev (a
+    listed difference).  In memory, so it costs no run; compare_job applies it to every job.
+    """
+    escapes = []
+    for i, point in enumerate(ours):
+        variants = [("removed", list(ours[:i]) + list(ours[i + 1:]))]
+        for sign in (1.0, -1.0):
+            moved = replace(point, values={k: v + sign * size * max(abs(v), VALUE_FLOOR)
+                                           for k, v in point.values.items()})
+            variants.append((f"moved by {sign * size:+g}",
+                             list(ours[:i]) + [moved] + list(ours[i + 1:])))
+        for how, points in variants:
+            if not _check_known(job, align(points, theirs, rtol), known, rtol):
+                escapes.append(f"{point.where()} {how} passes every check: "
+                               "pin it to AUTO or to an independent truth")
+    return escapes
 
 
 # ============================================================================ one job
@@ -908,6 +988,17 @@ def compare_job(job: Job, rtol: float = DEFAULT_RTOL, *, session: Optional[Sessi
         return res
     result = compare_runs(job, runs[0], runs[1], rtol,
                           known if engines == ENGINES else [], titles)
+    if engines == ENGINES and result.ok:
+        try:
+            pa, pb = load_points(runs[0].b, runs[0].s), load_points(runs[1].b, runs[1].s)
+        except CompareError as exc:
+            result.failures.append(str(exc))
+        else:
+            escapes = mutation_escapes(job.name, pa, pb, known, rtol)
+            result.failures += [f"mutation check: {e}" for e in escapes]
+            if not escapes:
+                result.checks.append(f"mutation check: each of our {len(pa)} points, removed "
+                                     f"or moved by {MUTATION:g} either way, fails a check")
     if job.golden is not None and engines == ENGINES:
         gold = compare_runs(job, session.run("auto", job), golden_run(job), rtol, [],
                             ("AUTO", "golden"))
