@@ -73,6 +73,73 @@ def test_case1_fold_and_hopf_points_beside_it(ours):
         assert hb.par[10] == pytest.approx(2 * math.pi / abs(crit.imag), rel=1e-6)
 
 
+# ---------------------------------------------------------------- Case 1 fold and Hopf points
+# The independent truth: equilibria at phi = 0.268 parametrised by the Mach number (the
+# trim Newton of vehicle/trim.py, nothing of the continuation), numpy eigenvalues of the
+# model Jacobian there, and scipy's brentq on a scalar: det F_u for the fold, the real part
+# of the complex pair for each Hopf point.  Brackets from a scan of the eigenvalues.
+_CASE1_BRACKETS = {"HB before the fold": (4.30, 4.325), "LP": (4.25, 4.275),
+                   "HB after the fold": (4.07, 4.085)}
+
+
+@pytest.fixture(scope="module")
+def case1_reference():
+    from scipy.optimize import brentq
+    from abhv_auto.vehicle.trim import default_equations, trim
+    eq = default_equations()
+    guess = [4.3, -0.15, -3.16, 0.0, 1.76, 0.268]
+
+    def point(ma):
+        return trim(Ma=ma, phi=0.268, guess=guess, equations=eq, check_validity=False, tol=1e-14)
+
+    def jac(t):
+        return np.asarray(eq.func(np.asarray(t.state), np.asarray(t.par), 1)[1])
+
+    def pair_real(ma):   # the complex pair with the largest imaginary part
+        ev = np.linalg.eigvals(jac(point(ma)))
+        return max((z for z in ev if z.imag > 0), key=lambda z: z.imag).real
+
+    out = {}
+    for name, bracket in _CASE1_BRACKETS.items():
+        f = (lambda m: np.linalg.det(jac(point(m)))) if name == "LP" else pair_real
+        ma = brentq(f, *bracket, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        t = point(ma)
+        omega = max(z.imag for z in np.linalg.eigvals(jac(t)))
+        out[name] = {"de": t.de_deg, "Ma": ma, "alpha": t.state[1], "theta": t.state[2],
+                     "period": 2 * math.pi / omega if omega > 0 else math.inf}
+    return out
+
+
+def test_case1_fold_and_hopf_points_at_the_root_finder(ours, case1_reference):
+    """Issue 28 item 1: the fold and both Hopf points beside it, in memory, within 1e-13 of
+    the root-finder (reached: 4e-15 in de and Ma); a point moved by 1e-5 (or 1e-12) fails."""
+    pts = ours["case1a"].labelled
+    got = [p for p in pts if p.type_name in ("HB", "LP")]
+    assert [p.type_name for p in got] == ["HB", "LP", "HB"]
+    for p, name in zip(got, ["HB before the fold", "LP", "HB after the fold"]):
+        ref = case1_reference[name]
+        assert p.par[0] == pytest.approx(ref["de"], rel=1e-13), name
+        for k, col in enumerate(("Ma", "alpha", "theta")):
+            assert p.u[0, k] == pytest.approx(ref[col], rel=1e-13), (name, col)
+        if p.type_name == "HB":
+            assert p.par[10] == pytest.approx(ref["period"], rel=1e-11), name
+
+
+def test_known_differences_hold_the_root_finders_points(case1_reference):
+    """The truths of data/known_differences.json for the Case 1 Hopf points (case1a,
+    case5s) are this reference, to the 15 digits they are written with."""
+    from abhv_auto.oracle.compare import load_known
+    hb = {"before": case1_reference["HB before the fold"],
+          "after": case1_reference["HB after the fold"]}
+    entries = [kd for kd in load_known() if kd.job in ("case1a", "case5s") and kd.type == "HB"]
+    assert len(entries) == 3
+    for kd in entries:
+        ref = hb["before"] if kd.within["de"][1] <= 1.79 else hb["after"]
+        for col, value in kd.truth.items():
+            exact = ref["period"] if col == "s:PAR(11)" else ref[col]
+            assert value == pytest.approx(exact, rel=2e-14), (kd.job, col)
+
+
 def test_case1_start_and_structure(ours):
     a, b = ours["case1a"], ours["case1b"]
     start = a.points[0]

@@ -1,7 +1,7 @@
 """Labelled points of the bundled kernel against the stock AUTO-07p (abhv_auto.oracle.compare).
 
 Every shipped constants file and every example runs on both engines; their labelled points
-must agree to 1e-6 except for the differences listed in data/known_differences.json, which
+must agree to 5e-7 except for the differences listed in data/known_differences.json, which
 must be seen exactly.  The machinery itself is checked on real AUTO runs whose outcome is
 known independently (AUTO finds the Case 1 Hopf points at DSMAX = 0.05 and misses them at
 0.2), and its failure paths (a too tight tolerance, a corrupted b. file) must fail loudly.
@@ -76,6 +76,20 @@ def test_known_differences_file_is_valid_and_names_real_jobs():
     assert ("case2po", "only_auto", "BPC") in kinds  # issue 4: AUTO's spurious BP of cycles
 
 
+def test_every_entry_states_its_accuracy_and_no_bound_is_vacuous():
+    """Issue 28: no max_dev >= 1 (a relative bound that can never be exceeded), each entry
+    states the accuracy reached, and every truth bound is below the 1e-6 mutation size
+    in at least one column (else a point moved by 1e-6 would still meet its truth)."""
+    for kd in load_known():
+        raw = next(e for e in json.loads(compare.KNOWN_DIFFERENCES.read_text())["differences"]
+                   if e["job"] == kd.job and e["kind"] == kd.kind and e["type"] == kd.type
+                   and e.get("within", {}) == {c: list(v) for c, v in kd.within.items()})
+        assert str(raw.get("reached", "")).strip(), f"{kd.describe()} ({kd.job}): no 'reached'"
+        assert kd.max_dev is None or kd.max_dev < 1, f"{kd.job}: max_dev {kd.max_dev}"
+        if kd.truth:
+            assert min(kd.truth_bound(c) for c in kd.truth) < 1e-6, kd.job
+
+
 def test_every_shipped_constants_file_has_a_job():
     assert compare.unregistered_constants() == []
     shipped = sorted(p.name[2:] for p in (compare.repo_root() / "constants").glob("c.*"))
@@ -96,14 +110,49 @@ def auto_case1a(session, tmp_path_factory):
     return job, EngineRun("ours", "case1a", fine.b, fine.s), shipped
 
 
+def _without_truths(known):
+    """The listed differences with their truths dropped: AUTO at DSMAX 0.05 stands in for
+    ours below, and AUTO locates the Hopf points only to its EPSS (1.5e-8 in de)."""
+    return [replace(kd, truth={}, truth_dev=None) for kd in known]
+
+
 def test_listed_difference_seen_exactly_passes(auto_case1a):
     job, fine, shipped = auto_case1a
-    res = compare_runs(job, fine, shipped, known=load_known())
+    res = compare_runs(job, fine, shipped, known=_without_truths(load_known()))
     assert res.ok, res.table()
     assert res.counts() == {"match": 5, "known": 2, "diff": 0}
     hb = [p for p in res.pairs if p.kind == "only_ours"]
     assert [p.a.type for p in hb] == ["HB", "HB"]
     assert [round(p.a.values["de"], 4) for p in hb] == [1.7633, 1.8202]
+    # with the truths (the root-finder's Hopf points, 2e-10) AUTO's own location fails
+    res = compare_runs(job, fine, shipped, known=load_known())
+    assert any("not within 2e-10 of the exact 1.820154086" in f for f in res.failures), \
+        res.table()
+
+
+def test_orbit_extremes_are_compared_relative_to_the_orbit_extent():
+    def orbit(lo, hi):
+        return compare.LabelledPoint(-4, "UZ", 1, 1, 1, 1, {"s:max U(3)": hi, "s:min U(3)": lo}, "")
+    # lor.2: min z 5.5e-6 in ours, -0.0107 in AUTO, on an orbit that spans 21.7 in z
+    pair = compare.compare_values(orbit(-5.5e-6, 21.6726), orbit(-0.0107, 21.6722), DEFAULT_RTOL)
+    dev = dict((c, d) for c, _, _, d in pair.diffs)
+    assert dev["s:min U(3)"] == pytest.approx(0.0107 / 21.6829, rel=1e-3)
+    assert dev["s:max U(3)"] == pytest.approx(0.0004 / 21.6829, rel=1e-3)
+
+
+def test_mutation_check_finds_a_point_pinned_by_nothing(auto_case1a):
+    """A point listed only by a window escapes the mutation check; with its truth, or
+    matched by AUTO within rtol, it does not."""
+    job, fine, shipped = auto_case1a
+    from abhv_auto.oracle.compare import load_points, mutation_escapes
+    ours, auto = load_points(fine.b, fine.s), load_points(shipped.b, shipped.s)
+    windows = _without_truths([kd for kd in load_known() if kd.job == "case1a"])
+    escapes = mutation_escapes("case1a", ours, auto, windows)
+    # both Hopf points, each moved either way; removing one changes the count
+    assert len(escapes) == 4 and all("HB LAB" in e and "moved by" in e for e in escapes), escapes
+    truth = [replace(kd, truth={"de": fine_de}, truth_dev=1e-9)
+             for kd, fine_de in zip(windows, [p.values["de"] for p in ours if p.type == "HB"])]
+    assert mutation_escapes("case1a", ours, auto, truth) == []
 
 
 def test_listed_difference_that_vanished_fails(auto_case1a):
@@ -138,7 +187,7 @@ def test_a_shifted_value_in_a_b_file_fails_with_a_diff_naming_the_file(auto_case
     res = compare_runs(job, fine, EngineRun("auto", "case1a", bad, shipped.s), known=load_known())
     assert not res.ok
     table = res.table()
-    assert "new difference: LP" in table and "de" in table and "5.69e-05 > 1e-06" in table, table
+    assert "new difference: LP" in table and "de" in table and "5.69e-05 > 5e-07" in table, table
     assert str(bad) in table
 
 
@@ -157,7 +206,8 @@ def test_stock_auto_reproduces_its_golden_files(name, session):
 
 @pytest.mark.parametrize("name", JOB_NAMES)
 def test_ours_matches_auto(name, session):
-    """Every labelled point within 1e-6, except the listed differences, seen exactly."""
+    """Every labelled point within 5e-7, except the listed differences, seen exactly; and
+    the mutation check: each of our points, removed or moved by 1e-6, fails a check."""
     need_ours()
     job = job_by_name(name, ALL_JOBS)
     need_examples(job)

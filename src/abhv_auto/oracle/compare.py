@@ -988,7 +988,10 @@ def compare_job(job: Job, rtol: float = DEFAULT_RTOL, *, session: Optional[Sessi
         return res
     result = compare_runs(job, runs[0], runs[1], rtol,
                           known if engines == ENGINES else [], titles)
-    if engines == ENGINES and result.ok:
+    if engines == ENGINES and result.ok and rtol >= MUTATION:
+        result.checks.append(f"mutation check not made: rtol {rtol:g} is not below the "
+                             f"mutation size {MUTATION:g}")
+    elif engines == ENGINES and result.ok:
         try:
             pa, pb = load_points(runs[0].b, runs[0].s), load_points(runs[1].b, runs[1].s)
         except CompareError as exc:
