@@ -80,7 +80,9 @@ def test_ab_periodic_branch_lp_of_cycles(tmp_path):
     pts = [p for p in po.points if p.stable is not None]
     assert all(p.stable for p in pts[:100])                       # supercritical: stable orbits
     lp = po["LP1"]
-    assert lp.par[0] == pytest.approx(0.1055074, rel=5e-6)
+    # the mesh-converged fold p1 = 0.10550707004 (AUTO at NTST = 100, golden b.ab.2n100,
+    # known to 1e-9); ours at NTST = 20 is 2e-8 from it
+    assert lp.par[0] == pytest.approx(0.10550707004, rel=2e-7)
     assert lp.par[10] > 20.0
 
 
@@ -90,7 +92,7 @@ def test_ab_ntst100_climbs_to_the_homoclinic_limit(tmp_path):
              restart=tmp_path / "s.ab.1", NTST=100, NMX=400, name="ab.2n100")
     top = max(po.points, key=lambda p: p.par[10])
     assert top.par[10] > 1000.0
-    assert top.par[0] == pytest.approx(0.10550707, rel=1e-6)
+    assert top.par[0] == pytest.approx(0.10550707004, rel=1e-8)
 
 
 def test_lorenz_branch_reaches_period_40(tmp_path):
@@ -99,8 +101,10 @@ def test_lorenz_branch_reaches_period_40(tmp_path):
              restart=tmp_path / "s.lor.1", outdir=tmp_path)
     end = po.labelled[-1]
     assert end.type_name == "UZ"
-    assert end.par[10] == pytest.approx(40.0, abs=1e-6)
-    assert end.par[0] == pytest.approx(13.92655, abs=1e-4)
+    assert end.par[10] == pytest.approx(40.0, rel=1e-10)      # UZSTOP, located to 1e-11
+    # r of the mesh-converged orbit (stock AUTO at NTST = 400 and 200, EPSS 1e-9:
+    # 13.926557408); NTST = 20 leaves ours 7.4e-7 below it
+    assert end.par[0] == pytest.approx(13.926557408, rel=7.5e-6)
 
 
 # ------------------------------------------------------------------ Case 2
@@ -113,15 +117,46 @@ def case2(tmp_path_factory):
     return out, eq, po
 
 
+def _case2_hopf_reference(guess):
+    """The Case 2 Hopf point by a different method: equilibria at delta_e = 12.5 deg
+    parametrised by the Mach number (trim Newton), numpy eigenvalues of the model
+    Jacobian, brentq on the real part of the complex pair (phugoid, omega ~ 0.006)."""
+    from scipy.optimize import brentq
+    from abhv_auto.vehicle.trim import default_equations, trim
+    eq = default_equations()
+
+    def point(ma):
+        return trim(Ma=ma, de=12.5, guess=guess, equations=eq, check_validity=False, tol=1e-14)
+
+    def pair_real(ma):
+        t = point(ma)
+        ev = np.linalg.eigvals(np.asarray(eq.func(np.asarray(t.state), np.asarray(t.par), 1)[1]))
+        return min((z for z in ev if z.imag > 0), key=lambda z: abs(z.real)).real
+
+    ma = brentq(pair_real, 7.66, 7.70, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    return ma, point(ma)
+
+
+# The three folds of cycles of c.case2po, mesh-converged: the stock AUTO-07p at NTST = 200
+# (and 100, the same to 11 digits), ISP = 0, EPSL = EPSU = 1e-10, EPSS = 1e-9, DSMAX = 0.01:
+# (phi, period).  Ours at NTST = 50 reaches 2.9e-11 / 7.8e-10 / 2.7e-8 in phi.
+CASE2_FOLDS = [(0.68031749873, 1088.3687819), (0.69128756801, 1082.2298205),
+               (0.68365736834, 1085.5772252)]
+CASE2_FOLD_TOL = [(3e-10, 3e-9), (8e-9, 3.4e-8), (3e-7, 4e-7)]
+
+
 def test_case2_hopf_and_fold_of_cycles(case2):
     out, eq, po = case2
     hb = eq["HB1"]
-    assert hb.par[1] == pytest.approx(0.80350, abs=5e-5)
+    ma, ref = _case2_hopf_reference(list(hb.u[0]) + [12.5, hb.par[1]])
+    # reached: 1e-15 in phi and Ma
+    assert hb.par[1] == pytest.approx(ref.phi, rel=1e-13)
+    assert hb.u[0, 0] == pytest.approx(ma, rel=1e-13)
     lps = po.special("LP")
-    assert lps, "a fold of cycles on the Case 2 branch"
-    first = lps[0]
-    assert first.par[1] == pytest.approx(0.6803, abs=2e-4)
-    assert first.par[10] == pytest.approx(1088.0, rel=2e-3)
+    assert len(lps) == 3, "three folds of cycles on the Case 2 branch"
+    for lp, (phi, period), (tol_phi, tol_period) in zip(lps, CASE2_FOLDS, CASE2_FOLD_TOL):
+        assert lp.par[1] == pytest.approx(phi, rel=tol_phi)
+        assert lp.par[10] == pytest.approx(period, rel=tol_period)
     # zero BP labels (the stock AUTO-07p reports more than 100 spurious ones here)
     assert not po.special("BP")
     # unstable orbits (subcritical Hopf), multipliers far beyond double range reported as logs
@@ -144,12 +179,12 @@ def test_case2_lp_of_cycles_matches_stock_auto(case2, tmp_path):
     auto_bp = [r for r in theirs if r["type_name"] == "BP"]
     assert len(auto_bp) > 100          # the difference the issue names: AUTO's spurious BPs
     ours_lp = [p.par[1] for p in po.special("LP")]
-    # The LP of cycles both engines locate cleanly (phi ~ 0.68366) agrees to 1e-5.
+    # The LP of cycles both engines locate cleanly (phi ~ 0.68366) agrees to 4e-8.
     common = [a for a in auto_lp if any(abs(a - o) < 1e-3 for o in ours_lp) and abs(a - 0.6837) < 1e-3]
     assert common, (auto_lp, ours_lp)
     for a in common:
         nearest = min(ours_lp, key=lambda o: abs(o - a))
-        assert nearest == pytest.approx(a, rel=1e-5)
+        assert nearest == pytest.approx(a, rel=2e-7)
 
 
 def test_case2_fine_mesh_multipliers_beyond_double_range(case2, tmp_path):
