@@ -87,10 +87,10 @@ def test_cdef_matches_the_c_layout(tmp_path):
     src.write_text(C_LAYOUT)
     exe = tmp_path / "layout"
     inc = build.csrc_dir() / "include"
-    subprocess.run(["gcc", "-std=gnu17", f"-I{inc}", str(src), "-o", str(exe)], check=True)
+    subprocess.run(["gcc", "-std=gnu17", f"-I{inc}", str(src), "-o", str(exe)], check=True, timeout=600)
     sizes, offsets = [list(map(int, line.split()))
                       for line in subprocess.run([str(exe)], capture_output=True, text=True,
-                                                 check=True).stdout.splitlines()]
+                                                 check=True, timeout=600).stdout.splitlines()]
     assert sizes == [ffi.sizeof(t) for t in ("abk_settings", "abk_point", "abk_solution",
                                              "abk_info", "user_function_list", "abk_callbacks")]
     assert offsets == [ffi.offsetof("abk_settings", "thl"), ffi.offsetof("abk_settings", "start_labelled"),
@@ -336,11 +336,11 @@ def test_user_files_link_against_one_kernel_library(tmp_path, monkeypatch):
     assert kernel.parent == a.so_path.parent and kernel.name.startswith("libabk-")
     for lib in (a, b):
         needed = subprocess.run(["readelf", "-d", str(lib.so_path)], capture_output=True,
-                                text=True).stdout
+                                text=True, timeout=600).stdout
         assert f"[{kernel.name}]" in needed and "$ORIGIN" in needed
     # the user library alone holds the user table, not the kernel's code
     syms = subprocess.run(["nm", "-D", "--defined-only", str(a.so_path)], capture_output=True,
-                          text=True).stdout
+                          text=True, timeout=600).stdout
     assert " user" in syms and "abk_version" not in syms
     # an edited user file is one compile and one link, the kernel library is reused
     one.write_text(PF_SOURCE.replace("par[0] = -1", "par[0] = -3"))

@@ -27,7 +27,7 @@ def _compile(src: Path, include: str, out: Path):
     cmd = ["gcc", "-std=gnu17", "-Wall", "-Wextra", "-c", str(src), "-o", str(out)]
     if include:
         cmd.insert(1, "-I" + include)
-    return subprocess.run(cmd, capture_output=True, text=True)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
@@ -36,7 +36,7 @@ def test_compiles_warning_free_against_our_header(sources, variant, tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
     # the six routines and the user table are there
-    nm = subprocess.run(["nm", str(tmp_path / "x.o")], capture_output=True, text=True).stdout
+    nm = subprocess.run(["nm", str(tmp_path / "x.o")], capture_output=True, text=True, timeout=600).stdout
     assert re.search(r" [DR] user$", nm, re.M)
     for name in ("func", "stpnt", "bcnd", "icnd", "fopt", "pvls"):
         assert re.search(rf" t {name}$", nm, re.M), name
@@ -51,7 +51,7 @@ def test_compiles_warning_free_against_stock_auto_header(sources, variant, tmp_p
     r = _compile(src, "", tmp_path / "x.o")
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
-    pre = subprocess.run(["gcc", "-std=gnu17", "-E", str(src)], capture_output=True, text=True)
+    pre = subprocess.run(["gcc", "-std=gnu17", "-E", str(src)], capture_output=True, text=True, timeout=600)
     assert "/usr/include/auto_f2c.h" in pre.stdout
 
 
@@ -80,7 +80,7 @@ def test_generation_is_deterministic_across_hash_seeds():
     code = ("import hashlib; from abhv_auto.vehicle.codegen import generate_c; "
             f"print(hashlib.sha256(generate_c(schedule={SCHEDULE!r}).encode()).hexdigest())")
     outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                           env=dict(os.environ, PYTHONHASHSEED=s)).stdout for s in ("0", "5")}
+                           env=dict(os.environ, PYTHONHASHSEED=s), timeout=600).stdout for s in ("0", "5")}
     assert len(outs) == 1
 
 

@@ -88,7 +88,7 @@ def test_constrained_file_compiles_warning_free(sources, name, tmp_path):
     includes = [["-I" + str(csrc_dir() / "include")]] + ([[]] if STOCK_HEADER.exists() else [])
     for inc in includes:
         r = subprocess.run(["gcc", "-std=gnu17", "-Wall", "-Wextra", *inc, "-c", str(src), "-o",
-                            str(tmp_path / "x.o")], capture_output=True, text=True)
+                            str(tmp_path / "x.o")], capture_output=True, text=True, timeout=600)
         assert r.returncode == 0 and r.stderr == "", r.stderr
 
 

@@ -224,7 +224,7 @@ def test_c_number_fields_match_fortran_es(tmp_path):
     exe = tmp_path / "fmt"
     subprocess.run(["gcc", "-O2", "-std=gnu17", f"-I{REPO / 'csrc' / 'include'}",
                     f"-I{REPO / 'csrc'}", str(drv), "-o", str(exe), "-lm"], check=True,
-                   capture_output=True, text=True)
+                   capture_output=True, text=True, timeout=600)
     vals = _tricky_values(np.random.default_rng(7))
     specs = [(19, 10, 3), (14, 5, 0), (12, 4, 0), (11, 4, 0), (8, 5, 0)]
     lines, want = [], []
@@ -233,7 +233,7 @@ def test_c_number_fields_match_fortran_es(tmp_path):
             lines.append(f"{float(v).hex()} {w} {d} {e}")
             want.append(aio.fortran_es(v, w, d, e or None))
     r = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True,
-                       text=True, check=True)
+                       text=True, check=True, timeout=600)
     got = [ln[1:-1] for ln in r.stdout.splitlines()]
     assert len(got) == len(want)
     bad = [(lines[i], want[i], got[i]) for i in range(len(want)) if want[i] != got[i]]

@@ -183,5 +183,5 @@ def test_vector_output(tmp_path, fmt):
         assert b"/FontFile2" in path.read_bytes()
         if shutil.which("pdffonts"):
             rows = subprocess.run(["pdffonts", str(path)], capture_output=True, text=True,
-                                  check=True).stdout.splitlines()[2:]
+                                  check=True, timeout=600).stdout.splitlines()[2:]
             assert rows and all(r.split()[-5] == "yes" for r in rows), rows

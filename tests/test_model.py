@@ -74,7 +74,7 @@ def test_content_hash_changes_with_values_and_is_stable_across_processes():
     assert p.replace(cbar=17.000000001).content_hash() != p.content_hash()
     code = "from abhv_auto.vehicle.model import Parameters; print(Parameters.default().content_hash())"
     out = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                          env=dict(os.environ, PYTHONHASHSEED=s)).stdout.strip() for s in ("1", "7")}
+                          env=dict(os.environ, PYTHONHASHSEED=s), timeout=600).stdout.strip() for s in ("1", "7")}
     assert out == {p.content_hash()}
 
 

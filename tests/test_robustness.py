@@ -57,6 +57,20 @@ def crash_mode(monkeypatch):
     return set_mode
 
 
+def default_sigint():
+    """preexec_fn of every child a signal test starts: SIGINT back to its default, so
+    that the child's Python installs its KeyboardInterrupt handler even when the suite
+    itself was started with SIGINT ignored (`make test &` from a script, issue 21)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def stop(proc):
+    """Kill a child a test started, if it still runs, and reap it (for a `finally`)."""
+    if proc.poll() is None:
+        proc.kill()
+    proc.communicate(timeout=60)
+
+
 def cli_run(*args, env=None, timeout=120, **kw):
     e = dict(os.environ, PYTHONPATH=str(REPO / "src"))
     e.pop("ABHV_AUTO_DEBUG", None)
@@ -140,10 +154,9 @@ def test_exit_in_user_code_is_a_crash_not_success(crashy, crash_mode, tmp_path, 
 
 def test_stuck_user_code_times_out(crashy, crash_mode, tmp_path):
     crash_mode("func:loop")
-    t0 = time.monotonic()
     with pytest.raises(RunTimeout) as info:
         run(CRASHY_C, crashy, outdir=tmp_path, name="cr", timeout=1.5)
-    assert time.monotonic() - t0 < 30   # generous: a loaded CI machine
+    # (how soon it stops is for make bench; here: that it stops, and where)
     assert info.value.routine == "func" and len(info.value.result.points) > 0
     assert readable(info.value.files) == len(info.value.result.points)
 
@@ -219,39 +232,65 @@ def test_ab8_without_ndim_is_clean(tmp_path):
 # ------------------------------------------------------------ Ctrl-C and SIGTERM
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_cli_run_in_a_second_with_complete_files(tmp_path, sig):
-    """A run stuck in func: SIGINT/SIGTERM -> exit 130 within a second, the
-    message says where the files are, and they hold every accepted point."""
+    """A run stuck in func: SIGINT/SIGTERM -> exit 130, the message says where the
+    files are, and they hold every accepted point (how soon: make bench)."""
     c = tmp_path / "c.cr"
     c.write_text(CRASHY_C + "\n")
-    e = dict(os.environ, PYTHONPATH=str(REPO / "src"), ABHV_TEST_CRASH="func:loop")
+    mark = tmp_path / "in-func-loop"
+    e = dict(os.environ, PYTHONPATH=str(REPO / "src"), ABHV_TEST_CRASH="func:loop",
+             ABHV_TEST_LOOP_MARK=str(mark))
     p = subprocess.Popen([sys.executable, "-m", "abhv_auto", "run", str(c), "-e", str(CRASHY),
                           "-o", str(tmp_path)], env=e, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     b = tmp_path / "b.cr"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (b.exists() and b.stat().st_size > 0):
-        time.sleep(0.1)
-    time.sleep(0.5)   # stuck in func by now
-    p.send_signal(sig)
-    t0 = time.monotonic()
-    out, err = p.communicate(timeout=60)
-    stopped = time.monotonic() - t0
+    try:
+        wait_for_file(mark)     # the run is stuck in func
+        p.send_signal(sig)
+        out, err = p.communicate(timeout=60)
+    finally:
+        stop(p)
     assert p.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err and str(b) in err
     assert readable({"b": b, "s": tmp_path / "s.cr"}) == 7
-    # the bound on a loaded machine; the design target is well under a second
-    assert stopped < 10
+
+
+def wait_for_file(path, limit=120.0):
+    """Until ``path`` exists (a safety limit, not a measured time)."""
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline and not path.exists():
+        time.sleep(0.05)
+    if not path.exists():
+        raise AssertionError(f"{path} did not appear within {limit:g} s")
 
 
 def test_sigint_api_raises_keyboardinterrupt_with_partial_result(crashy, crash_mode, tmp_path):
     crash_mode("func:loop")
-    timer = threading.Timer(2.0, os.kill, (os.getpid(), signal.SIGINT))
-    timer.start()
+    # the handler this test needs, whatever the suite was started with (issue 21 item 9);
+    # the SIGINT goes out once the run is stuck in func (the model's mark file), not after
+    # a fixed time; timeout: a backstop should the signal be lost
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    done = threading.Event()
+
+    mark = tmp_path / "in-func-loop"
+    os.environ["ABHV_TEST_LOOP_MARK"] = str(mark)
+
+    def interrupt():
+        try:
+            wait_for_file(mark)
+        finally:
+            if not done.is_set():
+                os.kill(os.getpid(), signal.SIGINT)
+
+    watcher = threading.Thread(target=interrupt, daemon=True)
     try:
+        watcher.start()
         with pytest.raises(KeyboardInterrupt) as info:
-            run(CRASHY_C, crashy, outdir=tmp_path, name="cr")
+            run(CRASHY_C, crashy, outdir=tmp_path, name="cr", timeout=300)
     finally:
-        timer.cancel()
+        done.set()
+        watcher.join(timeout=130)
+        signal.signal(signal.SIGINT, previous)
+        os.environ.pop("ABHV_TEST_LOOP_MARK", None)
     e = info.value
     assert isinstance(e, RunInterrupted) and e.signal_name == "SIGINT"
     assert len(e.result.points) == 7
@@ -279,7 +318,8 @@ def test_sigint_on_a_fast_run_never_gives_a_traceback(tmp_path):
                 print("interrupted", len(e.result.points))
     """)
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                       timeout=300, env=dict(os.environ, PYTHONPATH=str(REPO / "src")))
+                       timeout=300, env=dict(os.environ, PYTHONPATH=str(REPO / "src")),
+                       preexec_fn=default_sigint)
     assert p.returncode == 0, p.stderr
     assert "Exception ignored" not in p.stderr and "Traceback" not in p.stderr
     lines = p.stdout.split("\n")
@@ -309,7 +349,7 @@ def test_concurrent_cli_runs_never_splice(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO / "src"), ABHV_TEST_CRASH="func:loop")
     first = subprocess.Popen([sys.executable, "-m", "abhv_auto", "run", str(c), "-e", str(CRASHY),
                               "-o", str(tmp_path)], env=env, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and not list(tmp_path.glob(".cr.abhv-lock")):
@@ -319,7 +359,10 @@ def test_concurrent_cli_runs_never_splice(tmp_path):
         assert "being written by" in line and str(first.pid) in line
     finally:
         first.send_signal(signal.SIGINT)
-        first.communicate(timeout=60)
+        try:
+            first.communicate(timeout=60)
+        finally:
+            stop(first)
     assert readable({"b": tmp_path / "b.cr"}) == 7
 
 

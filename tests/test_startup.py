@@ -40,7 +40,7 @@ def test_cli_run_does_not_import_numpy(tmp_path, restart):
     for f in ("c.ab.1", "c.ab.2"):
         (tmp_path / f).write_bytes((GOLDEN_AB / f).read_bytes())
     subprocess.run([sys.executable, "-m", "abhv_auto", "run", "c.ab.1", "-e", "ab.c", "-o", "."],
-                   cwd=tmp_path, env=_env(), check=True, capture_output=True)
+                   cwd=tmp_path, env=_env(), check=True, capture_output=True, timeout=600)
     args = ["run", "c.ab.2", "-e", "ab.c", "-s", "s.ab.1", "-o", "."] if restart else \
         ["run", "c.ab.1", "-e", "ab.c", "-o", "."]
     code = ("import sys\nfrom abhv_auto.cli import main\n"
@@ -48,7 +48,7 @@ def test_cli_run_does_not_import_numpy(tmp_path, restart):
             "from abhv_auto.engine import lazynp\n"
             "print('NUMPY', lazynp.loaded(), 'RC', rc)\n")
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(),
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, timeout=600)
     assert "NUMPY False" in r.stdout, r.stdout + r.stderr
     assert (tmp_path / ("b.ab.2" if restart else "b.ab.1")).stat().st_size > 0
 

@@ -1,5 +1,6 @@
 #include "auto_f2c.h"
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 /* u' = p - u, with a deliberate failure once PAR(1) passes 0.05 (a few points
@@ -22,7 +23,14 @@ static void fail(const char *where)
     else if (!strcmp(how, "fpe")) zero = one / zero;   /* two unknowns: a real idiv */
     else if (!strcmp(how, "exit0")) exit(0);
     else if (!strcmp(how, "exit3")) exit(3);
-    else if (!strcmp(how, "loop")) for (;;) zero = zero;
+    else if (!strcmp(how, "loop")) {
+        /* $ABHV_TEST_LOOP_MARK: a file created on entering the loop, so that a test
+         * signals a run it knows is stuck here instead of guessing by the clock */
+        const char *mark = getenv("ABHV_TEST_LOOP_MARK");
+        FILE *f = mark ? fopen(mark, "w") : NULL;
+        if (f) fclose(f);
+        for (;;) zero = zero;
+    }
     else if (!strcmp(how, "stack")) zero = depth(0);
 }
 
