@@ -299,16 +299,13 @@ def test_full_library_with_kernel():
     assert np.all(np.abs(eq.func(u, par)[0]) < 1e-10)
 
 
-def test_func_call_is_fast(eq):
-    import time
+def test_repeated_func_calls_are_identical(eq):
+    """The generated model keeps no state between calls (its speed is for make bench)."""
     u, par = eq.stpnt()
-    eq.func(u, par)
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        eq.func(u, par)
-    per_call = (time.perf_counter() - t0) / n
-    assert per_call < 50e-6  # typically 2-3 microseconds
+    first = [np.array(a, copy=True) for a in eq.func(u, par, 2)]
+    for _ in range(2000):
+        again = eq.func(u, par, 2)
+    assert all(np.array_equal(a, b) for a, b in zip(first, again))
 
 
 def test_user_files_link_against_one_kernel_library(tmp_path, monkeypatch):

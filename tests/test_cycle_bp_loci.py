@@ -139,7 +139,9 @@ def _header(b_path, key):
 def test_auto07p_bp_locus_of_cycles_is_the_closed_form(auto_runs):
     """AUTO's curve of the pitchfork of cycles: p = q, T = 2 pi, MAX z = 0 (to 1e-6)."""
     pts = auto07p.labelled_points(auto_runs[5].b)
-    assert [p["type_name"] for p in pts] == ["UZ", "UZ", "EP"] or len(pts) >= 2
+    # UZR = {1: [0.6, 0.8, 1.0]}, then the end of the curve (stock AUTO 0.9.2: exactly these)
+    assert [p["type_name"] for p in pts] == ["UZ", "UZ", "UZ", "EP"]
+    assert [round(p["PAR(1)"], 4) for p in pts[:3]] == [0.6, 0.8, 1.0]
     for p in pts:
         assert p["PAR(2)"] == pytest.approx(p["PAR(1)"], abs=1e-6)
         assert abs(p["MAX U(3)"]) < 1e-6

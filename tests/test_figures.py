@@ -179,9 +179,11 @@ def test_vector_output(tmp_path, fmt):
     head = path.read_bytes()[:200]
     assert head.startswith(b"%PDF") if fmt == "pdf" else b"<svg" in path.read_bytes()[:2000]
     if fmt == "pdf":
-        # TrueType fonts (pdf.fonttype 42) are embedded in the file
-        assert b"/FontFile2" in path.read_bytes()
-        if shutil.which("pdffonts"):
-            rows = subprocess.run(["pdffonts", str(path)], capture_output=True, text=True,
-                                  check=True, timeout=600).stdout.splitlines()[2:]
-            assert rows and all(r.split()[-5] == "yes" for r in rows), rows
+        # TrueType fonts (pdf.fonttype 42), every one embedded: each font descriptor
+        # object carries its font program (/FontFile2), and no Type 3 font is left
+        # (read from the file itself, so the check does not depend on pdffonts)
+        data = path.read_bytes()
+        descriptors = [obj for obj in data.split(b"endobj") if b"/FontDescriptor" in obj
+                       and b"/Type /FontDescriptor" in obj]
+        assert descriptors and all(b"/FontFile2" in obj for obj in descriptors), descriptors
+        assert b"/Subtype /Type3" not in data

@@ -18,6 +18,7 @@ CFLAGS="$CFLAGS -Wall -Wextra -std=gnu17 -Icsrc/include -Icsrc"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:exitcode=99
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 
+mkdir -p "$OUT"
 fail=0
 note() { printf '%s\n' "$*"; }
 
@@ -65,10 +66,12 @@ build hopf2b tests/c/hopf2.c -DHOPF_BACK
 
 # AUTO's demo runs: golden b. files (same sections, same special points in
 # the same order, same PT numbers and stability signs) and the known answers
-run ab1-golden      ab  ab1  --golden "$G/ab/b.ab.1"   --check
-run lor1-golden     lor lor1 --golden "$G/lor/b.lor.1" --check
-run pf-golden       pf  pf   --golden "$G/pf/b.pf"     --check
-run ab8-golden      ab8 ab8  --golden "$G/ab8/b.ab8.1" --check
+# (--golden-rows: the row-by-row |dPAR| + |dL2| bound, 2x what each run reaches: AUTO's
+# EPSS-located special points (ab1 2.6e-5 at its LP and HB), its printed digits elsewhere)
+run ab1-golden      ab  ab1  --golden "$G/ab/b.ab.1"   --golden-rows 5e-5 --check
+run lor1-golden     lor lor1 --golden "$G/lor/b.lor.1" --golden-rows 8e-6 --check
+run pf-golden       pf  pf   --golden "$G/pf/b.pf"     --golden-rows 2e-7 --check
+run ab8-golden      ab8 ab8  --golden "$G/ab8/b.ab8.1" --golden-rows 6e-8 --check
 # Jacobian modes, IPS = 0, detection switches, labels and stops
 run ab1-jac1        ab  ab1 JAC=1  --check
 run ab1-jacm1       ab  ab1 JAC=-1 --check
@@ -103,7 +106,7 @@ if "$PY" -c "from abhv_auto.vehicle.codegen import write_model_c; write_model_c(
     build abhv "$OUT/abhv.c" && {
         run case1a       abhv case1a --check
         run case1a-ds2   abhv case1a DSMAX=2 --check
-        run case1b       abhv case1b --status 0
+        run case1b       abhv case1b --check
     }
 else
     note "FAIL  case1a: the code generator did not run ($PY): $(tail -1 "$OUT/codegen.txt")"

@@ -303,7 +303,10 @@ static int read_golden(const char *path, grow **out)
     return n;
 }
 
-static int compare_golden(const run_data *d, const char *path, double tol_special)
+/* tol_special: each labelled point's parameter (BP LP HB UZ EP), relative to max(1, |p|);
+ * tol_rows: the row-by-row |dPAR| + |dL2| over the first section, every row of which must
+ * line up by PT with AUTO's (the bound is the run's own, from --golden-rows) */
+static int compare_golden(const run_data *d, const char *path, double tol_special, double tol_rows)
 {
     grow *g = NULL;
     int ng = read_golden(path, &g);
@@ -334,7 +337,8 @@ static int compare_golden(const run_data *d, const char *path, double tol_specia
         int bpt = b->stable == 1 ? -b->pt : b->pt;
         double rel = fabs(a->v[0] - b->p) / (fabs(a->v[0]) > 1.0 ? fabs(a->v[0]) : 1.0);
         int tymatch = a->ty == b->itp && a->lab == b->lab && a->br == b->ibr;
-        int tight = (a->ty % 10 == 1 || a->ty % 10 == 2 || a->ty % 10 == 3);
+        int base = a->ty % 10;
+        int tight = base == 1 || base == 2 || base == 3 || base == -4 || base == 9;
         int bad = !tymatch || (tight && rel > tol_special);
         printf("  %s AUTO BR %d PT %5d TY %3d LAB %2d p %.11g | ours BR %d PT %5d TY %3d LAB %2d p %.11g "
                "(rel %.2e)%s%s\n",
@@ -356,8 +360,12 @@ static int compare_golden(const run_data *d, const char *path, double tol_specia
         ncmp++;
         if ((g[i].pt < 0) != (bpt < 0)) nsign++;
     }
-    printf("GOLDEN: %d rows aligned by PT, max |dPAR|+|dL2| = %.3e, stability-sign differences %d\n", ncmp,
-           maxdev, nsign);
+    int nfirst = 0;
+    while (nfirst < ng && g[nfirst].section == g[0].section) nfirst++;
+    int rows_bad = ncmp != nfirst || nsign != 0 || !(maxdev <= tol_rows);
+    printf("GOLDEN: %s %d of %d rows aligned by PT, max |dPAR|+|dL2| = %.3e (bound %.1e), "
+           "stability-sign differences %d\n", rows_bad ? "!!" : "ok", ncmp, nfirst, maxdev, tol_rows, nsign);
+    if (rows_bad) fail = 1;
     free(g);
     return fail;
 }
@@ -445,8 +453,38 @@ static int check_case(const char *name, const run_data *d, int status)
         for (int i = 0; i < d->n; i++)
             if (d->r[i].itp % 10 == 2 || d->r[i].itp % 10 == 3)
                 printf("   %s at delta_e = %.10f deg  Ma = %.6f\n", tyname(d->r[i].itp), d->r[i].p, d->r[i].u[0]);
-        f += expect(nl >= 1, "a fold", nl, 1);
-        f += expect(nh >= 2, "the two Hopf points beside the fold", nh, 2);
+        f += expect(nl == 1, "exactly one fold", nl, 1);
+        f += expect(nh == 2, "exactly the two Hopf points beside the fold", nh, 2);
+        /* truth: tests/test_cases.py's root-finder (trim Newton along Ma, numpy eigenvalues,
+         * brentq; data/known_differences.json); the kernel reaches ~4e-15 */
+        static const double de[3] = {1.76334521552323, 1.7561905297274796, 1.8201540857265};
+        static const double ma[3] = {4.31893353291333, 4.253180011833392, 4.07833874677934};
+        static const int ty[3] = {3, 2, 3};
+        int k = 0;
+        for (int i = 0; i < d->n && k < 3; i++) {
+            int b = d->r[i].itp % 10;
+            if (b != 2 && b != 3) continue;
+            f += expect(b == ty[k], "HB, LP, HB in this order", b, ty[k]);
+            f += expect(relerr(d->r[i].p, de[k]) <= 1e-12, "delta_e at the root-finder's (rel 1e-12)",
+                        d->r[i].p, de[k]);
+            f += expect(relerr(d->r[i].u[0], ma[k]) <= 1e-12, "Ma at the root-finder's (rel 1e-12)",
+                        d->r[i].u[0], ma[k]);
+            k++;
+        }
+    } else if (!strcmp(name, "case1b")) {
+        /* the low-alpha branch toward larger delta_e from the nominal level trim: no fold, no
+         * Hopf point, every equilibrium unstable, UZ exactly at delta_e = 15 and 25 */
+        f += expect(count_type(d, 1) + count_type(d, 2) + count_type(d, 3) == 0, "no BP, LP or HB",
+                    count_type(d, 1) + count_type(d, 2) + count_type(d, 3), 0);
+        f += expect(count_type(d, -4) == 2, "exactly two UZ", count_type(d, -4), 2);
+        const rec *u1 = find_lab(d, -4, 1), *u2 = find_lab(d, -4, 2);
+        f += expect(u1 && fabs(u1->p - 15.0) <= 1e-12, "UZ 1 at delta_e = 15", u1 ? u1->p : NAN, 15.0);
+        f += expect(u2 && fabs(u2->p - 25.0) <= 1e-12, "UZ 2 at delta_e = 25", u2 ? u2->p : NAN, 25.0);
+        f += expect(d->n > 0 && relerr(d->r[0].p, 12.546604844712) <= 1e-9, "start at the nominal trim",
+                    d->n ? d->r[0].p : NAN, 12.546604844712);
+        int nstable = 0;
+        for (int i = 0; i < d->n; i++) nstable += d->r[i].stable == 1;
+        f += expect(nstable == 0, "every equilibrium unstable", nstable, 0);
     }
     return f;
 }
@@ -489,7 +527,7 @@ int main(int argc, char **argv)
 {
     if (argc < 2) {
         fprintf(stderr,
-                "usage: %s CASE [KEY=VALUE ...] [--golden FILE] [--check] [--quiet] [--raw] [--repeat N]\n"
+                "usage: %s CASE [KEY=VALUE ...] [--golden FILE [--golden-rows TOL]] [--check] [--quiet] [--raw] [--repeat N]\n"
                 "       [--restart LAB [KEY=VALUE ...]] [--types t1,t2,..] [--status N] [--sections N] [--msg TEXT]\n",
                 argv[0]);
         return 2;
@@ -500,6 +538,7 @@ int main(int argc, char **argv)
         return 2;
     }
     const char *golden = NULL, *types = NULL, *msgwant = NULL;
+    double golden_rows = 0.0;   /* the row-by-row bound; 0 unless given: every row must agree */
     int check = 0, raw = 0, repeat = 1, restart = 0, want_status = 0, has_status = 0, want_sec = -1;
     int type_override = 0;
     run_data d = {0};
@@ -507,6 +546,7 @@ int main(int argc, char **argv)
     int i = 2;
     for (; i < argc; i++) {
         if (!strcmp(argv[i], "--golden") && i + 1 < argc) golden = argv[++i];
+        else if (!strcmp(argv[i], "--golden-rows") && i + 1 < argc) golden_rows = atof(argv[++i]);
         else if (!strcmp(argv[i], "--check")) check = 1;
         else if (!strcmp(argv[i], "--quiet")) d.quiet = 1;
         else if (!strcmp(argv[i], "--raw")) raw = 1;
@@ -541,7 +581,7 @@ int main(int argc, char **argv)
     int rc = run_once(&s, NULL, &d, repeat, &info);
     int fail = 0;
     /* AUTO locates special points to about EPSS only: 1e-5 (relative to max(1,|p|)) */
-    if (golden) fail |= compare_golden(&d, golden, 1e-5);
+    if (golden) fail |= compare_golden(&d, golden, 1e-5, golden_rows);
     if (check) fail |= check_case(argv[1], &d, rc);
 
     if (restart) {
