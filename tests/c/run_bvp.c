@@ -504,9 +504,9 @@ static void run_hopf(void)
         c.keep_type = 4;   /* keep the first RG point for the restart test */
         double secs = 0;
         int rc = solve(&s, &hb, &c, &secs, NULL);
-        check(rc == ABK_OK && c.npts == 40 && h.n_checked >= 30,
-              "hopf NF from HB (JAC=%d): status %d, %d points, last mu = %.4f (%.3f s)", jac, rc, c.npts,
-              c.last_p1, secs);
+        check(rc == ABK_OK && c.npts == 40 && h.n_checked == c.npts - 1,
+              "hopf NF from HB (JAC=%d): status %d, %d points (%d checked), last mu = %.4f (%.3f s)", jac, rc,
+              c.npts, h.n_checked, c.last_p1, secs);
         check(h.max_r_err < 1e-8, "hopf NF (JAC=%d): max |radius - sqrt(mu)| over all mesh points = %.2e",
               jac, h.max_r_err);
         check(h.max_T_err < 1e-8, "hopf NF (JAC=%d): max |period - 2 pi| = %.2e", jac, h.max_T_err);
@@ -590,10 +590,10 @@ static void run_hopf(void)
         c.each = hopf_each;
         c.each_ctx = &h;
         int rc = solve(&s, NULL, &c, NULL, NULL);
-        check(rc == ABK_OK && c.npts == 15 && c.nlabs >= 2 && c.lab_itp[0] == 9 && h.max_r_err < 1e-8 &&
+        check(rc == ABK_OK && c.npts == 15 && c.nlabs == 3 && c.lab_itp[0] == 9 && h.max_r_err < 1e-8 &&
                   c.last_p1 < 0.25,
-              "hopf NF from stpnt (IRS=0): status %d, first label TY %d, mu -> %.4f, radius err %.1e", rc,
-              c.nlabs ? c.lab_itp[0] : -1, c.last_p1, h.max_r_err);
+              "hopf NF from stpnt (IRS=0): status %d, %d labels, first TY %d, mu -> %.4f, radius err %.1e", rc,
+              c.nlabs, c.nlabs ? c.lab_itp[0] : -1, c.last_p1, h.max_r_err);
     }
 }
 
@@ -681,7 +681,7 @@ static void run_errors(void)
     s.nwtn = 1;
     memset(&c, 0, sizeof c);
     rc = solve(&s, &hb, &c, NULL, &info);
-    check(rc == ABK_MX && c.npts >= 2 && c.lab_itp[c.nlabs - 1] == -9,
+    check(rc == ABK_MX && c.npts == 2 && c.lab_itp[c.nlabs - 1] == -9,
           "ITNW = 1 (no step can converge): status %d (MX = 1), %d points, last TY %d", rc, c.npts,
           c.nlabs ? c.lab_itp[c.nlabs - 1] : 0);
 }
@@ -857,7 +857,8 @@ static void run_bench(void)
         per[k] = secs / (c.npts > 1 ? c.npts - 1 : 1);
         printf("   %4d   %5d   %7.3f   %7.3f\n", ntsts[k], c.npts, secs, 1e3 * per[k]);
     }
-    check(per[4] <= 20.0 * per[0], "cost per step NTST 400 / NTST 25 = %.1f (<= 20)", per[4] / per[0]);
+    /* printed only: timing is for make bench, never a check */
+    printf("   cost per step NTST 400 / NTST 25 = %.1f\n", per[4] / per[0]);
 }
 
 /* ------------------------------------------------------------ ab, lor */
@@ -919,13 +920,17 @@ static void run_ab(int ntst)
            "PDs %d, TRs %d\n", ntst, rc, c.npts, secs, c.last_p1, c.max_T, c.lp_count, c.bp_count,
            c.pd_count, c.tr_count);
     if (ntst == 20) {
-        check(fabs(lp / 0.10550742057 - 1) < 5e-6,
-              "ab c.ab.2 (NTST 20): LP of cycles at p1 = %.11f (AUTO 0.10550742057, rel. %.1e), period %.3f "
-              "(AUTO 25.388)", lp, fabs(lp / 0.10550742057 - 1), lpT);
+        /* truth: the mesh-converged fold p1 = 0.10550707004 (AUTO at NTST = 100, golden
+         * b.ab.2n100, known to 1e-9).  At NTST 20 the fold lies on a stretch where p1 moves
+         * by < 3e-6 over periods 22-30, so where the steps locate it moves p1: 1.2e-6 with
+         * this harness's steps (2e-8 through the Python runner); bound 2x that */
+        check(fabs(lp / 0.10550707004 - 1) < 2.5e-6,
+              "ab c.ab.2 (NTST 20): LP of cycles at p1 = %.11f (converged 0.10550707004, rel. %.1e <= 2.5e-6), "
+              "period %.3f", lp, fabs(lp / 0.10550707004 - 1), lpT);
     } else {
-        check(c.max_T > 1000 && fabs(c.last_p1 - 0.10550707) < 2e-7,
-              "ab c.ab.2 (NTST %d): climbs to period %.1f at p1 = %.10f (homoclinic limit ~ 0.10550707)",
-              ntst, c.max_T, c.last_p1);
+        check(c.max_T > 1000 && fabs(c.last_p1 / 0.10550707004 - 1) < 1e-8,
+              "ab c.ab.2 (NTST %d): climbs to period %.1f at p1 = %.11f (homoclinic limit 0.10550707004, "
+              "rel 1e-8)", ntst, c.max_T, c.last_p1);
     }
     check(c.unstable_count == 0 && c.bp_count == 0 && c.pd_count == 0 && c.tr_count == 0,
           "ab (NTST %d): all %d orbits stable (supercritical Hopf), no BP/PD/TR", ntst, c.stable_count);
@@ -974,10 +979,12 @@ static void run_lor(void)
         if (c.lab_itp[i] == -4) { r40 = c.lab_p1[i]; T40 = c.lab_T[i]; }
     printf("   lor: status %d, %d points in %.3f s, LPs %d BPs %d PDs %d TRs %d\n", rc, c.npts, secs,
            c.lp_count, c.bp_count, c.pd_count, c.tr_count);
-    check(rc == ABK_OK && fabs(r40 - 13.92655) < 1e-4 && fabs(T40 - 40) < 1e-6 &&
+    /* truth: r of the mesh-converged period-40 orbit, 13.926557408 (stock AUTO at NTST 400
+     * and 200, EPSS 1e-9); NTST = 20 leaves ours 7.4e-7 below it; PERIOD to 1e-11 */
+    check(rc == ABK_OK && fabs(r40 / 13.926557408 - 1) < 7.5e-6 && fabs(T40 - 40) < 4e-10 &&
               c.lab_itp[c.nlabs - 1] == -4,
-          "lor c.lor.2: UZSTOP PERIOD = %.8f at r = %.8f (AUTO 13.926548748, want 13.92655 +- 1e-4)", T40,
-          r40);
+          "lor c.lor.2: UZSTOP PERIOD = %.11f at r = %.10f (converged 13.926557408, rel %.1e <= 7.5e-6)",
+          T40, r40, fabs(r40 / 13.926557408 - 1));
     srec_free(&hb);
 }
 

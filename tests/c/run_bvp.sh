@@ -55,7 +55,7 @@ pass() {  # suffix flags
 }
 
 pass "" "-O2 -g"
-run hopf bench
+# (run_bvp bench prints the cost per step for NTST 25..400: timing, not a check, so not here)
 if [ "${1:-}" != "fast" ]; then
     export ASAN_OPTIONS=detect_leaks=1
     export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
