@@ -78,3 +78,52 @@ def auto_parsers(monkeypatch):
 
     monkeypatch.setattr(parseS.fileS, "readfloats", readfloats)
     return parseB, parseS
+
+
+# ----------------------------------------------------------------------------- skip summary
+# A run that skips says so on its very last line: how many tests were skipped and why
+# (grouped by reason), loudly when the stock AUTO-07p - the oracle of every comparison -
+# is missing, so that a user's `make test` cannot pass silently without it (issue 28).
+_SKIPS: dict = {}
+
+
+def _skip_reason(report) -> str:
+    longrepr = report.longrepr
+    reason = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+    return reason[len("Skipped: "):] if reason.startswith("Skipped: ") else reason
+
+
+def pytest_runtest_logreport(report):
+    if report.skipped and not hasattr(report, "wasxfail") and report.when in ("setup", "call"):
+        reason = _skip_reason(report)
+        _SKIPS[reason] = _SKIPS.get(reason, 0) + 1
+
+
+def pytest_collectreport(report):
+    if report.skipped:
+        reason = _skip_reason(report)
+        _SKIPS[reason] = _SKIPS.get(reason, 0) + 1
+
+
+def skip_summary() -> str:
+    """The last line of a run with skips ('' without): the count and each reason."""
+    if not _SKIPS:
+        return ""
+    total = sum(_SKIPS.values())
+    reasons = "; ".join(f"{n} x {reason}" for reason, n in
+                        sorted(_SKIPS.items(), key=lambda item: -item[1]))
+    line = f"SKIPPED {total} test(s): {reasons}"
+    if any("AUTO-07p" in reason for reason in _SKIPS):
+        line = ("WARNING: THE STOCK AUTO-07p IS MISSING: every comparison with the oracle was skipped "
+                f"(install it: sudo apt-get install auto-07p gfortran, or make setup as root). {line}")
+    return line
+
+
+def pytest_unconfigure(config):
+    line = skip_summary()
+    if line and not config.getoption("collectonly", False):
+        writer = config.get_terminal_writer() if hasattr(config, "get_terminal_writer") else None
+        if writer is not None:
+            writer.line(line, yellow=True, bold=True)
+        else:
+            print(line)

@@ -62,7 +62,7 @@ ABS_FLOOR = 1e-12  # for values that are exactly 0 in the golden file
 
 @pytest.fixture(scope="module", autouse=True)
 def _stock_auto():
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
 
 

@@ -70,7 +70,7 @@ def test_case2_hopf_point_is_subcritical_and_map_is_drawn(ours):
 
 
 def test_l1_sign_agrees_with_stock_auto(ours, tmp_path):
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(f"stock AUTO-07p not available: {auto07p.unavailable_reason()}")
     c_file = codegen.write_model_c(tmp_path / "abhv.c")
     r1 = auto07p.run(constants_dir() / "c.case1a", c_file, workdir=tmp_path, timeout=600)

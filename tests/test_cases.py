@@ -38,7 +38,7 @@ def ours(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def theirs(tmp_path_factory):
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(f"stock AUTO-07p not available: {auto07p.unavailable_reason()}")
     out = tmp_path_factory.mktemp("auto")
     c_file = codegen.write_model_c(out / "abhv.c")

@@ -30,7 +30,7 @@ JOB_NAMES = [j.name for j in ALL_JOBS]
 
 @pytest.fixture(scope="module", autouse=True)
 def _stock_auto():
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
 
 

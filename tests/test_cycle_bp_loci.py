@@ -121,7 +121,7 @@ def test_generic_bp_curve_in_three_parameters(generic):
 
 @pytest.fixture(scope="module")
 def auto_runs(tmp_path_factory):
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
     return chains.auto("bpc", BPC, {1: None, 2: 1, 4: 2, 5: 4},
                        tmp_path_factory.mktemp("auto_bpc"))

@@ -140,7 +140,7 @@ def test_auto07p_parsers_read_the_locus_files(periodic, auto_parsers):
 
 @pytest.fixture(scope="module")
 def auto_runs(tmp_path_factory):
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
     return chains.auto("cyl", CYL, {1: None, 2: 1, 3: 2, 4: 3, 5: 2, 6: 5, 7: 2, 8: 7},
                        tmp_path_factory.mktemp("auto"))
@@ -250,7 +250,7 @@ def test_rossler_pd_curve_points_are_period_doublings(tmp_path):
 
 @pytest.mark.auto07p
 def test_rossler_pd_curve_agrees_with_the_stock_auto07p(tmp_path):
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
     ours = chains.ours("ros", ROS, (1, 2, 3, 4), tmp_path)
     theirs = chains.auto("ros", ROS, {1: None, 2: 1, 3: 2, 4: 3}, tmp_path)

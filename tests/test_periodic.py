@@ -167,7 +167,7 @@ def test_case2_hopf_and_fold_of_cycles(case2):
 
 @pytest.mark.auto07p
 def test_case2_lp_of_cycles_matches_stock_auto(case2, tmp_path):
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(f"stock AUTO-07p not available: {auto07p.unavailable_reason()}")
     out, eq, po = case2
     c_file = codegen.write_model_c(tmp_path / "abhv.c")
