@@ -19,6 +19,7 @@ from abhv_auto.study.trim_sheets import trims_at
 from abhv_auto.vehicle import reference
 from abhv_auto.vehicle import codegen
 from abhv_auto.engine.runner import run
+from figcheck import assert_drawn_png  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +67,7 @@ def test_case2_hopf_point_is_subcritical_and_map_is_drawn(ours):
     lines = findings(ours)
     assert any("subcritical" in ln and "Case 2 Hopf point" in ln for ln in lines)
     fig = stability_map_figure(ours, ours["_out"] / "case5_stability_map.png")
-    assert fig.stat().st_size > 20000
+    assert_drawn_png(fig)
 
 
 def test_l1_sign_agrees_with_stock_auto(ours, tmp_path):

@@ -14,6 +14,7 @@ import pytest
 
 from abhv_auto.engine.constants import KEYS
 from abhv_auto.vehicle.model import NOMINAL_TRIM, Parameters
+from figcheck import assert_drawn_png  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = REPO / "docs"
@@ -76,7 +77,7 @@ def test_guide_python_example_runs_as_printed(tmp_path):
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert "Hopf at b = 2.0" in r.stdout
-    assert (tmp_path / "out" / "brusselator.png").stat().st_size > 10_000
+    assert_drawn_png(tmp_path / "out" / "brusselator.png", min_width=300, min_height=200)
     assert (tmp_path / "out" / "b.brusselator.2").is_file()
 
 

@@ -14,6 +14,7 @@ from abhv_auto.vehicle.constraints import ConstraintError, FixedAlpha, FixedMach
 from abhv_auto.study.eba import (ConstrainedRun, constants_dir, constrained_branches, eba_cli,
                            level_flight, optimal_combination, run_case4, schedule_from)
 from abhv_auto.engine.io import read_s
+from figcheck import assert_drawn_png  # noqa: E402
 
 DEG = 180.0 / math.pi
 # the nominal level trim (MODEL.md), typed in again
@@ -40,12 +41,11 @@ def test_run_case4_writes_runs_figures_and_files(case4):
     for name in results:
         for kind in "bsd":
             assert (out / f"{kind}.{name}").stat().st_size > 0
-    import matplotlib.image as mpimg
+        assert len(read_s(out / f"s.{name}")) >= 1           # the s. file reads, with solutions
     assert [f.name for f in figures] == ["case4_schedule.png", "case4_gamma_mach.png",
                                          "case4_loci.png", "case4_locus3d.png"]
     for f in figures:
-        img = mpimg.imread(f)
-        assert img.shape[0] > 600 and img.shape[1] > 900
+        assert_drawn_png(f, min_width=900, min_height=600)
     assert "all unstable" in (out / "case4_eba.txt").read_text()
     assert "phi_sched(par[0])" in (out / "abhv_case4s2.c").read_text()
 
@@ -157,7 +157,7 @@ def test_descent_from_the_cli(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "gamma = -2 deg" in text and "all unstable" in text
     for kind in ("schedule", "gamma_mach", "loci", "locus3d"):
-        assert (tmp_path / f"eba_gamma-2_{kind}.png").stat().st_size > 20000
+        assert_drawn_png(tmp_path / f"eba_gamma-2_{kind}.png")
     step1 = read_s(tmp_path / "s.eba_gamma-2a")
     step2 = read_s(tmp_path / "s.eba_gamma-2s2a")
     uz1 = {round(r["PAR(1)"], 6): r for r in step1 if r.type_name == "UZ"}

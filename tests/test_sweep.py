@@ -7,11 +7,8 @@ exactly; the vehicle's Case 1 fold at phi = 0.268 is delta_e = 1.7561905 deg
 and a fold is where the numpy reference model's Jacobian is singular.
 """
 import os
-import signal
 import subprocess
 import sys
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +21,7 @@ distributed = pytest.importorskip("distributed", reason="dask.distributed is a t
 from abhv_auto.study.sweep import Study, StudyError, load_study, sweep  # noqa: E402
 from abhv_auto.study.sweep.figures import first_point, make_figures  # noqa: E402
 from abhv_auto.study.sweep.store import Store  # noqa: E402
+from figcheck import assert_drawn_png  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "tests" / "models" / "rate_linear.c"
@@ -153,38 +151,26 @@ def test_interrupted_study_resumes_computing_only_what_is_missing(tmp_path, monk
 
 
 # ------------------------------------------------------------------ a worker dies
-def test_killing_a_worker_still_yields_the_complete_table(tmp_path):
+def test_killing_a_worker_still_yields_the_complete_table(tmp_path, monkeypatch):
     from distributed import Client
 
     from abhv_auto.study.sweep import local_cluster
-    # PAR(3) = 2 ms per model call: each variant runs about a second
+    # PAR(3) = 2 ms per model call: each variant runs about a second.  The model itself
+    # SIGKILLs the worker running the first task once (tests/models/rate_linear.c), so
+    # the kill always lands in the middle of a task, on any machine, with no killer thread
     study = rate_study(tmp_path, '"PAR(2)" = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5]\n"PAR(3)" = [2.0]',
                        nominal=False)
+    killed = tmp_path / "worker-killed"
+    monkeypatch.setenv("ABHV_TEST_KILL_WORKER", str(killed))
     cluster = local_cluster(2)
     client = Client(cluster)
-    killed = []
     out = tmp_path / "o"
-
-    def killer():
-        deadline = time.time() + 120
-        while time.time() < deadline:   # kill once the first variant is on disk
-            v = out / "variants.csv"
-            if v.exists() and len(v.read_text().splitlines()) >= 2:
-                pids = client.run(os.getpid)
-                pid = sorted(pids.values())[0]
-                os.kill(pid, signal.SIGKILL)
-                killed.append(pid)
-                return
-            time.sleep(0.05)
-    t = threading.Thread(target=killer)
-    t.start()
     try:
         res = sweep(study, client, outdir=out, progress=False)
     finally:
-        t.join()
         client.close()
         cluster.close()
-    assert killed, "no worker was killed: the study ended before the first row"
+    assert killed.exists(), "no worker was killed"
     assert len(res.variants) == 6 and set(res.variants["status"]) == {"ok"}
     assert len(res.points) == 6 * 4
     assert np.allclose(res.points["U(1)"], res.points["PAR(1)"], atol=1e-10)
@@ -223,7 +209,8 @@ def test_figures_from_a_study_table(tmp_path):
     res = SweepResult(study, pd.DataFrame(rows), variants, {}, {}, 31, 0, 1.0)
     figs = make_figures(res, tmp_path)
     assert sorted(p.name for p in figs) == ["synthetic_fold_de.png", "synthetic_hopf_phi.png"]
-    assert all(p.stat().st_size > 10_000 for p in figs)
+    for p in figs:
+        assert_drawn_png(p)
     assert first_point(res.points, "case1a", "LP", "de_deg")["nominal"] == 1.7562
 
 
