@@ -70,6 +70,57 @@ def test_case2_hopf_point_is_subcritical_and_map_is_drawn(ours):
     assert_drawn_png(fig)
 
 
+def test_case2_hopf_l1_is_kuznetsovs(ours):
+    """l1 at the Case 2 Hopf point against tests/hopf_reference.py (exact derivatives of
+    the sympy equations, numpy eigenvectors, Kuznetsov's formula) at the root-finder's
+    Hopf point: 0.0055283740; ours reaches 8.3e-6 relative."""
+    import hopf_reference
+    from test_periodic import _case2_hopf_reference
+    hb2 = ours["case2a"].special("HB")[0]
+    _, ref = _case2_hopf_reference(list(hb2.u[0]) + [12.5, hb2.par[1]])
+    l1, omega = hopf_reference.first_lyapunov(ref.state, 12.5, ref.phi)
+    assert l1 == pytest.approx(0.0055283740, rel=1e-8)
+    assert hb2.l1 == pytest.approx(l1, rel=1e-4)
+    assert 2 * np.pi / omega == pytest.approx(hb2.par[10], rel=1e-10)
+
+
+def test_generalized_hopf_truth_of_case5e():
+    """The GH point that data/known_differences.json pins case5e's to: l1 = 0 on the Hopf
+    curve, by brentq in phi (Hopf, at fixed Ma) inside brentq in Ma (l1), the reference
+    above; the listed truth is this, to the 15 digits it is written with."""
+    import hopf_reference
+    from scipy.optimize import brentq
+    from abhv_auto.oracle.compare import load_known
+    from abhv_auto.vehicle.trim import default_equations, trim
+    eq = default_equations()
+    guess = [11.349, -0.0357, -3.503, 0.0, 6.795, 1.1634]
+    tight = dict(xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+
+    def point(ma, phi):
+        return trim(Ma=ma, phi=phi, guess=guess, equations=eq, check_validity=False, tol=1e-14)
+
+    def pair_real(ma, phi):
+        t = point(ma, phi)
+        ev = np.linalg.eigvals(np.asarray(eq.func(np.asarray(t.state), np.asarray(t.par), 1)[1]))
+        return min((z for z in ev if z.imag > 0), key=lambda z: abs(z.real)).real
+
+    def hopf_phi(ma):
+        return brentq(lambda phi: pair_real(ma, phi), 1.10, 1.24, **tight)
+
+    def l1(ma):
+        phi = hopf_phi(ma)
+        t = point(ma, phi)
+        return hopf_reference.first_lyapunov(t.state, t.de_deg, phi)[0]
+
+    ma = brentq(l1, 11.3, 11.4, xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200)
+    phi = hopf_phi(ma)
+    ref = {"Ma": ma, "phi": phi, "de": point(ma, phi).de_deg}
+    (kd,) = [k for k in load_known() if k.job == "case5e" and k.type == "GH"]
+    assert set(kd.truth) == set(ref)
+    for col, value in kd.truth.items():
+        assert value == pytest.approx(ref[col], rel=1e-12), col
+
+
 def test_l1_sign_agrees_with_stock_auto(ours, tmp_path):
     if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(f"stock AUTO-07p not available: {auto07p.unavailable_reason()}")
