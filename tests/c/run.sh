@@ -46,7 +46,8 @@ build() {   # build NAME USERFILE [extra flags]
 
 run() {     # run LABEL EXE ARGS...
     local label=$1 exe=$2; shift 2
-    if "$OUT/run_$exe" "$@" --quiet >"$OUT/$label.log" 2>&1; then
+    # (timeout: a hung run fails its check instead of stopping the harness)
+    if timeout 600 "$OUT/run_$exe" "$@" --quiet >"$OUT/$label.log" 2>&1; then
         note "ok    $label"
     else
         note "FAIL  $label (log: $OUT/$label.log)"

@@ -32,7 +32,7 @@ run() {  # binary args...
     bin=$1
     shift
     echo "== $bin $*"
-    if ! "$out/$bin" "$@"; then
+    if ! timeout 600 "$out/$bin" "$@"; then
         status=1
     fi
 }
