@@ -218,6 +218,30 @@ def test_ours_matches_auto(name, session):
     assert res.ok, res.table()
 
 
+@pytest.mark.parametrize("lab", [4, 6])
+def test_a_case1_hopf_point_moved_by_1e5_fails(session, tmp_path, lab):
+    """Issue 28 item 1: either Hopf point beside the Case 1 fold moved by 1e-5 relative in
+    our b.case1a (delta_e and the states of its row) fails the comparison: its truth."""
+    need_ours()
+    job = job_by_name("case1a", ALL_JOBS)
+    ours, auto = session.run("ours", job), session.run("auto", job)
+    assert compare_runs(job, ours, auto, known=load_known()).ok
+    lines = ours.b.read_text().splitlines(keepends=True)
+    row = next(k for k, line in enumerate(lines)
+               if re.match(rf"\s+1\s+-?\d+\s+3\s+{lab}\s", line))
+    fields = lines[row].split()
+    moved = [f"{float(v) * (1 + 1e-5): .10E}".replace("E+0", "E+00").replace("E-0", "E-00")
+             for v in fields[4:]]
+    lines[row] = "".join(f"{v:>6}" for v in fields[:2]) + f"{fields[2]:>4}{fields[3]:>5}" + \
+        "".join(f" {v:>17}" for v in moved) + "\n"
+    bad = tmp_path / "b.case1a"
+    bad.write_text("".join(lines))
+    res = compare_runs(job, EngineRun("ours", job.name, bad, ours.s), auto, known=load_known())
+    assert not res.ok
+    assert any("known difference changed" in f and "not within 2e-10" in f
+               for f in res.failures), res.table()
+
+
 def test_too_tight_tolerance_fails_with_a_readable_diff(session):
     need_ours()
     out = io.StringIO()
