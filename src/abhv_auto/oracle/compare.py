@@ -137,7 +137,10 @@ _EXAMPLE_RUNS = [("ab.1", "ab", "ab.c", None), ("ab.2", "ab", "ab.c", "ab.1"),
 # (name, user file, restart-from) of runs whose constants live in examples/ beside their
 # user files: AUTO's own name 'PERIOD', a dat= start, Fortran user files (issue 10)
 _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
-               ("abf.1", "ab.f90", None)]
+               ("abf.1", "ab.f90", None),
+               # the guide's example: equilibria to the Hopf point, the orbits born there
+               ("brusselator.1", "brusselator.c", None),
+               ("brusselator.2", "brusselator.c", "brusselator.1")]
 
 # (name, user file, restart-from): the kernel's own test problems, user files and constants
 # files (c.NAME) both in examples/.  bp2: MXBF at a transcritical and a pitchfork in a row
@@ -168,7 +171,10 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 # ros.*: the Rossler system, its first period doubling and the PD curve in
                 # (a, c): non-circular cycles, no closed form
                 ("ros.1", "ros.c", None), ("ros.2", "ros.c", "ros.1"),
-                ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3")]
+                ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3"),
+                # bpcw.*: a pitchfork of non-circular cycles and its curve (no closed form)
+                ("bpcw.1", "bpcw.c", None), ("bpcw.2", "bpcw.c", "bpcw.1"),
+                ("bpcw.3", "bpcw.c", "bpcw.2"), ("bpcw.4", "bpcw.c", "bpcw.3")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
