@@ -232,8 +232,9 @@ def test_ab8_without_ndim_is_clean(tmp_path):
 # ------------------------------------------------------------ Ctrl-C and SIGTERM
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_cli_run_in_a_second_with_complete_files(tmp_path, sig):
-    """A run stuck in func: SIGINT/SIGTERM -> exit 130, the message says where the
-    files are, and they hold every accepted point (how soon: make bench)."""
+    """A run stuck in func: SIGINT/SIGTERM -> exit 130/143 (128 + the signal, as a shell
+    reports it; issue 20 asked for SIGTERM's own status), the message says where the files
+    are, and they hold every accepted point (how soon: make bench)."""
     c = tmp_path / "c.cr"
     c.write_text(CRASHY_C + "\n")
     mark = tmp_path / "in-func-loop"
@@ -249,8 +250,9 @@ def test_signal_stops_cli_run_in_a_second_with_complete_files(tmp_path, sig):
         out, err = p.communicate(timeout=60)
     finally:
         stop(p)
-    assert p.returncode == 130, err
-    assert "Traceback" not in err and "interrupted" in err and str(b) in err
+    assert p.returncode == (130 if sig == signal.SIGINT else 143), err
+    assert "Traceback" not in err and str(b) in err
+    assert ("interrupted (SIGINT)" if sig == signal.SIGINT else "terminated (SIGTERM)") in err
     assert readable({"b": b, "s": tmp_path / "s.cr"}) == 7
 
 

@@ -24,8 +24,16 @@ from typing import Optional
 
 def _cmd_run(a) -> int:
     from .engine.runner import run
-    res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True,
-              isolate=not a.in_process, timeout=a.timeout)
+    progress = None
+    if sys.stderr.isatty():   # a status line while a long run computes; logs get none
+        from .engine.progress import TerminalProgress
+        progress = TerminalProgress(sys.stderr)
+    try:
+        res = run(a.constants, a.equations, restart=a.restart, outdir=a.outdir, quiet=True,
+                  isolate=not a.in_process, timeout=a.timeout, progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
     if getattr(res.equations, "params", None) is not None and not a.auto_table:
         # the generated ABHV model: one unit system (deg), as `cases` prints it
         from .study.cases import format_summary, summary_rows
@@ -38,7 +46,7 @@ def _cmd_run(a) -> int:
     if res.files:
         print(f"wrote {', '.join(str(p) for p in res.files.values())}")
     if k.status != 0:
-        print(f"abhv-auto: run ended in MX: {k.message}", file=sys.stderr)
+        _error(f"abhv-auto: run ended in MX: {k.message}")
     return 0
 
 
@@ -60,7 +68,7 @@ def _cmd_sweep(a) -> int:
     client = "serial" if a.serial else a.scheduler
     try:
         res = sweep(a.study, client, workers=a.workers, outdir=a.out, resume=a.resume,
-                    limit=a.limit, progress=not a.quiet)
+                    limit=a.limit, progress=not a.quiet, timeout=a.timeout)
     except KeyboardInterrupt:
         return 130
     if not a.no_figures:
@@ -68,7 +76,10 @@ def _cmd_sweep(a) -> int:
     print(res.summary())
     for f in res.figures:
         print(f"figure: {f}")
-    return 0
+    if res.exit_code:
+        print(f"abhv-auto: every variant of the study failed (see {res.paths['variants']})",
+              file=sys.stderr)
+    return res.exit_code
 
 
 def _case_list(text: str) -> list:
@@ -167,6 +178,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     """The command-line parser; `only`: just that subcommand's options (every
     subparser costs start-up time, a short `run` should not pay for the others)."""
     p = argparse.ArgumentParser(prog="abhv-auto", description=__doc__.split("\n\n")[0])
+    from . import __version__
+    p.add_argument("--version", action="version", version=f"abhv-auto {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True)
     real_add = sub.add_parser
 
@@ -184,8 +197,10 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     r.add_argument("-o", "--outdir", default=".", help="where b.NAME, s.NAME, d.NAME go (default .)")
     r.add_argument("--in-process", action="store_true",
                    help="run the kernel in this process (faster start; a crash in user code "
-                        "then ends abhv-auto without a report)")
-    r.add_argument("--timeout", type=float, help="stop a run that takes longer (seconds)")
+                        "then ends abhv-auto without a report, and a timeout or SIGTERM while "
+                        "stuck in user code ends the process after saving the files)")
+    r.add_argument("--timeout", type=float, help="stop a run that takes longer (seconds; "
+                   "exit 1 with the files complete up to the last accepted point)")
     r.add_argument("--auto-table", action="store_true",
                    help="print AUTO's screen table even for the ABHV model (states in rad) "
                         "instead of the table in flight units (deg)")
@@ -256,6 +271,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     w.add_argument("--resume", action="store_true", help="keep the finished variants in --out "
                    "and run only the missing ones")
     w.add_argument("--limit", type=int, help="run at most this many new variants now")
+    w.add_argument("--timeout", type=float, help="seconds per variant (default: the study's "
+                   "'timeout', else 600); a longer variant is a failed row")
     w.add_argument("--no-figures", action="store_true", help="tables only")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(fn=_cmd_sweep)
@@ -271,19 +288,26 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     return p
 
 
+#: exit statuses of a run stopped by a signal: 128 + the signal's number, as a shell
+#: reports a process the signal ended (SIGINT 130, SIGTERM 143)
+SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143}
+
+
 def _interrupted(exc) -> int:
     res = getattr(exc, "result", None)
     where = ""
     if res is not None and res.files:
         where = (f"; {len(res.points)} accepted points are in "
                  f"{', '.join(str(p) for p in res.files.values())}")
-    sig = getattr(exc, "signal_name", "SIGINT")
-    print(f"abhv-auto: interrupted ({sig}){where}", file=sys.stderr)
-    return 130
+    sig = getattr(exc, "signal_name", None) or \
+        ("SIGTERM" if exc.args and exc.args[0] == "SIGTERM" else "SIGINT")
+    how = "terminated" if sig == "SIGTERM" else "interrupted"
+    print(f"abhv-auto: {how} ({sig}){where}", file=sys.stderr)
+    return SIGNAL_EXIT.get(sig, 130)
 
 
 def _sigterm_as_interrupt():
-    """SIGTERM ends a CLI run as Ctrl-C does: files complete, exit 130."""
+    """SIGTERM ends a CLI run as Ctrl-C does: files complete, exit 143 (Ctrl-C: 130)."""
     import signal
 
     def handler(signum, frame):
@@ -305,6 +329,16 @@ def _close_stdout_quietly():
         pass
 
 
+def _warnings_as_lines() -> None:
+    """A warning (a cut or junk-ended s. file, ...) as one line on stderr, as errors are,
+    not Python's two lines with a source line of ours."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        _error(f"abhv-auto: warning: {message}")
+    warnings.showwarning = show
+
+
 def _progress_to_stderr(line: str) -> None:
     print(f"abhv-auto: {line}", file=sys.stderr, flush=True)
 
@@ -317,11 +351,21 @@ def entry() -> None:
     argv = sys.argv[1:]
     rc = main(argv)
     if argv[:1] != ["run"]:
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:   # the reader left after the last write
+            _close_stdout_quietly()
+            rc = rc or EXIT_PIPE
+        except (OSError, ValueError):
+            pass
         sys.exit(rc)
     code = rc if isinstance(rc, int) else (0 if rc is None else 1)
     try:
         sys.stdout.flush()
         sys.stderr.flush()
+    except BrokenPipeError:
+        _close_stdout_quietly()
+        code = code or EXIT_PIPE
     except (OSError, ValueError):
         code = code or 1
     import atexit
@@ -333,6 +377,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     only = argv[0] if argv and argv[0] in _COMMANDS else None
     args = build_parser(only).parse_args(argv)
+    _warnings_as_lines()
     from .engine import buildlog
     # a first compile takes seconds: say so; a library caller's setting comes back after
     previous = buildlog.set_build_progress(_progress_to_stderr)
@@ -355,26 +400,48 @@ def _dispatch(args) -> int:
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
     except BrokenPipeError:
+        # the reader left (`abhv-auto ... | head`): stop quietly, as a tool killed by
+        # SIGPIPE would, with its status 128 + 13 (docs/guide.md)
         _close_stdout_quietly()
-        return 1
+        return EXIT_PIPE
     except (AbhvAutoError, FileNotFoundError, ValueError, KeyError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"abhv-auto: error: {msg}", file=sys.stderr)
+        _error(f"abhv-auto: error: {msg}")
         return 1
     except OSError as exc:
         if exc.errno is not None and getattr(exc, "filename", None) is None and \
                 exc.errno in (28, 5):   # ENOSPC / EIO on stdout (e.g. > /dev/full)
             _close_stdout_quietly()
-        print(f"abhv-auto: error: {_os_error_text(exc)}", file=sys.stderr)
+        _error(f"abhv-auto: error: {_os_error_text(exc)}")
         return 1
     except (MemoryError, RecursionError) as exc:
-        print(f"abhv-auto: error: {type(exc).__name__}: the input is too large or too deeply "
-              f"nested ({exc})", file=sys.stderr)
+        _error(f"abhv-auto: error: {type(exc).__name__}: the input is too large or too deeply "
+               f"nested ({exc})")
         return 1
     except Exception as exc:  # noqa: BLE001 - a bug of ours: still one line for the user
-        print(f"abhv-auto: internal error: {type(exc).__name__}: {exc} (rerun with "
-              f"ABHV_AUTO_DEBUG=1 for the traceback, and please report it)", file=sys.stderr)
+        _error(f"abhv-auto: internal error: {type(exc).__name__}: {exc} (rerun with "
+               f"ABHV_AUTO_DEBUG=1 for the traceback, and please report it)")
         return 1
+
+
+#: The exit status when stdout's reader has gone: what a shell reports for a tool that
+#: SIGPIPE killed (128 + 13), so `set -o pipefail` scripts see it as any other tool's.
+EXIT_PIPE = 141
+
+
+def _error(line: str) -> None:
+    """One error line on stderr, after what the command already printed on stdout
+    (flushed first, so that with both streams in one file the order is kept)."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _close_stdout_quietly()
+    except (OSError, ValueError):
+        pass
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
 
 
 def _os_error_text(exc: OSError) -> str:

@@ -22,7 +22,7 @@ from .lazynp import np
 from .constants import decode_text
 from .constants import (AE_IPS, PERIODIC_IPS, Constants, effective as _effective,
                         fortran_mod, parse_constants, parse_number, ty_name)
-from .errors import FormatError, FormatWarning
+from .errors import FormatError, FormatWarning, OutputError
 from .results import (Bifurcation, Branch, Point, Solution, SolutionFile, point_number,
                       record_rows)
 
@@ -158,7 +158,34 @@ _ROW_PREFIX_WIDTH = 19   # (I4,I6,I4,I5)
 _TITLE_PREFIX = "   0    PT  TY  LAB "
 
 
+#: AUTO's fixed-width integer fields: the b. row's BR, PT, TY, LAB (I4, I6, I4, I5), the
+#: d. block's BR, PT, the s. header's 16 (6I6, I8, I6, I8, 7I5)
+B_ROW_FIELDS = (("BR", 4), ("PT", 6), ("TY", 4), ("LAB", 5))
+S_HEADER_FIELDS = (("IBR", 6), ("NTOT", 6), ("ITP", 6), ("LAB", 6), ("NFPR", 6), ("ISW", 6),
+                   ("NTPL", 8), ("NAR", 6), ("NROWPR", 8), ("NTST", 5), ("NCOL", 5),
+                   ("NPAR", 5), ("NPARI", 5), ("NDIM", 5), ("IPS", 5), ("IPRIV", 5))
+
+
+def field_fits(value: int, width: int, first: bool = False) -> bool:
+    """Does `value` fit its I`width` field so that the line still reads back?  Readers
+    (ours, AUTO's list-directed ones) split on blanks: every field but a line's first
+    needs one, so it holds at most width - 1 characters."""
+    return len(str(int(value))) <= (width if first else width - 1)
+
+
+def check_fields(values: Sequence[int], fields: Sequence[Tuple[str, int]], what: str) -> None:
+    """OutputError naming the first field of a record that would not fit its width
+    (written, it would run into its neighbour: a file no reader reads back)."""
+    for k, (v, (name, width)) in enumerate(zip(values, fields)):
+        if not field_fits(v, width, first=k == 0):
+            most = 10 ** (width if k == 0 else width - 1) - 1
+            raise OutputError(f"{what}: {name} = {int(v)} does not fit its {width}-column field "
+                              f"(at most {most}); the record is not written, the file holds "
+                              f"everything before it")
+
+
 def _b_row(br: int, pt: int, ty: int, lab: int, values: Iterable[float]) -> str:
+    check_fields((br, pt, ty, lab), B_ROW_FIELDS, "b. row")
     return "%4d%6d%4d%5d" % (br, pt, ty, lab) + "".join(_es19(v) for v in values)
 
 
@@ -327,8 +354,19 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
     ``constants`` supplies unames/parnames for lookups by name (the file has none).
     Headers of 16 or 12 integers; NROWPR must be exact.  Raises FormatError naming
     file and line for a wrong NROWPR, a truncated record or a non-numeric field.
+    Lines after the last record that are no record at all (no header of integers:
+    text or bytes appended to the file) are ignored with a FormatWarning naming
+    their first line, so the intact records stay usable.
     """
-    text, path = _read_text(path_or_file)
+    undecodable = None   # (FormatError, line) of bytes that are not UTF-8
+    try:
+        text, path = _read_text(path_or_file)
+    except FormatError as exc:
+        if exc.line is None or not exc.reason.startswith("not UTF-8"):
+            raise
+        with open(path_or_file, "rb") as f:   # a path: a stream decodes itself
+            text = f.read().decode("utf-8-sig", errors="replace")
+        path, undecodable = str(path_or_file), (exc, exc.line)
     cut = bool(text) and not text.endswith("\n")
     if cut:   # the last line is incomplete: so is the record holding it
         text = text.rpartition("\n")[0] + "\n" if "\n" in text else ""
@@ -342,17 +380,32 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
             i += 1
             continue
         hline = i + 1
-        head = _ints(lines[i].split(), path, hline, "solution header")
-        if len(head) == 12:
-            head = head + [0, head[7] - 1, 0, 0]
-        if len(head) != 16:
-            raise FormatError(f"a solution header has 16 (or 12) integers, found {len(head)}",
-                              path=path, line=hline)
-        (ibr, ntot, itp, lab, nfpr, isw, ntpl, nar, nrowpr, ntst, ncol, npar, npari,
-         ndimu, ips, ipriv) = head
-        if ntpl < 1 or nar < 1 or npar < 0 or nfpr < 0 or nrowpr < 1:
-            raise FormatError("impossible NTPL/NAR/NPAR/NFPR/NROWPR in the header",
-                              path=path, line=hline)
+        try:
+            head = _ints(lines[i].split(), path, hline, "solution header")
+            if len(head) == 12:
+                head = head + [0, head[7] - 1, 0, 0]
+            if len(head) != 16:
+                raise FormatError(f"a solution header has 16 (or 12) integers, found "
+                                  f"{len(head)}", path=path, line=hline)
+            (ibr, ntot, itp, lab, nfpr, isw, ntpl, nar, nrowpr, ntst, ncol, npar, npari,
+             ndimu, ips, ipriv) = head
+            if ntpl < 1 or nar < 1 or npar < 0 or nfpr < 0 or nrowpr < 1:
+                raise FormatError("impossible NTPL/NAR/NPAR/NFPR/NROWPR in the header",
+                                  path=path, line=hline)
+        except FormatError as exc:
+            if not records:
+                raise (undecodable[0] if undecodable and undecodable[1] <= hline else exc) \
+                    from None
+            # no record starts here: junk after the last one (a record with a header is
+            # checked in full below and refused when damaged)
+            where = (f"line {hline} is" if hline == len(lines)
+                     else f"lines {hline}-{len(lines)} are")
+            warnings.warn(f"{path or 's. file'}: {where} not an s. record ({exc.reason}); "
+                          f"ignored, the {len(records)} records before read",
+                          FormatWarning, stacklevel=2)
+            undecodable = None
+            cut = False
+            break
         ndim = nar - 1
         plain = record_rows(ndim, ntpl, npar, nfpr, False)
         direction = ntst > 0 and nrowpr > plain
@@ -364,6 +417,7 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
         if i + 1 + nrowpr > len(lines) and cut:
             warnings.warn(f"{path or 's. file'}: the last record (label {lab}) is cut (an "
                           f"interrupted write); ignored", FormatWarning, stacklevel=2)
+            cut = False
             break
         if i + 1 + nrowpr > len(lines):
             raise FormatError(f"truncated record: NROWPR={nrowpr} but only "
@@ -374,6 +428,8 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
             nonlocal pos
             vals: List[float] = []
             for k in range(nlines):
+                if undecodable is not None and pos + k + 1 == undecodable[1]:
+                    raise undecodable[0]   # bytes inside a record: damage, not junk after it
                 vals += _floats(lines[pos + k].split(), path, pos + k + 1)
             if len(vals) != nvalues:
                 raise FormatError(f"expected {nvalues} numbers in the {what}, found "
@@ -409,6 +465,12 @@ def read_s(path_or_file: PathOrFile, *, constants: Optional[Constants] = None,
             ips=ips, ipriv=ipriv, t=t, u=u,
             icp=icp, rldot=rldot, udot=udot, par=par, unames=unames, parnames=parnames))
         i = pos
+    if cut and records:   # a partial line after complete records: no record of its own
+        warnings.warn(f"{path or 's. file'}: line {len(lines) + 1} is incomplete and not "
+                      f"part of a record (an interrupted write, or junk); ignored, "
+                      f"{len(records)} records read", FormatWarning, stacklevel=2)
+    if undecodable is not None and undecodable[1] <= len(lines):
+        raise undecodable[0]
     return SolutionFile(records, path=path)
 
 
@@ -420,6 +482,7 @@ def format_solution(sol: Solution) -> str:
     nrowpr = record_rows(ndim, sol.ntpl, sol.npar, nfpr, direction)
     head = (sol.ibr, sol.ntot, sol.itp, sol.lab, nfpr, sol.isw, sol.ntpl, sol.nar, nrowpr,
             sol.ntst, sol.ncol, sol.npar, sol.npari, sol.ndimu, sol.ips, sol.ipriv)
+    check_fields(head, S_HEADER_FIELDS, f"s. record (label {sol.lab})")
     lines = ["%6d%6d%6d%6d%6d%6d%8d%6d%8d%5d%5d%5d%5d%5d%5d%5d" % head]
     u = np.asarray(sol.u, float).reshape(sol.ntpl, ndim)
     t = np.asarray(sol.t, float).reshape(sol.ntpl)
@@ -836,6 +899,7 @@ class DWriter(_Writer):
     def write_point(self, p: Point) -> None:
         ae = p.ips in AE_IPS
         br, pt = abs(p.ibr), point_number(p.ntot)
+        check_fields((br, pt), B_ROW_FIELDS[:2], "d. block")
         pre = "%4d%6d         " % (br, pt)
         out = [""] if self._blocks else []
         for key, label in (_AE_FN if ae else _BVP_FN):
