@@ -195,9 +195,10 @@ def test_same_labelled_points_as_stock_auto(ours, theirs, name):
     for p, r in zip(mine, auto):
         cols = [k for k in r if k not in ("br", "pt", "ty", "type_name", "lab", "branch")]
         # parameter (first column) and the states Ma, alpha, theta, Q
-        assert p.par[icp0 - 1] == pytest.approx(r[cols[0]], rel=1e-6)
+        # compare's rtol 5e-7 (the two engines agree to 1e-8 or better on these points)
+        assert p.par[icp0 - 1] == pytest.approx(r[cols[0]], rel=5e-7)
         for k, col in enumerate(cols[2:6]):
-            assert p.u[0, k] == pytest.approx(r[col], rel=1e-6, abs=1e-9), (p.type_name, col)
+            assert p.u[0, k] == pytest.approx(r[col], rel=5e-7, abs=5e-9), (p.type_name, col)
 
 
 # ------------------------------------------------------------------ the second Case 3 branch
