@@ -76,16 +76,16 @@ def _start_stuck_run(tmp_path, *extra, new_session=False):
     """`abhv-auto run` of crashy stuck in func after 7 points; returns once b. holds them."""
     c = tmp_path / "c.cr"
     c.write_text(CRASHY_C + "\n")
+    # crashy.c creates the mark on entering the loop; beside tmp_path, not in the output
+    mark = tmp_path.parent / f"{tmp_path.name}.in-func-loop"
     p = subprocess.Popen([sys.executable, "-m", "abhv_auto", "run", str(c), "-e", str(CRASHY),
-                          "-o", str(tmp_path), *extra], env=_env(ABHV_TEST_CRASH="func:loop"),
+                          "-o", str(tmp_path), *extra],
+                         env=_env(ABHV_TEST_CRASH="func:loop", ABHV_TEST_LOOP_MARK=str(mark)),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=new_session)
-    b = tmp_path / "b.cr"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and p.poll() is None and not (
-            b.exists() and b.stat().st_size > 0):
-        time.sleep(0.1)
-    time.sleep(0.5)   # in func's loop by now
+    deadline = time.monotonic() + 120   # a safety limit, not a measured time
+    while time.monotonic() < deadline and p.poll() is None and not mark.exists():
+        time.sleep(0.05)
     return p
 
 
