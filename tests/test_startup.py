@@ -50,7 +50,11 @@ def test_cli_run_does_not_import_numpy(tmp_path, restart):
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(),
                        capture_output=True, text=True, timeout=600)
     assert "NUMPY False" in r.stdout, r.stdout + r.stderr
-    assert (tmp_path / ("b.ab.2" if restart else "b.ab.1")).stat().st_size > 0
+    from abhv_auto.oracle.auto07p import labelled_points
+    labels = [p["type_name"] for p in labelled_points(tmp_path / ("b.ab.2" if restart else "b.ab.1"))]
+    # the run's own labels (AUTO-07p's golden c.ab.1 / c.ab.2, same as its golden b. files)
+    gold = [p["type_name"] for p in labelled_points(GOLDEN_AB / ("b.ab.2" if restart else "b.ab.1"))]
+    assert labels == gold, (labels, gold)
 
 
 def test_packed_points_match_the_s_file(tmp_path):
