@@ -121,7 +121,7 @@ def test_generic_bp_curve_in_three_parameters(generic):
 
 @pytest.fixture(scope="module")
 def auto_runs(tmp_path_factory):
-    if not auto07p.ensure_installed():
+    if not auto07p.available():   # never apt-get from a test (no network, no 30 min wait)
         pytest.skip(auto07p.unavailable_reason() or "stock AUTO-07p unavailable")
     return chains.auto("bpc", BPC, {1: None, 2: 1, 4: 2, 5: 4},
                        tmp_path_factory.mktemp("auto_bpc"))
@@ -139,7 +139,9 @@ def _header(b_path, key):
 def test_auto07p_bp_locus_of_cycles_is_the_closed_form(auto_runs):
     """AUTO's curve of the pitchfork of cycles: p = q, T = 2 pi, MAX z = 0 (to 1e-6)."""
     pts = auto07p.labelled_points(auto_runs[5].b)
-    assert [p["type_name"] for p in pts] == ["UZ", "UZ", "EP"] or len(pts) >= 2
+    # UZR = {1: [0.6, 0.8, 1.0]}, then the end of the curve (stock AUTO 0.9.2: exactly these)
+    assert [p["type_name"] for p in pts] == ["UZ", "UZ", "UZ", "EP"]
+    assert [round(p["PAR(1)"], 4) for p in pts[:3]] == [0.6, 0.8, 1.0]
     for p in pts:
         assert p["PAR(2)"] == pytest.approx(p["PAR(1)"], abs=1e-6)
         assert abs(p["MAX U(3)"]) < 1e-6
