@@ -187,12 +187,16 @@ AE_IPS = frozenset({0, 1, -1, 5, 11, -2})
 PERIODIC_IPS = frozenset({2, 9, 12, 15})
 
 _RANGES: Dict[str, Tuple[Optional[int], Optional[int]]] = {
-    "NDIM": (1, None), "ILP": (0, 1), "NTST": (1, None), "NCOL": (2, 7), "IAD": (0, None),
+    "NDIM": (1, None), "ILP": (0, 1), "NTST": (0, None), "NCOL": (2, 7), "IAD": (0, None),
     "ISP": (0, 4), "ISW": (-3, 3), "NBC": (0, None), "NINT": (0, None), "NMX": (0, None),
     "NPR": (0, None), "IIS": (0, 3), "IID": (0, 5), "ITMX": (0, None), "ITNW": (0, None),
     "NWTN": (0, None), "JAC": (-1, 1), "IADS": (0, None), "NPAR": (1, None),
     "IBR": (0, None), "LAB": (0, None),
 }
+# NTST/NCOL of a collocation run; an algebraic run (AE_IPS) ignores them, as AUTO does, so
+# NTST = 0 and NCOL = 0 (the "no mesh" of an IPS 0/1 file) pass coerce and are refused
+# only where IPS needs a mesh (_check_cross)
+_MESH_RANGES = {"NTST": (1, None), "NCOL": (2, 7)}
 _PAR_INDEXED = ("ICP", "THL", "UZR", "UZSTOP", "PAR")
 _U_INDEXED = ("THU", "U")
 
@@ -249,6 +253,8 @@ def coerce(key: str, value: Any, *, line: Optional[int] = None,
         if abs(v) > INT_MAX:
             raise bad(f"must be below 2**31 = {INT_MAX + 1}")
         lo, hi = _RANGES.get(key, (None, None))
+        if key == "NCOL" and v == 0:
+            return v
         if (lo is not None and v < lo) or (hi is not None and v > hi):
             raise bad("must be " + (f"{lo}..{hi}" if hi is not None else f">= {lo}"))
         if key == "IPS" and v not in IPS_VALUES:
@@ -546,7 +552,16 @@ class Constants:
         return value
 
     def _check_cross(self) -> None:
-        """Checks that involve several keys: names and IPLT's range."""
+        """Checks that involve several keys: names, IPLT's range, and NTST/NCOL's range
+        where IPS makes them matter (a collocation run; AUTO ignores them for IPS 0/1)."""
+        if self.get("IPS") not in AE_IPS:
+            for key, (lo, hi) in _MESH_RANGES.items():
+                v = self.get(key)
+                if v < lo or (hi is not None and v > hi):
+                    span = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+                    raise ConstantsError(
+                        f"bad value {v} for {key} (must be {span} for IPS = {self.get('IPS')})",
+                        key=key, line=self._lines.get(key), path=self.path)
         for key in _PAR_INDEXED + _U_INDEXED:
             if key in self._values:
                 self.resolved(key)

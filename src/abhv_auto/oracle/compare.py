@@ -162,7 +162,10 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 # ros.*: the Rossler system, its first period doubling and the PD curve in
                 # (a, c): non-circular cycles, no closed form
                 ("ros.1", "ros.c", None), ("ros.2", "ros.c", "ros.1"),
-                ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3")]
+                ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3"),
+                # fold0: equilibria of x' = p - x^2 (fold at p = 0) with NTST = 0 and NCOL = 0,
+                # which AUTO ignores for IPS = 1 (issue 22, class 7)
+                ("fold0", "fold0.c", None)]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
