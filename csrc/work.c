@@ -133,11 +133,20 @@ static int copy_start(abk_work *w, const abk_solution *st)
     int nf = st->nfpr > 0 && st->icp && st->rldot ? st->nfpr : 0;
     if (nd < 1 || !st->u)
         return abk_fail(w, ABK_ERR_SETTINGS, "the start record has no solution values");
-    if ((w->s.ips == 0 || w->s.ips == 1) && nd != w->s.ndim && w->s.isw != 2 && w->s.isw != 3)
+    /* An ordinary run (|ISW| = 1) from a point of a two-parameter curve (fold / Hopf / BP
+     * curve of equilibria: 2n+1 or 2n+2 values; LPC / PD / TR / BP curve of cycles: 2n, 3n,
+     * 4n per mesh point): as AUTO, take the state part, the first NDIM values of each point.
+     * The record's direction is the curve's, not the new branch's: it is dropped, so the
+     * start computes its own tangent. */
+    const int narrow = (w->s.isw == 1 || w->s.isw == -1) && nd > w->s.ndim &&
+                       (w->s.ips == 0 || w->s.ips == 1 || w->s.ips == 2);
+    const int keep = narrow ? w->s.ndim : nd;
+    if (narrow) nf = 0;
+    if ((w->s.ips == 0 || w->s.ips == 1) && keep != w->s.ndim && w->s.isw != 2 && w->s.isw != 3)
         return abk_fail(w, ABK_ERR_SETTINGS,
                         "the start record (label %d) has %d values per point but NDIM = %d", st->lab, nd,
                         w->s.ndim);
-    size_t nt = (size_t)ntpl, nu = nt * nd;
+    size_t nt = (size_t)ntpl, nu = nt * keep;
     size_t total = nt + nu + (size_t)np + (size_t)nf + (nf && st->udot ? nu : 0);
     w->start = calloc(1, sizeof *w->start);
     w->start_store = calloc(total > 0 ? total : 1, sizeof(double));
@@ -146,6 +155,7 @@ static int copy_start(abk_work *w, const abk_solution *st)
         return abk_fail(w, ABK_ERR_NOMEM, "out of memory copying the start record");
     *w->start = *st;
     w->start->ntpl = ntpl;
+    w->start->ndim = keep;
     w->start->npar = np;
     w->start->nfpr = nf;
     double *q = w->start_store;
@@ -153,7 +163,12 @@ static int copy_start(abk_work *w, const abk_solution *st)
     q += nt;
     if (st->t) memcpy(t, st->t, nt * sizeof(double));
     w->start->t = t;
-    memcpy(q, st->u, nu * sizeof(double));
+    if (narrow) {
+        for (size_t j = 0; j < nt; j++)
+            memcpy(q + j * (size_t)keep, st->u + j * (size_t)nd, sizeof(double) * (size_t)keep);
+    } else {
+        memcpy(q, st->u, nu * sizeof(double));
+    }
     w->start->u = q;
     q += nu;
     if (np) memcpy(q, st->par, (size_t)np * sizeof(double));

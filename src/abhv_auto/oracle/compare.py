@@ -159,13 +159,21 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 ("cyl.3", "cyl.c", "cyl.2"), ("cyl.4", "cyl.c", "cyl.3"),
                 ("cyl.5", "cyl.c", "cyl.2"), ("cyl.6", "cyl.c", "cyl.5"),
                 ("cyl.7", "cyl.c", "cyl.2"), ("cyl.8", "cyl.c", "cyl.7"),
+                # cyl.9: an ordinary run (ISW = 1) from a point of the PD curve (its records
+                # have 2 NDIM components): the state part, cycles p1 = rho^2 - rho to the LPC
+                # at p1 = -1/4 (issue 22, class 8)
+                ("cyl.9", "cyl.c", "cyl.6"),
                 # ros.*: the Rossler system, its first period doubling and the PD curve in
                 # (a, c): non-circular cycles, no closed form
                 ("ros.1", "ros.c", None), ("ros.2", "ros.c", "ros.1"),
                 ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3"),
                 # fold0: equilibria of x' = p - x^2 (fold at p = 0) with NTST = 0 and NCOL = 0,
                 # which AUTO ignores for IPS = 1 (issue 22, class 7)
-                ("fold0", "fold0.c", None)]
+                ("fold0", "fold0.c", None),
+                # fold0.2: its fold curve p1 = -p2^2/4 (ISW = 2).  (c.fold0.3, an ordinary
+                # run from a point of it, is no job: at a fold the new tangent's sign is
+                # roundoff, AUTO went up where we went down; tests/test_ips12_classes.py)
+                ("fold0.2", "fold0.c", "fold0")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
