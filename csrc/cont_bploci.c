@@ -194,12 +194,13 @@ static int window_ok(const abk_work *w, const bp_ws *ws, const bp_pt *p)
 }
 
 /* locate the LP / UZ events between cur and B and emit them in order along the chord */
-static int analyse(abk_work *w, bp_ws *ws, double ds, int *stop)
+static int analyse(abk_work *w, bp_ws *ws, double ds, int first, int *stop)
 {
     int kinds[BPL_NEV], nloc = 0;
     *stop = 0;
     for (int k = 0; k < 1 + ws->nuz && nloc < BPL_NEV; k++) {
         if (k == 0 && !abk_detect_enabled(w, ABK_TY_LP)) continue;
+        if (first && k > 0 && abk_curve_start_zero(fval(&ws->cur, k), fval(&ws->B, k))) continue;
         if (!abk_curve_sign_change(fval(&ws->cur, k), fval(&ws->B, k))) continue;
         int found = 0;
         int rc = locate(w, ws, &ws->cur, &ws->B, k, &ws->ev[nloc], &found);
@@ -292,7 +293,7 @@ static int run(abk_work *w, bp_ws *ws)
         if (rc == 0) return emit(w, ws, cur, -19, 0, ds);
         double ds_next = s->iads > 0 ? abk_adapt_ds(s, ds, B->niter) : ds;
         int stop = 0;
-        rc = analyse(w, ws, ds, &stop);
+        rc = analyse(w, ws, ds, step == 0, &stop);
         if (rc != ABK_OK || stop) return rc;
         if (!window_ok(w, ws, B)) return emit(w, ws, B, 19, 0, ds_next);
         int itp = 0;

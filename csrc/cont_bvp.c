@@ -1283,13 +1283,11 @@ static int run(bvp *B)
         double sest[BVP_MAXEV];
         for (int e = 0; e < nev; e++) {
             if (e < EV_UZ0 && !event_enabled(B, e)) continue;
-            if (step == 0 && start_ev >= 0) {
-                if (e == start_ev && e < EV_UZ0) continue;
-                /* a UZ zero within the first 0.1 % of the step is the start's own */
-                if (start_ev == EV_UZ0 && e >= EV_UZ0 &&
-                    fabs(cur->fn[e]) <= 1e-3 * fabs(nxt->fn[e] - cur->fn[e]))
-                    continue;
-            }
+            if (step == 0 && start_ev >= 0 && e == start_ev && e < EV_UZ0) continue;
+            /* a UZ zero within the first 0.1 % of the first step is the start's own, from
+             * any start (a UZ label, or a UZR / UZSTOP value equal to the start's) */
+            if (step == 0 && e >= EV_UZ0 && fabs(cur->fn[e]) <= 1e-3 * fabs(nxt->fn[e] - cur->fn[e]))
+                continue;
             if (!crosses(B, e, cur, nxt)) continue;
             if (e == EV_BP && cur->have_ev && cur->ev_bad && nxt->have_ev && nxt->ev_bad) {
                 /* the location would be rejected (cycle_bif.c): the mesh resolves

@@ -617,7 +617,7 @@ static int window_ok(const abk_work *w, const loc_ws *ws, const loc_pt *p)
 
 /* Locate every event between cur and B and emit the genuine ones in order.
  * Returns 1 in *stop when a UZSTOP / STOP entry ends the run. */
-static int analyse(abk_work *w, loc_ws *ws, double ds, int *nemit, int *stop)
+static int analyse(abk_work *w, loc_ws *ws, double ds, int first, int *nemit, int *stop)
 {
     const int nk = TF_N + ws->nuz;
     int kinds[TF_N + 2 * ABK_MAXLIST], nloc = 0, bt = 0;
@@ -625,6 +625,8 @@ static int analyse(abk_work *w, loc_ws *ws, double ds, int *nemit, int *stop)
     *stop = 0;
     for (int k = 0; k < nk; k++) {
         if (k < TF_N && !ws->on[k]) continue;
+        if (first && k >= TF_N && abk_curve_start_zero(fval(ws, &ws->cur, k), fval(ws, &ws->B, k)))
+            continue;
         if (!abk_curve_sign_change(fval(ws, &ws->cur, k), fval(ws, &ws->B, k))) continue;
         loc_pt *e = &ws->ev[nloc];
         int found = 0;
@@ -755,7 +757,7 @@ static int run(abk_work *w, loc_ws *ws)
         if (rc == 0) return emit(w, ws, cur, mx, 0, ds);
         double ds_next = s->iads > 0 ? abk_adapt_ds(s, ds, B->niter) : ds;
         int nemit = 0, stop = 0;
-        rc = analyse(w, ws, ds, &nemit, &stop);
+        rc = analyse(w, ws, ds, step == 0, &nemit, &stop);
         if (rc != ABK_OK || stop) return rc;
         if (!window_ok(w, ws, B)) return emit(w, ws, B, ep, 0, ds_next);
         int itp = 0;

@@ -140,6 +140,15 @@ static inline int abk_curve_sign_change(double a, double b)
 {
     return isfinite(a) && isfinite(b) && (a > 0) != (b > 0);
 }
+/* On the first step of a run: a UZ function whose start value a is no more than 0.1 % of
+ * its change over the step vanishes at the start (a UZR / UZSTOP value equal to the start
+ * value of its parameter).  That zero is the start's own: the re-corrected start sits a
+ * roundoff away from it, on either side, and AUTO, whose start value is the exact 0, does
+ * not label it (a UZSTOP there would end the curve at once). */
+static inline int abk_curve_start_zero(double a, double b)
+{
+    return fabs(a) <= 1e-3 * fabs(b - a);
+}
 /* PAR(ICP(1)) = p and the measure within RL0..RL1 and A0..A1. */
 int abk_curve_in_window(const abk_settings *s, double p, double measure);
 /* Of the events located on one step (t[j]: their place on the chord, kinds[j] < 0:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from abhv_auto.engine.constants import ConstantsError, parse_constants
@@ -22,9 +23,9 @@ EX = ROOT / "examples"
 def test_equilibrium_run_with_ntst_and_ncol_zero_runs_to_the_exact_fold(tmp_path):
     res = run(EX / "c.fold0", EX / "fold0.c", outdir=tmp_path)
     (lp,) = [p for p in res.labelled if p.itp % 10 == 2]
-    assert abs(lp.par[0]) < 1e-10 and abs(lp.u[0]) < 1e-5        # x' = p - x^2: p = x = 0
-    end = res.points[-1]
-    assert abs(end.par[0] - end.u[0] ** 2) < 1e-9                 # on p = x^2 after the fold
+    assert abs(lp.par[0]) < 1e-10 and abs(np.ravel(lp.u)[0]) < 1e-5   # p - x^2: p = x = 0
+    (x,) = np.ravel(res.points[-1].u)
+    assert abs(res.points[-1].par[0] - x * x) < 1e-9              # on p = x^2 after the fold
 
 
 @pytest.mark.parametrize("key, value", [("NTST", 0), ("NCOL", 0)])
@@ -45,10 +46,11 @@ def test_equilibria_restart_from_a_point_of_a_fold_curve(tmp_path):
     assert uz and abs(uz[0].par[1] - 1.0) < 1e-9 and abs(uz[0].par[0] + 0.25) < 1e-9
     res = run(EX / "c.fold0.3", EX / "fold0.c", restart=tmp_path / "s.fold0.2", outdir=tmp_path)
     for p in res.points:                                   # p2 = 1: p1 = x^2 - x
-        assert len(p.u) == 1 and abs(p.par[1] - 1.0) < 1e-12
-        assert abs(p.par[0] - (p.u[0] ** 2 - p.u[0])) < 1e-9
+        (x,) = np.ravel(p.u)
+        assert abs(p.par[1] - 1.0) < 1e-12 and abs(p.par[0] - (x * x - x)) < 1e-9
     (uz,) = [p for p in res.labelled if abs(p.itp) % 10 == 4]     # UZR p1 = 0.75: x = 1.5 or -0.5
-    assert abs(uz.par[0] - 0.75) < 1e-9 and min(abs(uz.u[0] - 1.5), abs(uz.u[0] + 0.5)) < 1e-9
+    (x,) = np.ravel(uz.u)
+    assert abs(uz.par[0] - 0.75) < 1e-9 and min(abs(x - 1.5), abs(x + 0.5)) < 1e-9
 
 
 def test_cycles_restart_from_a_point_of_a_period_doubling_curve(tmp_path):
@@ -67,3 +69,31 @@ def test_cycles_restart_from_a_point_of_a_period_doubling_curve(tmp_path):
     (lpc,) = [p for p in res.labelled if p.itp % 10 == 5]
     assert abs(lpc.par[0] + 0.25) < 1e-8 and abs(lpc.umax[0] - math.sqrt(0.5)) < 1e-6
     assert abs(lpc.par[10] - 2 * math.pi / 1.5) < 1e-8
+
+
+# ------------------------------------------------------------------- class 4 (job fold0.4)
+# A UZSTOP (or UZR) equal to the start value of its parameter on an ISW = 2 curve: the
+# re-corrected start sits a roundoff from that zero, and it must not fire on the first step.
+
+def test_fold_curve_does_not_stop_at_a_uzstop_equal_to_its_start_value(tmp_path):
+    run(EX / "c.fold0", EX / "fold0.c", outdir=tmp_path)
+    res = run(EX / "c.fold0.4", EX / "fold0.c", restart=tmp_path / "s.fold0", outdir=tmp_path)
+    uz = [p for p in res.labelled if abs(p.itp) % 10 == 4]
+    assert len(uz) == 1 and abs(uz[0].par[1] + 1.5) < 1e-9          # the UZSTOP p2 = -1.5
+    assert abs(uz[0].par[0] + 1.5 ** 2 / 4) < 1e-9                   # p1 = -p2^2 / 4
+    assert len(res.points) > 10
+
+
+def test_hopf_curve_does_not_stop_at_a_uzstop_equal_to_its_start_value(tmp_path):
+    """ab's Hopf curve from its HB at p3 = 2 (stpnt's value), UZSTOP p3 = 2 and 4: AUTO
+    follows the curve to RL1 (p1 = 0.15) at its 11th point."""
+    gold = ROOT / "tests" / "data" / "auto07p" / "ab"
+    run(gold / "c.ab.1", EX / "ab.c", outdir=tmp_path)
+    text = (gold / "c.ab.4").read_text().replace("DS  = -0.01", "DS = 0.01")
+    text = text.replace("UZSTOP = {3: [0.5, 4.0]}", "UZSTOP = {3: [2.0, 4.0]}")
+    assert "DS = 0.01" in text and "[2.0, 4.0]" in text
+    (tmp_path / "c.ab.4u").write_text(text)
+    res = run(tmp_path / "c.ab.4u", EX / "ab.c", restart=tmp_path / "s.ab.1", outdir=tmp_path)
+    assert not [p for p in res.labelled if abs(p.itp) % 10 == 4]
+    assert len(res.points) == 11 and abs(res.points[-1].par[0] - 0.15) < 2e-3
+

@@ -173,7 +173,10 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 # fold0.2: its fold curve p1 = -p2^2/4 (ISW = 2).  (c.fold0.3, an ordinary
                 # run from a point of it, is no job: at a fold the new tangent's sign is
                 # roundoff, AUTO went up where we went down; tests/test_ips12_classes.py)
-                ("fold0.2", "fold0.c", "fold0")]
+                ("fold0.2", "fold0.c", "fold0"),
+                # fold0.4: the fold curve again, with a UZSTOP at the start's p2 = 0: not
+                # the start's own zero, the curve runs to the UZSTOP p2 = -1.5 (class 4)
+                ("fold0.4", "fold0.c", "fold0")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
