@@ -527,6 +527,12 @@ static int run_branch(abk_work *w, struct abk_ae_ws *ws, const branch_init *bi)
     w->ntot = 0;
     w->nbranches++;
     w->info.nbranches = w->nbranches;
+    /* AUTO counts the special points of STOP / SP (and ends the computation there) per
+     * branch: STOP = ['BP2'] ends each branch, and each direction of a switched one, at
+     * its own second BP, and the run goes on with the branches queued for switching */
+    memset(w->type_count, 0, sizeof w->type_count);
+    w->uz_count = 0;
+    w->stop_requested = 0;
 
     if (bi->is_switch) {
         ae_pt_copy(ws, cur, bi->bp);
@@ -708,19 +714,21 @@ int abk_ae_solve(abk_work *w)
 
     rc = run_branch(w, ws, &bi);
     if (rc != ABK_OK) return rc;
+    int stopped = w->stop_requested;
 
-    /* automatic branch switching at the queued BPs */
-    for (int q = 0; q < ws->nbpq && !w->stop_requested; q++) {
+    /* automatic branch switching at the queued BPs (a STOP ends a branch, not the run) */
+    for (int q = 0; q < ws->nbpq; q++) {
         int ibr = w->next_ibr++;
-        for (int side = 0; side < (s->mxbf < 0 ? 1 : 2) && !w->stop_requested; side++) {
+        for (int side = 0; side < (s->mxbf < 0 ? 1 : 2); side++) {
             w->ibr = ibr;
             branch_init sb = {1, &ws->bpq[q].pt, side == 0 ? s->ds : -s->ds, 0, 0, ws->bpq[q].nunst_after};
             rc = run_branch(w, ws, &sb);
             if (rc != ABK_OK) return rc;
+            stopped |= w->stop_requested;
         }
     }
     if (w->info.message[0] == 0)
         snprintf(w->info.message, sizeof w->info.message, "%s", w->any_mx ? "MX: no convergence at DSMIN" :
-                 w->stop_requested ? "stopped (STOP/UZSTOP/SP)" : "normal end");
+                 stopped ? "stopped (STOP/UZSTOP/SP)" : "normal end");
     return w->any_mx ? ABK_MX : ABK_OK;
 }

@@ -97,3 +97,32 @@ def test_hopf_curve_does_not_stop_at_a_uzstop_equal_to_its_start_value(tmp_path)
     assert not [p for p in res.labelled if abs(p.itp) % 10 == 4]
     assert len(res.points) == 11 and abs(res.points[-1].par[0] - 0.15) < 2e-3
 
+
+# ------------------------------------------------------------------ class 5 (job bp2.stop)
+# STOP counts per branch (AUTO): bp2 (examples/bp2.c: a = x + 0.4 y - 0.1 p and
+# b = y - 0.3 x + 0.2 x^2 + 0.05 p, g = (a (p - a), b (p - 1 - b^2))) with STOP = ['UZ1'],
+# UZR p = +-0.5, MXBF = 10: the primary branch a = b = 0 stops at p = 0.5 (before its pitchfork),
+# and the branch a = p switched at the transcritical p = 0 stops in each direction at its
+# own first UZ, p = -0.5 and p = 0.5 (the stock AUTO-07p the same).
+
+def _ab(p):
+    x, y = np.ravel(p.u)[:2]
+    return x + 0.4 * y - 0.1 * p.par[0], y - 0.3 * x + 0.2 * x * x + 0.05 * p.par[0]
+
+
+def test_stop_counts_restart_on_every_branch(tmp_path):
+    # c.bp2.stop has UZR p = 0.5 only (so the job's labels do not depend on which
+    # direction of branch 2 goes first, a convention); here both values
+    text = (EX / "c.bp2.stop").read_text().replace("UZR={1: [0.5]}", "UZR={1: [0.5, -0.5]}")
+    assert "[0.5, -0.5]" in text
+    (tmp_path / "c.bp2.stop").write_text(text)
+    res = run(tmp_path / "c.bp2.stop", EX / "bp2.c", outdir=tmp_path)
+    uz = [p for p in res.labelled if abs(p.itp) % 10 == 4]
+    assert [(p.ibr, round(p.par[0], 6)) for p in uz if p.ibr == 1] == [(1, 0.5)]
+    second = sorted(round(p.par[0], 6) for p in uz if p.ibr == 2)
+    assert second == [-0.5, 0.5]
+    for p in uz:
+        a, b = _ab(p)
+        assert abs(b) < 1e-7 and abs(a - (0.0 if p.ibr == 1 else p.par[0])) < 1e-7
+    # both directions of branch 2 end at their UZ, not at NMX or a bound
+    assert not [p for p in res.labelled if p.ibr == 2 and p.itp == 9]

@@ -141,6 +141,10 @@ _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
 # curve of a symmetric problem in two parameters (ISW = 2, with its fold LP); bpgen.*: a BP
 # curve of a generic problem in three parameters (ISW = 3), and in two with b != 0 (ISW = 2).
 _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c", None),
+                # bp2.stop: bp2 with STOP = ['UZ1'] and UZR p = +-0.5: AUTO counts STOP per
+                # branch, so each branch (and each direction of the switched one) stops at
+                # its own first UZ (issue 22, class 5)
+                ("bp2.stop", "bp2.c", None),
                 ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2"),
                 # bpc.4/5: the curve of that BP of cycles in (p, q) (ISW = 2, symmetric),
                 # starting data then the curve; closed form p = q, T = 2 pi
