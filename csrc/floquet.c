@@ -308,7 +308,21 @@ void abk_floquet_tests(int n, const double *re, const double *im, const double *
             if (itr < 0 || fabs(logabs[k]) < fabs(logabs[itr])) itr = k;
         }
     }
-    *pd = (ipd < 0) ? NAN : ((npd % 2) ? -1.0 : 1.0) * fmin(dist_circle(logabs[ipd]), 1e300);
+    /* The PD function's sign is the parity of the real multipliers below -1; a complex pair
+     * adds none.  Without a real negative multiplier it is +|mu + 1| of the complex one
+     * nearest -1: a pair that turns real near -1 then has the same |mu + 1| on both sides,
+     * and a pair that turns real and has one multiplier leave through -1 within one step is
+     * a sign change (before, that step ran from "no PD function" to a negative one and the
+     * PD went unseen). */
+    if (ipd < 0) {
+        double best = INFINITY;
+        for (int k = 1; k < n; k++)
+            if (!is_real(re[k], im[k]) && logabs[k] <= 700.0)
+                best = fmin(best, hypot(re[k] + 1.0, im[k]));
+        *pd = isfinite(best) ? best : NAN;
+    } else {
+        *pd = ((npd % 2) ? -1.0 : 1.0) * fmin(dist_circle(logabs[ipd]), 1e300);
+    }
     *tr = (itr < 0) ? NAN : ((ntr % 2) ? -1.0 : 1.0) * fmin(dist_circle(logabs[itr]), 1e300);
     *angle = (itr < 0) ? NAN : atan2(im[itr], re[itr]);
 }

@@ -126,3 +126,22 @@ def test_stop_counts_restart_on_every_branch(tmp_path):
         assert abs(b) < 1e-7 and abs(a - (0.0 if p.ibr == 1 else p.par[0])) < 1e-7
     # both directions of branch 2 end at their UZ, not at NMX or a bound
     assert not [p for p in res.labelled if p.ibr == 2 and p.itp == 9]
+
+
+# ------------------------------------------------------- class 2 (jobs pdreal.1, pdreal.2)
+# A period doubling where a complex pair of multipliers turns real (at p1 = k^2 = 0.25) and
+# one of them leaves the unit circle through -1 (at p1 = k^2 + q^2 = 0.2525) within one
+# step: examples/pdreal.c, z multipliers -exp((-q +- sqrt(p1 - k^2)) 2 pi).
+
+def test_period_doubling_where_a_complex_pair_turns_real_within_a_step(tmp_path):
+    run(EX / "c.pdreal.1", EX / "pdreal.c", outdir=tmp_path)
+    res = run(EX / "c.pdreal.2", EX / "pdreal.c", restart=tmp_path / "s.pdreal.1",
+              outdir=tmp_path)
+    (pd,) = [p for p in res.labelled if p.itp % 10 == 7]
+    assert abs(pd.par[0] - 0.2525) < 1e-8                    # k^2 + q^2, k = 0.5, q = 0.05
+    assert abs(pd.umax[0] - math.sqrt(0.2525)) < 1e-6        # r^2 = p1 on the cycles
+    assert abs(pd.par[10] - 2 * math.pi) < 1e-8
+    # the step that holds the PD starts where the pair is still complex
+    k = res.points.index(pd)
+    before = [p for p in res.points[:k] if p.itp == 0][-1]
+    assert before.par[0] < 0.25

@@ -171,6 +171,10 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 # (a, c): non-circular cycles, no closed form
                 ("ros.1", "ros.c", None), ("ros.2", "ros.c", "ros.1"),
                 ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3"),
+                # pdreal.*: cycles from a Hopf point to a PD where a complex pair of
+                # multipliers turns real (p1 = k^2) and leaves through -1 at p1 = k^2 + q^2
+                # = 0.2525, within one step (issue 22, class 2; examples/pdreal.c)
+                ("pdreal.1", "pdreal.c", None), ("pdreal.2", "pdreal.c", "pdreal.1"),
                 # fold0: equilibria of x' = p - x^2 (fold at p = 0) with NTST = 0 and NCOL = 0,
                 # which AUTO ignores for IPS = 1 (issue 22, class 7)
                 ("fold0", "fold0.c", None),
