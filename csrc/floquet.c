@@ -323,6 +323,17 @@ void abk_floquet_tests(int n, const double *re, const double *im, const double *
     } else {
         *pd = ((npd % 2) ? -1.0 : 1.0) * fmin(dist_circle(logabs[ipd]), 1e300);
     }
-    *tr = (itr < 0) ? NAN : ((ntr % 2) ? -1.0 : 1.0) * fmin(dist_circle(logabs[itr]), 1e300);
+    /* TR likewise: without a complex pair, + the distance from the circle of the real
+     * multiplier nearest it, so a real pair that turns complex and leaves the circle
+     * within one step is a sign change (a pair that turns complex outside the circle is
+     * one too, but its TR function does not vanish there and the location rejects it) */
+    if (itr < 0) {
+        double best = INFINITY;
+        for (int k = 1; k < n; k++)
+            if (is_real(re[k], im[k]) && logabs[k] <= 700.0) best = fmin(best, dist_circle(logabs[k]));
+        *tr = isfinite(best) ? best : NAN;
+    } else {
+        *tr = ((ntr % 2) ? -1.0 : 1.0) * fmin(dist_circle(logabs[itr]), 1e300);
+    }
     *angle = (itr < 0) ? NAN : atan2(im[itr], re[itr]);
 }

@@ -145,3 +145,19 @@ def test_period_doubling_where_a_complex_pair_turns_real_within_a_step(tmp_path)
     k = res.points.index(pd)
     before = [p for p in res.points[:k] if p.itp == 0][-1]
     assert before.par[0] < 0.25
+
+
+def test_torus_bifurcation_where_a_real_pair_turns_complex_within_a_step(tmp_path):
+    """examples/trreal.c: the z pair -exp((s +- r sqrt(c^2 - p1)) 2 pi), s = -q + a p1, turns
+    complex at p1 = c^2 = 0.25 and crosses the circle at s = 0, p1 = q / a = 0.255, with
+    angle pi - r sqrt(p1 - c^2) 2 pi there.  At c.trreal.2's step sizes the stock AUTO-07p
+    misses it; its refined run (c.trreal.3, job trreal.3) finds it at 0.255."""
+    run(EX / "c.trreal.1", EX / "trreal.c", outdir=tmp_path)
+    res = run(EX / "c.trreal.2", EX / "trreal.c", restart=tmp_path / "s.trreal.1",
+              outdir=tmp_path)
+    (tr,) = [p for p in res.labelled if p.itp % 10 == 8]
+    assert abs(tr.par[0] - 0.255) < 1e-8
+    assert abs(tr.umax[0] - math.sqrt(0.255)) < 1e-6
+    k = res.points.index(tr)
+    before = [p for p in res.points[:k] if p.itp == 0][-1]
+    assert before.par[0] < 0.25                             # the step began with a real pair

@@ -175,6 +175,11 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 # multipliers turns real (p1 = k^2) and leaves through -1 at p1 = k^2 + q^2
                 # = 0.2525, within one step (issue 22, class 2; examples/pdreal.c)
                 ("pdreal.1", "pdreal.c", None), ("pdreal.2", "pdreal.c", "pdreal.1"),
+                # trreal.*: its counterpart, a real pair that turns complex (p1 = 0.25) and
+                # leaves the circle (TR at p1 = 0.255).  At c.trreal.2's DSMAX the stock
+                # AUTO misses that TR as we did (no job); trreal.3 is the refined run
+                # (DSMAX 0.002), where AUTO finds it at 0.255 too
+                ("trreal.1", "trreal.c", None), ("trreal.3", "trreal.c", "trreal.1"),
                 # fold0: equilibria of x' = p - x^2 (fold at p = 0) with NTST = 0 and NCOL = 0,
                 # which AUTO ignores for IPS = 1 (issue 22, class 7)
                 ("fold0", "fold0.c", None),
