@@ -151,6 +151,10 @@ _LOCAL_RUNS = [("osc.1", "osc.c", None), ("osc.2", "osc.c", None),
 # curve of a symmetric problem in two parameters (ISW = 2, with its fold LP); bpgen.*: a BP
 # curve of a generic problem in three parameters (ISW = 3), and in two with b != 0 (ISW = 2).
 _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c", None),
+                # bp2.stop: bp2 with STOP = ['UZ1'] and UZR p = +-0.5: AUTO counts STOP per
+                # branch, so each branch (and each direction of the switched one) stops at
+                # its own first UZ (issue 22, class 5)
+                ("bp2.stop", "bp2.c", None),
                 ("bpc.2", "bpc.c", "bpc.1"), ("bpc.3", "bpc.c", "bpc.2"),
                 # bpc.4/5: the curve of that BP of cycles in (p, q) (ISW = 2, symmetric),
                 # starting data then the curve; closed form p = q, T = 2 pi
@@ -169,13 +173,36 @@ _KERNEL_RUNS = [("bp2", "bp2.c", None), ("pf2", "pf2.c", None), ("bpc.1", "bpc.c
                 ("cyl.3", "cyl.c", "cyl.2"), ("cyl.4", "cyl.c", "cyl.3"),
                 ("cyl.5", "cyl.c", "cyl.2"), ("cyl.6", "cyl.c", "cyl.5"),
                 ("cyl.7", "cyl.c", "cyl.2"), ("cyl.8", "cyl.c", "cyl.7"),
+                # cyl.9: an ordinary run (ISW = 1) from a point of the PD curve (its records
+                # have 2 NDIM components): the state part, cycles p1 = rho^2 - rho to the LPC
+                # at p1 = -1/4 (issue 22, class 8)
+                ("cyl.9", "cyl.c", "cyl.6"),
                 # ros.*: the Rossler system, its first period doubling and the PD curve in
                 # (a, c): non-circular cycles, no closed form
                 ("ros.1", "ros.c", None), ("ros.2", "ros.c", "ros.1"),
                 ("ros.3", "ros.c", "ros.2"), ("ros.4", "ros.c", "ros.3"),
                 # bpcw.*: a pitchfork of non-circular cycles and its curve (no closed form)
                 ("bpcw.1", "bpcw.c", None), ("bpcw.2", "bpcw.c", "bpcw.1"),
-                ("bpcw.3", "bpcw.c", "bpcw.2"), ("bpcw.4", "bpcw.c", "bpcw.3")]
+                ("bpcw.3", "bpcw.c", "bpcw.2"), ("bpcw.4", "bpcw.c", "bpcw.3"),
+                # pdreal.*: cycles from a Hopf point to a PD where a complex pair of
+                # multipliers turns real (p1 = k^2) and leaves through -1 at p1 = k^2 + q^2
+                # = 0.2525, within one step (issue 22, class 2; examples/pdreal.c)
+                ("pdreal.1", "pdreal.c", None), ("pdreal.2", "pdreal.c", "pdreal.1"),
+                # trreal.*: its counterpart, a real pair that turns complex (p1 = 0.25) and
+                # leaves the circle (TR at p1 = 0.255).  At c.trreal.2's DSMAX the stock
+                # AUTO misses that TR as we did (no job); trreal.3 is the refined run
+                # (DSMAX 0.002), where AUTO finds it at 0.255 too
+                ("trreal.1", "trreal.c", None), ("trreal.3", "trreal.c", "trreal.1"),
+                # fold0: equilibria of x' = p - x^2 (fold at p = 0) with NTST = 0 and NCOL = 0,
+                # which AUTO ignores for IPS = 1 (issue 22, class 7)
+                ("fold0", "fold0.c", None),
+                # fold0.2: its fold curve p1 = -p2^2/4 (ISW = 2).  (c.fold0.3, an ordinary
+                # run from a point of it, is no job: at a fold the new tangent's sign is
+                # roundoff, AUTO went up where we went down; tests/test_ips12_classes.py)
+                ("fold0.2", "fold0.c", "fold0"),
+                # fold0.4: the fold curve again, with a UZSTOP at the start's p2 = 0: not
+                # the start's own zero, the curve runs to the UZSTOP p2 = -1.5 (class 4)
+                ("fold0.4", "fold0.c", "fold0")]
 
 
 def jobs(root: Optional[Path] = None, examples: Optional[Path] = None,
