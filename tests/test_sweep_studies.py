@@ -211,7 +211,10 @@ def test_a_variant_that_loops_forever_times_out_as_a_row(tmp_path):
 
 
 # ------------------------------------------------------------------ issue 20 item 7
-def test_ctrl_c_on_dask_stops_quietly(tmp_path):
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_ctrl_c_on_dask_stops_quietly(tmp_path, sig, code):
+    """Ctrl-C (or SIGTERM) to the process group: no worker tracebacks, exit 130 (143)."""
     mark = tmp_path / "looping"
     f = two_run_study(tmp_path, model=LOOPS, grid='"PAR(2)" = [2.0, 2.5]', extra="timeout = 120")
     p = subprocess.Popen([sys.executable, "-m", "abhv_auto", "sweep", str(f), "--workers", "2",
@@ -226,13 +229,13 @@ def test_ctrl_c_on_dask_stops_quietly(tmp_path):
             time.sleep(0.1)
         assert mark.exists(), p.communicate(timeout=5)
         time.sleep(0.5)
-        os.killpg(p.pid, signal.SIGINT)            # Ctrl-C: the whole process group
+        os.killpg(p.pid, sig)                      # Ctrl-C: the whole process group
         out, err = p.communicate(timeout=120)
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait(timeout=30)
-    assert p.returncode == 130, err
+    assert p.returncode == code, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert "sweep interrupted" in err
 

@@ -69,8 +69,10 @@ def _cmd_sweep(a) -> int:
     try:
         res = sweep(a.study, client, workers=a.workers, outdir=a.out, resume=a.resume,
                     limit=a.limit, progress=not a.quiet, timeout=a.timeout)
-    except KeyboardInterrupt:
-        return 130
+    except KeyboardInterrupt as exc:
+        # the finished variants stay on disk; SIGTERM exits 143, Ctrl-C 130, as for a run
+        sig = "SIGTERM" if exc.args and exc.args[0] == "SIGTERM" else "SIGINT"
+        return SIGNAL_EXIT[sig]
     if not a.no_figures:
         res.figures = make_figures(res, a.out)
     print(res.summary())
