@@ -26,14 +26,15 @@ from abhv_auto.engine.runner import run
 REPO = Path(__file__).resolve().parents[1]
 AB = REPO / "examples" / "ab.c"
 
-#: u' = p - u with a func that takes 0.3 ms: a few seconds for 200 points
+#: u' = p - u with a func that sleeps 3 ms: at least 2 calls a point, so 200 points take
+#: over 1.2 s, past the status line's 1 s delay however fast the machine is
 SLOW_C = textwrap.dedent("""
     #include "auto_f2c.h"
     #include <unistd.h>
     int func(integer ndim, const doublereal *u, const integer *icp, const doublereal *par,
              integer ijac, doublereal *f, doublereal *dfdu, doublereal *dfdp)
     { (void)ndim; (void)icp; (void)ijac; (void)dfdu; (void)dfdp;
-      usleep(300); f[0] = par[0] - u[0]; return 0; }
+      usleep(3000); f[0] = par[0] - u[0]; return 0; }
     int stpnt(integer ndim, doublereal t, doublereal *u, doublereal *par)
     { (void)ndim; (void)t; u[0] = 0.0; par[0] = 0.0; return 0; }
     int bcnd() { return 0; }
