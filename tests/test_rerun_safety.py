@@ -87,7 +87,9 @@ CASES = {
     "no convergence at the start": (CRASHY_C + ", ITNW=5", "startfail", "noroot", False),
     "NaN at the start": (CRASHY_C, "startfail", "nan", False),
     "segfault in the first func call": (CRASHY_C + ", PAR={1: 0.1}", "crashy", "func:segv", False),
-    "start record of the wrong NDIM": (CRASHY_C + ", IRS=1", "crashy", None, True),
+    # a record with fewer components than NDIM (one with more is AUTO's restart from a
+    # curve point: its state part is taken): crashy's NDIM = 1 record for ab's NDIM = 2
+    "start record of the wrong NDIM": (AB_C + ", IRS=1", "ab", None, True),
 }
 
 
@@ -108,9 +110,12 @@ def test_a_rerun_refused_at_its_start_keeps_the_previous_files(ab, crashy, start
     for writer in ("c", "python"):
         out = tmp_path / writer
         before = _previous_set(ab, out, writer)
+        record = None
+        if restart:
+            run(CRASHY_C, crashy, outdir=tmp_path / "ndim1", name="rec")
+            record = tmp_path / "ndim1" / "s.rec"
         with pytest.raises(AbhvAutoError) as info:
-            run(text, eq, outdir=out, name="ab", isolate=isolate, writer=writer,
-                restart=out / "s.ab" if restart else None)
+            run(text, eq, outdir=out, name="ab", isolate=isolate, writer=writer, restart=record)
         assert info.value.result.points == []
         _same(out, before)
         if isinstance(info.value, KernelError):
