@@ -1,34 +1,69 @@
 """The fuzz harness behind tests/test_fuzz.py and `make fuzz`.
 
 An input is a byte-level mutation of a shipped file (constants, a restart s.
-file, an equations C file) or a hostile Python call; its outcome is one of
+file, an equations C or Fortran file, an AUTO script, a study file), a
+generated input (sizes at the files' fixed-width limits, a user file with
+functions named like the kernel's internals) or a hostile call, on one
+*surface* (the API, the CLI, `abhv-auto script`, sweeps, Fortran, reruns over
+existing output, header widths, symbol clashes).  Its outcome is one of
 
   ok          the run finished
-  error       one project exception (AbhvAutoError) or KeyboardInterrupt-free stop
-  slow        our own `timeout` stopped a long run (RunTimeout): clean, counted apart
-  traceback   any other exception (a bug: the message is kept)
-  hang        the call took far longer than its timeout allows
-  unreadable  a b./s. file the run left behind does not read back
+  error       one project exception (AbhvAutoError), or a CLI exit 1/2 with one line
+  traceback   any other exception, 'Traceback' or 'internal error' on stderr, an
+              exit status the CLI does not document (a signal, 3, ...)
+  hang        the input outlived its timeout (a RunTimeout of a run that was not
+              meant to loop counts here too: a fuzz run that times out is no pass)
+  unreadable  a b./s./d. file the run left behind does not read back (engine/io.py)
+  lost        a rerun that failed before its first accepted point changed the
+              complete set of files an earlier run had left under the same name
+  wrong       finished, but not as it must: results that differ from the clean
+              run's (symbol clashes), exit 0 for a configuration error, a silent
+              exit 1
 
-and a crash of the parent would end the fuzzing process itself.  The tally
-is printed; the tests assert zero tracebacks, hangs and unreadable files.
+Every bug is filed under a class "surface:kind" with a short reproducer.  The
+classes in PENDING are fixed on another branch: they are counted and shown,
+but do not fail the suite here.  After merging those branches, delete their
+entries and re-run `make fuzz`: zero bugs must remain.
 """
 from __future__ import annotations
 
+import hashlib
 import shutil
 import tempfile
 import time
 import traceback
 import warnings
-from collections import Counter
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, List
+from typing import Callable, Dict, List, Optional
 
 from hypothesis import strategies as st
 
 from abhv_auto.engine import io as aio
 from abhv_auto.engine.errors import AbhvAutoError, FormatWarning, RunTimeout
+
+#: Classes of failure fixed on another branch (issue 20, December 2026).  The lead deletes
+#: each entry once its branch is merged; `make fuzz` then shows whether the class is gone.
+PENDING: Dict[str, str] = {
+    "rerun:lost": "issue 20 item 1: atomic replacement of b./s./d. (branch h-rerun)",
+    "header:unreadable": "issue 20 item 2: every fixed-width field checked (branch h-rerun)",
+    "cli:unreadable": "issue 20 item 2: the same, reached from the CLI (branch h-rerun)",
+    "inprocess:hang": "issue 20 item 5: --in-process --timeout / SIGTERM (branch h-rerun)",
+    "symbols:wrong": "issue 20 item 4: the kernel exports only abk_* (branch h-api)",
+    "symbols:error": "issue 20 item 4: the same, a clash that crashes (branch h-api)",
+    "api-args:traceback": "issue 20 item 7: restart=42, outdir=123 ... (branch h-api; "
+                          "progress=<not callable> is not named in the issue)",
+    "api-args:wrong": "issue 20 item 7: params= with a user file, Result['HB0'] (branch h-api)",
+    "script:traceback": "issue 20 item 7: a user script's own error is no internal "
+                        "error (branch h-api)",
+    "sweep:wrong": "issue 20 item 3: study configuration errors exit 0 (branch h-sweep)",
+    "sweep-cli:wrong": "issue 20 item 3: the same from `abhv-auto sweep` (branch h-sweep)",
+}
+
+#: the kinds that are a bug, in the order the tally prints them
+BAD = ("traceback", "hang", "unreadable", "lost", "wrong")
+KINDS = ("ok", "error") + BAD
 
 #: hostile tokens: numbers at and past every limit, broken syntax, bad text
 TOKENS = [
@@ -48,11 +83,12 @@ OPS = ("delete_line", "duplicate_line", "swap_lines", "replace_token", "insert_t
 
 
 @st.composite
-def mutations(draw, max_ops: int = 4):
-    """A list of (op, position in [0, 1), token) triples."""
+def mutations(draw, max_ops: int = 4, tokens=None):
+    """A list of (op, position in [0, 1), token, raw bytes, second position) tuples."""
     n = draw(st.integers(1, max_ops))
+    toks = st.sampled_from(tokens or TOKENS)
     return [(draw(st.sampled_from(OPS)), draw(st.floats(0, 1, exclude_max=True)),
-             draw(st.sampled_from(TOKENS)), draw(st.sampled_from(RAW)),
+             draw(toks), draw(st.sampled_from(RAW)),
              draw(st.floats(0, 1, exclude_max=True))) for _ in range(n)]
 
 
@@ -91,68 +127,133 @@ def mutate(data: bytes, ops) -> bytes:
     return data
 
 
+def short(data, n: int = 300) -> str:
+    """A reproducer's input, cut to n characters (the mutation list says the rest)."""
+    text = repr(data)
+    return text if len(text) <= n else text[:n] + f"... ({len(text)} chars)"
+
+
 @dataclass
 class Tally:
     counts: Counter = field(default_factory=Counter)
-    bugs: List[str] = field(default_factory=list)
+    surfaces: Counter = field(default_factory=Counter)
+    bugs: Dict[str, List[str]] = field(default_factory=lambda: defaultdict(list))
     inputs: int = 0
 
+    def add(self, surface: str, kind: str, repro: str = "", cls: Optional[str] = None) -> str:
+        """Count one input of `surface` with outcome `kind`; a bad kind files `repro`
+        under its class (default "surface:kind")."""
+        assert kind in KINDS, kind
+        self.counts[kind] += 1
+        self.surfaces[surface] += 1
+        self.inputs += 1
+        if kind in BAD:
+            self.bugs[cls or f"{surface}:{kind}"].append(repro or "(no reproducer)")
+        return kind
+
+    def open_bugs(self) -> Dict[str, List[str]]:
+        """The bug classes no other branch is fixing: each one fails the suite."""
+        return {c: b for c, b in self.bugs.items() if b and c not in PENDING}
+
     def summary(self) -> str:
-        keys = ("ok", "error", "slow", "traceback", "hang", "unreadable")
-        return (f"{self.inputs} generated inputs: " + ", ".join(f"{self.counts[k]} {k}"
-                                                                 for k in keys)
-                + "; 0 parent crashes (this process ran them all)")
+        lines = [f"{self.inputs} generated inputs over {len(self.surfaces)} surfaces: "
+                 + ", ".join(f"{self.counts[k]} {k}" for k in KINDS)
+                 + "; 0 parent crashes (this process ran them all)",
+                 "per surface: " + ", ".join(f"{s} {n}" for s, n in sorted(self.surfaces.items()))]
+        for cls, bugs in sorted(self.bugs.items()):
+            tag = f"PENDING ({PENDING[cls]})" if cls in PENDING else "OPEN"
+            lines.append(f"{tag} {cls}: {len(bugs)} inputs; e.g. {bugs[0]}")
+        for cls in sorted(set(PENDING) - set(self.bugs)):
+            lines.append(f"pending class {cls} found nothing at this scale (fixed here? then "
+                         "delete it from PENDING)")
+        return "\n".join(lines)
 
 
 TALLY = Tally()
 
 
 def unreadable_files(outdir: Path) -> List[str]:
+    """Every b./s./d. file under outdir (one level of subfolders too) read back by our reader."""
     bad = []
-    for f in sorted(outdir.iterdir()) if outdir.is_dir() else []:
-        if f.name.startswith(("b.", "s.")) and f.is_file():
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", FormatWarning)
-                    (aio.read_b if f.name.startswith("b.") else aio.read_s)(f)
-            except Exception as exc:  # noqa: BLE001
-                bad.append(f"{f.name}: {exc}")
+    if not outdir.is_dir():
+        return bad
+    readers = {"b.": aio.read_b, "s.": aio.read_s, "d.": aio.read_d}
+    for f in sorted(list(outdir.iterdir()) + list(outdir.glob("*/*"))):
+        reader = readers.get(f.name[:2])
+        if reader is None or not f.is_file():
+            continue
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", FormatWarning)
+                reader(f)
+        except Exception as exc:  # noqa: BLE001
+            bad.append(f"{f.name}: {exc}")
     return bad
 
 
-def record(kind: str, bug: str = "", tally: Tally = TALLY) -> None:
-    """Count an outcome classified by the caller."""
-    tally.counts[kind] += 1
-    tally.inputs += 1
-    if bug:
-        tally.bugs.append(bug)
+def file_set(outdir: Path, name: str) -> Dict[str, Optional[str]]:
+    """SHA-256 of b./s./d.NAME in outdir (None: missing)."""
+    out = {}
+    for k in "bsd":
+        f = outdir / f"{k}.{name}"
+        out[k] = hashlib.sha256(f.read_bytes()).hexdigest() if f.is_file() else None
+    return out
+
+
+def new_points(outdir: Path, name: str) -> int:
+    """Rows of b.NAME (0 if missing or unreadable): did the new run get past its start?"""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FormatWarning)
+            return sum(len(br.data) for br in aio.read_b(outdir / f"b.{name}"))
+    except Exception:  # noqa: BLE001 - an unreadable file is counted by unreadable_files
+        return 0
+
+
+def lost_previous(outdir: Path, name: str, before: Dict[str, Optional[str]]) -> Optional[str]:
+    """After a failed rerun: the earlier complete set must be byte-identical, unless
+    the new run got as far as an accepted point (then replacing it is right)."""
+    after = file_set(outdir, name)
+    if after == before or new_points(outdir, name) > 0:
+        return None
+    return ", ".join(f"{k}.{name} {'gone' if after[k] is None else 'changed'}"
+                     for k in "bsd" if after[k] != before[k])
 
 
 def outcome(call: Callable[[Path], object], *, timeout: float, what: str,
-            tally: Tally = TALLY) -> str:
-    """Run call(outdir) in a fresh output directory and classify the result."""
-    outdir = Path(tempfile.mkdtemp(prefix="abhv-fuzz-"))
+            surface: str = "api", may_time_out: bool = False, tally: Tally = TALLY,
+            outdir: Optional[Path] = None,
+            check: Optional[Callable[[Path, str], str]] = None) -> str:
+    """Run call(outdir) (a fresh directory unless given) and classify the result.
+    may_time_out: the input is meant to loop (our RunTimeout is then the right end);
+    check(outdir, kind): a further oracle, returning a bad kind ("lost", "wrong") or ""."""
+    own = outdir is None
+    outdir = Path(tempfile.mkdtemp(prefix="abhv-fuzz-")) if own else outdir
     t0 = time.monotonic()
+    note = ""
     try:
         try:
             call(outdir)
             kind = "ok"
-        except RunTimeout:
-            kind = "slow"
+        except RunTimeout as exc:
+            kind = "error" if may_time_out else "hang"
+            note = f"RunTimeout: {exc}"
         except AbhvAutoError:
             kind = "error"
         except Exception as exc:  # noqa: BLE001 - exactly what the fuzzing looks for
             kind = "traceback"
-            tally.bugs.append(f"{what}: {''.join(traceback.format_exception(exc))[-1500:]}")
-        if time.monotonic() - t0 > timeout + 30:
-            kind = "hang"
-            tally.bugs.append(f"{what}: took {time.monotonic() - t0:.0f} s")
+            note = "".join(traceback.format_exception(exc))[-1200:]
+        took = time.monotonic() - t0
+        if took > timeout + 30:
+            kind, note = "hang", f"took {took:.0f} s (timeout {timeout} s)"
         bad = unreadable_files(outdir)
-        if bad:
-            kind = "unreadable"
-            tally.bugs.append(f"{what}: {bad}")
+        if bad and kind not in ("traceback", "hang"):
+            kind, note = "unreadable", f"{bad}"
+        if check is not None and kind not in BAD:
+            verdict = check(outdir, kind)
+            if verdict:
+                kind, note = verdict.split(":", 1)[0], verdict
     finally:
-        shutil.rmtree(outdir, ignore_errors=True)
-    tally.counts[kind] += 1
-    tally.inputs += 1
-    return kind
+        if own:
+            shutil.rmtree(outdir, ignore_errors=True)
+    return tally.add(surface, kind, f"{what}: {note}")

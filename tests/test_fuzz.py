@@ -1,48 +1,40 @@
-"""Fuzz suite (issue 12): mutated shipped constants, restart and equations
-files, hostile API calls and deliberately broken user code.  Every outcome is
-a finished run or one clean project error; never a traceback, a crash of this
-process, a hang or an unreadable file (tests/fuzzing.py classifies).
+"""Fuzz suite (issues 12 and 20): mutated shipped constants, restart, equations
+(C and Fortran), script and study files; the CLI, `abhv-auto script`, serial sweeps,
+reruns over existing output, header widths at the fixed-width limits, user functions
+named like the kernel's internals, stops of runs stuck in user code, hostile API
+calls.  Every outcome is a finished run or one clean project error: never a
+traceback, a crash of this process, a hang, an unreadable file, a lost earlier
+set of files or a silently wrong result (tests/fuzzing.py classifies and files each
+bug with a reproducer; its PENDING list names the classes fixed on other branches).
 
 Seeded (hypothesis derandomize) and budgeted for CI inside `make test`;
-`make fuzz` sets ABHV_FUZZ_SCALE (x12: more than 2000 inputs) and prints the
-tally.
+`make fuzz` sets ABHV_FUZZ_SCALE (x12: more than 3000 inputs) and prints the
+tally.  The surfaces' tests live in tests/fuzz_surfaces.py and run from here, so
+that the tally below comes last.
 """
 from __future__ import annotations
 
-import os
+import shutil
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
+from abhv_auto.engine import io as aio
 from abhv_auto.engine.build import load_equations
 from abhv_auto.engine.constants import KEYS, parse_constants
 from abhv_auto.engine.errors import AbhvAutoError
 from abhv_auto.engine.runner import run
 
-from fuzzing import TALLY, mutate, mutations, outcome, record
+import fuzz_inputs as fi
+from fuzz_settings import AB, AB_TEXT, CRASHY, F90, REPO, SCALE, TIMEOUT, budget, check
+from fuzzing import TALLY, mutate, mutations, outcome
 
-REPO = Path(__file__).resolve().parents[1]
-AB = REPO / "examples" / "ab.c"
-CRASHY = REPO / "tests" / "models" / "crashy.c"
 SHIPPED = sorted((REPO / "constants").glob("c.*"))
-AB_TEXT = ("NDIM=2, IPS=1, IRS=0, ILP=1, ICP=[1], NMX=60, NPR=20, RL0=0.0, RL1=0.15\n"
-           "DS=0.01, DSMIN=0.005, DSMAX=0.05, UZR={1: 0.1}, ISP=2, ISW=1\n"
-           "EPSL=1e-7, EPSU=1e-7, EPSS=1e-5, ITMX=9, ITNW=5, NWTN=3, JAC=0, MXBF=10\n")
 # cut records in mutated restart files are expected; their warning is no news
 pytestmark = pytest.mark.filterwarnings("ignore::abhv_auto.engine.errors.FormatWarning")
-SCALE = float(os.environ.get("ABHV_FUZZ_SCALE", "1"))
-TIMEOUT = 20.0   # per run, seconds: a mutated run that long is stopped (counted "slow")
 NMX_CAP = 40     # mutated shipped cases run at most this many steps per branch
-
-
-def budget(n: int, cap: int = 10**9) -> settings:
-    return settings(max_examples=max(1, min(cap, int(n * SCALE))), derandomize=True, deadline=None,
-                    database=None, print_blob=True,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                           HealthCheck.filter_too_much,
-                                           HealthCheck.function_scoped_fixture])
 
 
 @pytest.fixture(scope="module")
@@ -74,8 +66,8 @@ def _capped(path: Path):
     return c
 
 
-def _check(kind: str):
-    assert kind not in ("traceback", "hang", "unreadable"), TALLY.bugs[-1]
+def _check(kind: str, surface: str = "api"):
+    check(surface, kind)
 
 
 # ------------------------------------------------------------ constants files
@@ -126,11 +118,11 @@ def test_fuzz_equations_file(tmp_path_factory, ops):
         load_equations(e, kernel=False)   # cheap: the user file alone must compile first
         eq = load_equations(e)
     except AbhvAutoError:
-        record("error")
+        TALLY.add("api", "error", what)
         return
     except Exception as exc:  # noqa: BLE001
-        record("traceback", f"{what}: build: {exc!r}")
-        _check("traceback")
+        _check(TALLY.add("api", "traceback", f"{what}: build: {exc!r}"))
+        return
     _check(outcome(lambda out: run(AB_TEXT, eq, outdir=out, name="fz", timeout=TIMEOUT),
                    timeout=TIMEOUT, what=what))
 
@@ -144,10 +136,10 @@ def test_fuzz_crashing_user_code(crashy, monkeypatch, mode, nmx, isolate_loop):
     monkeypatch.setenv("ABHV_TEST_CRASH", mode)
     text = f"NDIM=1, IPS=1, ICP=[1], NMX={nmx}, NPR=5, DS=0.01, DSMAX=0.01"
     kind = outcome(lambda out: run(text, crashy, outdir=out, name="cr", timeout=2.0),
-                   timeout=2.0, what=f"crash {mode} NMX={nmx}")
+                   timeout=2.0, what=f"crash {mode} NMX={nmx}", may_time_out=mode == "func:loop")
     _check(kind)
     if mode and nmx > 7:   # the failure comes after the 7th point
-        assert kind in ("error", "slow")
+        assert kind == "error"
 
 
 # ------------------------------------------------------------ the Python API
@@ -169,11 +161,63 @@ def test_fuzz_api_overrides(ab, key, value):
                    timeout=TIMEOUT, what=f"run(**{{{key!r}: {value!r}}})"))
 
 
+@pytest.fixture(scope="module")
+def models(tmp_path_factory, ab, crashy):
+    """Everything the surfaces share, built once: the models, a first ab run with its
+    HB1, a complete b./s./d. set to rerun over, the kernel's internal names."""
+    d = tmp_path_factory.mktemp("fuzz-models")
+    first = run(REPO / "examples" / "c.ab.1", ab, outdir=d / "first", name="ab1")
+    clean = run(AB_TEXT, ab, outdir=d / "set", name="ab")
+    periodic = run(REPO / "examples" / "c.ab.2", ab, restart=first, IRS="HB1", NMX=10,
+                   outdir=d / "periodic", name="ab2")
+    return _Shared({
+        "ab": ab, "crashy": crashy, "first": first,
+        "nan": load_equations(fi.NAN_START), "linear": load_equations(fi.linear_model()),
+        "singular": load_equations(REPO / "tests" / "models" / "singular_start.c"),
+        "f90": load_equations(F90),
+        "set": d / "set", "s_ab": clean.files["s"], "s_bytes": first.files["s"].read_bytes(),
+        "clean": [br.data for br in aio.read_b(clean.files["b"])],
+        "clean_periodic": [br.data for br in aio.read_b(periodic.files["b"])],
+        "internal": fi.kernel_internal_names(),
+    })
+
+
+class _Shared(dict):
+    """The models fixture; a short repr for hypothesis' report of a failing input."""
+
+    def __repr__(self) -> str:
+        return "<fuzz models>"
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory, models):
+    """The files a CLI input finds in its current directory (copied per input)."""
+    d = tmp_path_factory.mktemp("fuzz-cwd")
+    for f in [AB, F90, REPO / "examples" / "c.ab.1", REPO / "examples" / "c.ab.2", CRASHY]:
+        shutil.copy(f, d / f.name)
+    return d
+
+
+from fuzz_surfaces import *  # noqa: E402,F401,F403 - collected here, before the tally
+
+
+def test_fuzz_sources_compile_without_warnings():
+    """The fuzz files themselves: no invalid escape sequence (issue 21 item 7), no other
+    compile-time warning, so a run of the suite shows none of ours."""
+    import warnings
+    for f in sorted((REPO / "tests").glob("*fuzz*.py")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            compile(f.read_text(), str(f), "exec")
+
+
 def test_fuzz_tally():
-    """Printed for `make fuzz` (run with -s); zero bugs over everything above."""
+    """Printed for `make fuzz` (run with -s): no bug outside PENDING over everything above,
+    and at scale 12 at least 3000 inputs."""
     print("\nfuzz: " + TALLY.summary())
-    for b in TALLY.bugs:
-        print("  " + b.replace("\n", "\n  "))
-    assert not TALLY.bugs
+    for cls, bugs in sorted(TALLY.bugs.items()):
+        for b in bugs[:3]:
+            print(f"  {cls}: " + b.replace("\n", "\n    "))
+    assert not TALLY.open_bugs(), sorted(TALLY.open_bugs())
     if SCALE >= 12:
-        assert TALLY.inputs >= 2000
+        assert TALLY.inputs >= 3000, TALLY.inputs
