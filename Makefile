@@ -22,7 +22,9 @@ run-cases: setup
 test: setup
 	$(PYTHON) -m pytest -q
 
-# The fuzz suite of `make test` at 12x its budget (> 2000 generated inputs), tally printed.
+# The fuzz suite of `make test` at 12x its budget (> 3000 generated inputs over the API, the
+# CLI, scripts, sweeps, Fortran, reruns, header widths and symbol clashes), tally printed;
+# it fails on any bug outside the PENDING list of tests/fuzzing.py.
 fuzz: setup
 	ABHV_FUZZ_SCALE=12 $(PYTHON) -m pytest -q -s -p no:cacheprovider tests/test_fuzz.py
 

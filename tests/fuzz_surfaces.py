@@ -238,59 +238,76 @@ def test_fuzz_header_widths(models, tmp_path_factory, case, ntst, ncol, index, n
 
 
 # ------------------------------------------------------------ symbol clashes
-def _rows(res) -> list:
-    return [np.asarray(br.data) for br in aio.read_b(res.files["b"])]
+def _same_rows(path: Path, want: list) -> bool:
+    try:
+        got = [np.asarray(br.data) for br in aio.read_b(path)]
+    except Exception:  # noqa: BLE001 - missing or unreadable: not the clean run's rows
+        return False
+    return len(got) == len(want) and all(a.shape == b.shape and np.array_equal(a, b)
+                                         for a, b in zip(got, want))
 
 
-@budget(4, cap=60)   # each input compiles a user file (~0.3 s)
+def _clash_runs(d: Path, equations: str, periodic: bool) -> list:
+    """(argv, b. file to compare) of the CLI runs of a clash input in d: AB_TEXT, and
+    for the periodic solver's names c.ab.1 then c.ab.2 from its HB (label 7)."""
+    (d / "c.clash").write_text(AB_TEXT)
+    runs = [(["run", "c.clash", "-e", equations, "-o", "out"], "b.clash")]
+    if periodic:
+        (d / "c.clash1").write_text((REPO / "examples" / "c.ab.1").read_text())
+        (d / "c.clash2").write_text((REPO / "examples" / "c.ab.2").read_text()
+                                    .replace("IRS = 0", "IRS = 7").replace("NMX = 40", "NMX = 10"))
+        runs += [(["run", "c.clash1", "-e", equations, "-o", "out"], None),
+                 (["run", "c.clash2", "-e", equations, "-s", "out/s.clash1", "-o", "out"],
+                  "b.clash2")]
+    return runs
+
+
+def _clash_truth(models, workdir) -> dict:
+    """The same CLI runs with the plain ab.c: the rows every clash input must give."""
+    if "clash_truth" not in models:
+        d = fresh(workdir)
+        truth = {}
+        for argv, bfile in _clash_runs(d, "ab.c", periodic=True):
+            child = abhv_auto(argv, d, CLI_TIMEOUT)
+            assert child.rc == 0, child.repro()
+            if bfile is not None:
+                truth[bfile] = [np.asarray(br.data) for br in aio.read_b(d / "out" / bfile)]
+        models["clash_truth"] = truth
+        shutil.rmtree(d, ignore_errors=True)
+    return models["clash_truth"]
+
+
+@budget(4, cap=60)   # each input compiles a user file (~0.3 s) and starts 1-2 CLI runs
 @given(picks=st.lists(st.integers(0, 10**6), min_size=1, max_size=3, unique=True),
        form=st.sampled_from(fi.CLASH_FORMS))
-def test_fuzz_symbol_clash(models, tmp_path_factory, picks, form):
-    """ab.c with functions named like kernel internals (ae_eval, ...): the results
-    equal the clean run's, bit for bit (the model's values are the same)."""
+def test_fuzz_symbol_clash(models, workdir, picks, form):
+    """ab.c with functions or data named like kernel internals (ae_eval, ...), run by the
+    CLI in a fresh process (where the user library is the first one loaded, so the
+    dynamic linker would let its names win): the b. rows equal the clean run's, bit
+    for bit (the model's values are the same)."""
     names = models["internal"]
     chosen = sorted({names[i % len(names)] for i in picks})
-    d = tmp_path_factory.mktemp("clash")
-    src = d / f"abclash_{form}_{'_'.join(chosen)[:80]}.c"
-    src.write_text(fi.clash_source(chosen, form))
+    truth = _clash_truth(models, workdir)
+    d = fresh(workdir)
+    (d / "abclash.c").write_text(fi.clash_source(chosen, form))
+    runs = _clash_runs(d, "abclash.c", periodic=any(n.startswith("bvp_") for n in chosen))
     what = f"ab.c + {form} {chosen}"
-    try:
-        eq = load_equations(src)
-    except AbhvAutoError:
-        check("symbols", TALLY.add("symbols", "error", what))
-        return
-    except Exception as exc:  # noqa: BLE001
-        check("symbols", TALLY.add("symbols", "traceback", f"{what}: build: {exc!r}"))
-        return
-
-    out = tmp_path_factory.mktemp("clash-out")
-    note = ""
-    try:
-        kind = "ok"
-        runs = [("clean", lambda: run(AB_TEXT, eq, outdir=out, name="clash", timeout=TIMEOUT))]
-        if any(n.startswith("bvp_") for n in chosen):   # the periodic solver's internals
-            first = run(REPO / "examples" / "c.ab.1", eq, outdir=out, name="clash1")
-            runs.append(("clean_periodic", lambda: run(
-                REPO / "examples" / "c.ab.2", eq, restart=first, IRS="HB1", NMX=10,
-                outdir=out, name="clash2", timeout=TIMEOUT)))
-        for truth, go in runs:
-            res = go()
-            got, want = _rows(res), models[truth]
-            if len(got) != len(want) or not all(
-                    a.shape == b.shape and np.array_equal(a, b) for a, b in zip(got, want)):
-                kind = "wrong"
-                note = f"the b. rows differ from the {truth} run's: {res.summary()[:160]!r}"
-                break
-    except AbhvAutoError as exc:   # the clean run finishes: a crash or refusal is wrong too
-        kind, note = "wrong", f"the clean run finishes, this one raised {type(exc).__name__}: {exc}"
-    except Exception as exc:  # noqa: BLE001
-        kind, note = "traceback", repr(exc)
-    bad = unreadable_files(out)
-    if bad and kind == "ok":
-        kind, note = "unreadable", str(bad)
+    kind, note = "ok", ""
+    for argv, bfile in runs:
+        child = abhv_auto(argv, d, CLI_TIMEOUT)
+        kind, note = classify(child, outdirs=[d / "out"])
+        if kind in ("traceback", "hang", "unreadable"):
+            break
+        if kind == "error" and "compil" in child.err.lower():
+            break   # a name the C compiler refuses (a clash with a header): no run
+        if bfile is not None and not _same_rows(d / "out" / bfile, truth[bfile]):
+            kind, note = "wrong", f"{note} | {bfile}: the b. rows differ from the clean run's"
+            break
+        if kind == "error":
+            kind, note = "wrong", f"{note} | the clean run of this input finishes"
+            break
     check("symbols", TALLY.add("symbols", kind, f"{what}: {note}"))
     shutil.rmtree(d, ignore_errors=True)
-    shutil.rmtree(out, ignore_errors=True)
 
 
 # ------------------------------------------------------------ --in-process stops

@@ -21,7 +21,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from abhv_auto.engine import io as aio
 from abhv_auto.engine.build import load_equations
 from abhv_auto.engine.constants import KEYS, parse_constants
 from abhv_auto.engine.errors import AbhvAutoError
@@ -168,16 +167,12 @@ def models(tmp_path_factory, ab, crashy):
     d = tmp_path_factory.mktemp("fuzz-models")
     first = run(REPO / "examples" / "c.ab.1", ab, outdir=d / "first", name="ab1")
     clean = run(AB_TEXT, ab, outdir=d / "set", name="ab")
-    periodic = run(REPO / "examples" / "c.ab.2", ab, restart=first, IRS="HB1", NMX=10,
-                   outdir=d / "periodic", name="ab2")
     return _Shared({
         "ab": ab, "crashy": crashy, "first": first,
         "nan": load_equations(fi.NAN_START), "linear": load_equations(fi.linear_model()),
         "singular": load_equations(REPO / "tests" / "models" / "singular_start.c"),
         "f90": load_equations(F90),
         "set": d / "set", "s_ab": clean.files["s"], "s_bytes": first.files["s"].read_bytes(),
-        "clean": [br.data for br in aio.read_b(clean.files["b"])],
-        "clean_periodic": [br.data for br in aio.read_b(periodic.files["b"])],
         "internal": fi.kernel_internal_names(),
     })
 
