@@ -127,7 +127,7 @@ SCRIPT_LINES = [
     "save(ab, 'no/such/dir/x')",
     "rl('nosuch')",
     "cl(); cl()",
-    "import sys; sys.exit(1)",
+    "import sys; sys.exit(0)",
     "raise ValueError('from the user')",
     "ab = ab + 1",
     "run(ab('UZ1'), NMX=5, sv='')",

@@ -51,6 +51,20 @@ def test_fuzz_cli_run(workdir, ops, eq, cname, outname, flags):
     shutil.rmtree(d, ignore_errors=True)
 
 
+@budget(6)
+@given(ops=mutations(), irs=st.sampled_from(["7", "'HB1'", "2", "-1", "99", "0"]))
+def test_fuzz_cli_restart(models, workdir, ops, irs):
+    """`run c.ab.2 -s s.fz`: a corrupt restart file is one error, never a traceback."""
+    d = fresh(workdir)
+    (d / "s.fz").write_bytes(mutate(models["s_bytes"], ops))
+    (d / "c.fz").write_text((REPO / "examples" / "c.ab.2").read_text()
+                            .replace("IRS = 0", f"IRS = {irs}").replace("NMX = 40", "NMX = 10"))
+    child = abhv_auto(["run", "c.fz", "-e", "ab.c", "-s", "s.fz", "-o", "out"], d, CLI_TIMEOUT)
+    kind, note = classify(child, outdirs=[d / "out"])
+    check("cli", TALLY.add("cli", kind, f"{note} | IRS={irs}, s.fz mutated by {ops}"))
+    shutil.rmtree(d, ignore_errors=True)
+
+
 ARGV_TOKENS = ["run", "script", "sweep", "trim", "modal", "-e", "-s", "-o", "--timeout",
                "--in-process", "--phi", "--de", "--gamma", "--json", "--serial", "--limit",
                "c.ab.1", "ab.c", "ab.f90", "s.nosuch", "nosuch", "", "-", "--", "0", "-1",
@@ -342,11 +356,25 @@ def _study_dir(tmp_path_factory, text: str, files: dict) -> Path:
 
 
 def _serial_sweep(d: Path):
+    """(variant statuses, warnings) of a serial sweep; a warning is a Python warning or
+    a line saying so on stdout/stderr (or the log), whichever way the study gives it."""
+    import contextlib
+    import io
+    import logging
+
     from abhv_auto.study.sweep import sweep
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        res = sweep(d / "fz.toml", "serial", outdir=d / "out", progress=False)
-    return (list(res.variants["status"]), [str(w.message) for w in caught])
+    text = io.StringIO()
+    handler = logging.StreamHandler(text)
+    logging.getLogger().addHandler(handler)
+    try:
+        with warnings.catch_warnings(record=True) as caught, \
+                contextlib.redirect_stderr(text), contextlib.redirect_stdout(text):
+            warnings.simplefilter("always")
+            res = sweep(d / "fz.toml", "serial", outdir=d / "out", progress=False)
+    finally:
+        logging.getLogger().removeHandler(handler)
+    said = [ln for ln in text.getvalue().splitlines() if "warn" in ln.lower()]
+    return (list(res.variants["status"]), [str(w.message) for w in caught] + said)
 
 
 @budget(8)
