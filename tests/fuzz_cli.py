@@ -11,7 +11,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Optional, Sequence
+from typing import Callable, Iterable, Optional, Sequence
 
 from fuzzing import short, unreadable_files
 
@@ -19,6 +19,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: cli.py's documented exit statuses: 0 done, 1 an error (one line), 2 a usage error;
 #: 130 only after Ctrl-C/SIGTERM
 DOCUMENTED = (0, 1, 2)
+START_WAIT = 120.0   # seconds a child may take to get its run going (see abhv_auto)
 
 
 @dataclass
@@ -45,9 +46,11 @@ def _kill_group(pid: int) -> None:
 
 
 def abhv_auto(args: Sequence, cwd: Path, timeout: float, env: Optional[dict] = None,
-              term_after: Optional[float] = None) -> Child:
-    """`python -m abhv_auto ARGS` in cwd; term_after: SIGTERM to the child after that
-    many seconds (as `kill PID` does), then `timeout` more seconds to end."""
+              started: Optional[Callable[[], bool]] = None, term: bool = False) -> Child:
+    """`python -m abhv_auto ARGS` in cwd, `timeout` seconds to end.  started: the clock
+    starts only once started() holds (the run is under way: a loaded machine may take
+    seconds to start Python), checked for at most START_WAIT s; term: then SIGTERM to the
+    child (as `kill PID` does)."""
     argv = [str(a) for a in args]
     e = dict(os.environ)
     e["PYTHONPATH"] = str(SRC) + (os.pathsep + e["PYTHONPATH"] if e.get("PYTHONPATH") else "")
@@ -60,18 +63,18 @@ def abhv_auto(args: Sequence, cwd: Path, timeout: float, env: Optional[dict] = N
     hung = False
     out = err = b""
     try:
-        if term_after is not None:
-            try:
-                out, err = p.communicate(timeout=term_after)
-            except subprocess.TimeoutExpired:
+        if started is not None:
+            while p.poll() is None and not started() and time.monotonic() - t0 < START_WAIT:
+                time.sleep(0.05)
+            if term and p.poll() is None:
+                time.sleep(0.3)   # into the endless loop
                 p.send_signal(signal.SIGTERM)
-        if p.returncode is None:
-            try:
-                out, err = p.communicate(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                hung = True
-                _kill_group(p.pid)
-                out, err = p.communicate(timeout=30)
+        try:
+            out, err = p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            hung = True
+            _kill_group(p.pid)
+            out, err = p.communicate(timeout=30)
     finally:
         _kill_group(p.pid)   # also whatever the child forked and left behind
         if p.poll() is None:

@@ -334,11 +334,12 @@ def test_fuzz_stop_in_user_code(workdir, mode, in_process):
     (d / "c.cr").write_text("NDIM=1, IPS=1, ICP=[1], NMX=50, NPR=5, DS=0.01, DSMAX=0.01\n")
     args = ["run", "c.cr", "-e", "crashy.c"] + (["--in-process"] if in_process else [])
     env = {"ABHV_TEST_CRASH": "func:loop"}
+    looping = lambda: (d / "b.cr").is_file()   # noqa: E731 - points written, then the loop
     if mode == "timeout":
-        child = abhv_auto(args + ["--timeout", "2"], d, 10.0, env=env)
+        child = abhv_auto(args + ["--timeout", "2"], d, 10.0, env=env, started=looping)
         allowed = (1,)
     else:
-        child = abhv_auto(args, d, 8.0, env=env, term_after=2.5)
+        child = abhv_auto(args, d, 8.0, env=env, started=looping, term=True)
         allowed = (130,)
     surface = "inprocess" if in_process else "cli"
     kind, note = classify(child, outdirs=[d], allowed=allowed)
