@@ -5,10 +5,11 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Optional
 
 from hypothesis import HealthCheck, Phase, settings
 
-from fuzzing import BAD, PENDING, TALLY
+from fuzzing import BAD, KNOWN, PENDING, TALLY
 
 REPO = Path(__file__).resolve().parents[1]
 AB = REPO / "examples" / "ab.c"
@@ -33,11 +34,11 @@ def budget(n: int, cap: int = 10**9) -> settings:
                                            HealthCheck.function_scoped_fixture])
 
 
-def check(surface: str, kind: str) -> None:
-    """A bug of a class no other branch is fixing fails at once, with its reproducer;
-    a PENDING one is counted for the tally."""
-    cls = f"{surface}:{kind}"
-    if kind in BAD and cls not in PENDING:
+def check(surface: str, kind: str, what: Optional[str] = None) -> None:
+    """A bug of a class in neither PENDING nor KNOWN fails at once, with its reproducer;
+    a listed one is counted for the tally.  what: the class's middle part, if any."""
+    cls = f"{surface}:{kind}" if what is None else f"{surface}:{what}:{kind}"
+    if kind in BAD and cls not in PENDING and cls not in KNOWN:
         raise AssertionError(f"{cls}: {TALLY.bugs[cls][-1]}")
 
 

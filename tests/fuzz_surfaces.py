@@ -120,6 +120,7 @@ def _hostile_start(kind: str, ops, models):
     }[kind]
 
 
+IN_PROCESS_SAFE = {"dsmin>dsmax", "nan at start", "singular start", "no such label"}
 START_KINDS = ["dsmin>dsmax", "nan at start", "singular start", "segv in stpnt",
                "abort in stpnt", "wrong NDIM restart", "no such label", "mutated"]
 
@@ -145,8 +146,8 @@ def test_fuzz_rerun_api(models, tmp_path_factory, start, ops, isolate):
     """A rerun into a directory holding a complete set of the same name: a failure
     before its first accepted point leaves that set byte-identical."""
     text, eq, kw, env = _hostile_start(start, ops, models)
-    if not isolate and env:
-        isolate = True   # a crash in user code would end this process
+    if start not in IN_PROCESS_SAFE:
+        isolate = True   # a crash in user code (or a wrong NDIM's overrun) would end pytest
     out = tmp_path_factory.mktemp("rerun")
     before = _previous_set(models, out, "ab")
     old = {k: os.environ.get(k) for k in env}
@@ -491,10 +492,11 @@ def test_fuzz_api_arguments(models, tmp_path_factory, arg, value):
         kw[arg] = value
         kind = outcome(lambda o: run(AB_TEXT, models["ab"], **kw),
                        timeout=TIMEOUT, what=f"run(ab, {arg}={value!r})", surface="api-args",
-                       may_time_out=arg == "timeout")   # timeout=-1 is its own RunTimeout
+                       may_time_out=arg == "timeout",   # timeout=-1 is its own RunTimeout
+                       cls=f"api-args:{arg}")
     finally:
         os.chdir(here)
-    check("api-args", kind)
+    check("api-args", kind, arg)
     shutil.rmtree(cwd, ignore_errors=True)
 
 
@@ -506,16 +508,21 @@ def test_fuzz_result_index(models, key):
     """Result[key]: a point, or a project error/KeyError; index 0 of a type is refused."""
     res = models["first"]
     what = f"Result[{key!r}]"
+    cls = "index"
     try:
         p = res[key]
-        kind = "wrong" if isinstance(key, str) and key.endswith("0") and key[:-1].isalpha() \
-            else "ok"
         note = f"returned label {getattr(p, 'lab', p)}"
+        kind = "ok"
+        if isinstance(key, str) and key.endswith("0") and key[:-1].isalpha():
+            kind = "wrong"      # index 0 of a type: there is no 0th HB
+        elif isinstance(key, float) and key != int(key):
+            kind, cls = "wrong", "index-float"   # label 1.5 is no label
     except (AbhvAutoError, KeyError):
         kind, note = "error", ""
     except Exception as exc:  # noqa: BLE001
         kind, note = "traceback", f"{type(exc).__name__}: {exc}"
-    check("api-args", TALLY.add("api-args", kind, f"{what}: {note}"))
+    check("api-args", TALLY.add("api-args", kind, f"{what}: {note}", cls=f"api-args:{cls}:{kind}"),
+          cls)
 
 
 def test_fuzz_params_with_user_file(tmp_path):
@@ -523,9 +530,9 @@ def test_fuzz_params_with_user_file(tmp_path):
     from abhv_auto.vehicle.model import Parameters
     kind = outcome(lambda o: run(AB_TEXT, str(AB), params=Parameters(), outdir=o, name="p"),
                    timeout=TIMEOUT, what="run(ab, 'examples/ab.c', params=Parameters())",
-                   surface="api-args",
+                   surface="api-args", cls="api-args:params",
                    check=lambda o, k: "wrong: params= was silently ignored" if k == "ok" else "")
-    check("api-args", kind)
+    check("api-args", kind, "params")
 
 
 __all__ = [n for n in list(globals()) if n.startswith("test_fuzz_")]
