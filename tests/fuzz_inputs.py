@@ -58,7 +58,7 @@ def clash_source(names: List[str], form: str) -> str:
 
 
 # ------------------------------------------------------------ generated models
-def linear_model(ndim_hint: int = 0) -> str:
+def linear_model() -> str:
     """u_i' = (i+1) PAR(1) - u_i for any NDIM (the branch u_i = (i+1) PAR(1) exactly),
     with its Jacobians: the cheapest model of a large NDIM."""
     return """#include "auto_f2c.h"

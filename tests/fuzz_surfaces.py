@@ -233,9 +233,9 @@ def test_fuzz_header_widths(models, tmp_path_factory, case, ntst, ncol, index, n
                              NPR=4, timeout=TIMEOUT)
         what = f"restart from labels {index}.. (IRS={index}, NPR=4)"
     elif case == "labels9999":   # NMX/NPR giving labels up to the limit
-        call = lambda o: run(fi.linear_model(), models["linear"], outdir=o, name="w",
-                             NDIM=1, IPS=1, ICP=[1], NMX=index, NPR=1, DS=1e-3, DSMIN=1e-3,
-                             DSMAX=1e-3, RL1=1e9, JAC=1, timeout=TIMEOUT)
+        call = lambda o: run({"NDIM": 1, "IPS": 1, "ICP": [1], "NMX": index, "NPR": 1,
+                              "DS": 1e-3, "DSMIN": 1e-3, "DSMAX": 1e-3, "RL1": 1e9, "JAC": 1},
+                             models["linear"], outdir=o, name="w", timeout=TIMEOUT)
         what = f"run(linear, NMX={index}, NPR=1)"
     elif case == "ndim":
         call = lambda o: run({"NDIM": ndim, "IPS": 1, "ICP": [1], "NMX": 4, "JAC": 1,
