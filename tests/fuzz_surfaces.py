@@ -338,7 +338,7 @@ def test_fuzz_stop_in_user_code(workdir, mode, in_process):
     looping = lambda: (d / "b.cr").is_file()   # noqa: E731 - points written, then the loop
     if mode == "timeout":
         child = abhv_auto(args + ["--timeout", "2"], d, 10.0, env=env, started=looping)
-        allowed = (1,)
+        allowed = (1, 2) if in_process else (1,)   # 2: the combination refused (issue 20)
     else:
         child = abhv_auto(args, d, 8.0, env=env, started=looping, term=True)
         allowed = (130,)
@@ -355,6 +355,12 @@ def _study_dir(tmp_path_factory, text: str, files: dict) -> Path:
         (d / name).write_text(content)
     (d / "fz.toml").write_text(text)
     return d
+
+
+def _warns(text: str) -> bool:
+    """Does this say that sampling has nothing to sample (however it is worded)?"""
+    low = text.lower()
+    return "warn" in low or "nothing to sample" in low or "no parameters to sample" in low
 
 
 def _serial_sweep(d: Path):
@@ -375,7 +381,7 @@ def _serial_sweep(d: Path):
             res = sweep(d / "fz.toml", "serial", outdir=d / "out", progress=False)
     finally:
         logging.getLogger().removeHandler(handler)
-    said = [ln for ln in text.getvalue().splitlines() if "warn" in ln.lower()]
+    said = [ln for ln in text.getvalue().splitlines() if _warns(ln)]
     return (list(res.variants["status"]), [str(w.message) for w in caught] + said)
 
 
@@ -433,7 +439,7 @@ def test_fuzz_sweep_cli(tmp_path_factory, which):
     kind, note = classify(child, outdirs=[d / "o"])
     if kind == "ok" and label != "nothing to sample":
         kind, note = "wrong", f"{note} (exit 0 for a configuration error: {label})"
-    elif kind == "ok" and "warn" not in child.err.lower():
+    elif kind == "ok" and not _warns(child.err + child.out):
         kind, note = "wrong", f"{note} (samples = 2 with nothing to sample: no warning)"
     check("sweep-cli", TALLY.add("sweep-cli", kind, note))
     shutil.rmtree(d, ignore_errors=True)
