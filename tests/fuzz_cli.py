@@ -16,9 +16,11 @@ from typing import Callable, Iterable, Optional, Sequence
 from fuzzing import short, unreadable_files
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-#: cli.py's documented exit statuses: 0 done, 1 an error (one line), 2 a usage error;
-#: 130 only after Ctrl-C/SIGTERM
+#: the CLI's documented exit statuses (docs/guide.md): 0 done, 1 an error (one line), 2 a
+#: usage error; after a signal 128 + its number: 130 Ctrl-C, 143 SIGTERM (130 before
+#: issue 20), 141 a closed stdout - none of which these inputs send
 DOCUMENTED = (0, 1, 2)
+AFTER_SIGTERM = (130, 143)
 START_WAIT = 120.0   # seconds a child may take to get its run going (see abhv_auto)
 
 

@@ -19,7 +19,7 @@ from abhv_auto.engine.errors import AbhvAutoError, FormatWarning
 from abhv_auto.engine.runner import run
 
 import fuzz_inputs as fi
-from fuzz_cli import abhv_auto, classify, forked
+from fuzz_cli import AFTER_SIGTERM, abhv_auto, classify, forked
 from fuzz_settings import AB, AB_TEXT, F90, REPO, SCALE, TIMEOUT, budget, check, fresh
 from fuzzing import (TALLY, file_set, lost_previous, mutate, mutations, outcome,
                      short, unreadable_files)
@@ -189,12 +189,13 @@ def test_fuzz_rerun_cli(models, workdir, start, ops, in_process):
 
 # ------------------------------------------------------------ header widths
 def _relabelled(data: bytes, lab: int, d: Path) -> Path:
-    """The ab restart file with every label moved near `lab` (lab, lab + 1, ...)."""
+    """The ab restart file with its labels moved up to `lab` (..., lab - 1, lab): the
+    widest label the s. header's I6 holds is 99999, the file itself must be writable."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FormatWarning)
         sols = aio.read_s(_write(d / "s.orig", data))
     for i, s in enumerate(sols):
-        s.lab = lab + i
+        s.lab = lab - (len(sols) - 1) + i
     f = d / "s.wide"
     aio.write_solutions(f, sols)
     return f
@@ -330,7 +331,7 @@ def test_fuzz_symbol_clash(models, workdir, picks, form):
 @given(mode=st.sampled_from(["timeout", "sigterm"]), in_process=st.booleans())
 def test_fuzz_stop_in_user_code(workdir, mode, in_process):
     """A run stuck in user code (func loops forever) stops on --timeout 2 (exit 1) and on
-    SIGTERM (exit 130), also with --in-process, within a few seconds."""
+    SIGTERM (exit 143, 130 before issue 20), also with --in-process, within seconds."""
     d = fresh(workdir)
     (d / "c.cr").write_text("NDIM=1, IPS=1, ICP=[1], NMX=50, NPR=5, DS=0.01, DSMAX=0.01\n")
     args = ["run", "c.cr", "-e", "crashy.c"] + (["--in-process"] if in_process else [])
@@ -341,7 +342,7 @@ def test_fuzz_stop_in_user_code(workdir, mode, in_process):
         allowed = (1, 2) if in_process else (1,)   # 2: the combination refused (issue 20)
     else:
         child = abhv_auto(args, d, 8.0, env=env, started=looping, term=True)
-        allowed = (130,)
+        allowed = AFTER_SIGTERM
     surface = "inprocess" if in_process else "cli"
     kind, note = classify(child, outdirs=[d], allowed=allowed)
     check(surface, TALLY.add(surface, kind, f"{note} ({mode}, func loops forever)"))
