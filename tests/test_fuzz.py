@@ -196,6 +196,24 @@ def workdir(tmp_path_factory, models):
 from fuzz_surfaces import *  # noqa: E402,F401,F403 - collected here, before the tally
 
 
+@pytest.mark.parametrize("source,key", [(AB, b"f[1] ="), (AB, b"#include"), (F90, b"F(2) =")],
+                         ids=["C-stray", "C-quoted", "Fortran"])
+def test_build_error_quotes_bytes_that_are_no_utf8(tmp_path, source, key):
+    """A compile error on a line holding bytes that are no UTF-8 (the compiler quotes
+    the line raw): one BuildError naming the file, not a UnicodeDecodeError (found by
+    the Fortran fuzz: b'\\xfe\\xff' inserted into an assignment; gcc escapes a stray
+    byte but quotes an #error line as it is)."""
+    text = source.read_bytes()
+    bad = tmp_path / f"abutf{source.suffix}"
+    assert key in text
+    broken = (key[:-1] + b"\xfe\xff=" if key.endswith(b"=")
+              else b"#error no \xfe\xff UTF-8\n" + key)
+    bad.write_bytes(text.replace(key, broken, 1))
+    with pytest.raises(AbhvAutoError) as e:
+        load_equations(bad)
+    assert bad.name in str(e.value)
+
+
 def test_fuzz_sources_compile_without_warnings():
     """The fuzz files themselves: no invalid escape sequence (issue 21 item 7), no other
     compile-time warning, so a run of the suite shows none of ours."""

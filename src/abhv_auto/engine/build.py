@@ -203,7 +203,8 @@ def _run_compiler(cmd: List[str], target: Path, what: str) -> None:
     cmd = [tmp if a == "TMP" else a for a in cmd]
     try:
         import subprocess
-        r = subprocess.run(cmd, capture_output=True, text=True)
+        # errors="replace": the compiler quotes source lines, which need not be UTF-8
+        r = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
         if r.returncode != 0:
             raise BuildError(f"{what} failed (gcc exit status {r.returncode}):\n"
                              f"{r.stderr.strip()}\ncommand: {' '.join(cmd)}")

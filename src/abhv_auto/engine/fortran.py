@@ -105,7 +105,8 @@ def build_fortran(source: Path, asan: bool, extra_cflags: Sequence[str], kernel:
         # gfortran knows .f/.f90 by their suffix; .f77 is fixed form named explicitly
         lang = ["-x", "f77"] if source.suffix.lower() == ".f77" else []
         fcmd = [_FC] + fflags + ["-J", tmp, "-c"] + lang + [str(source), "-o", str(obj)]
-        r = subprocess.run(fcmd, capture_output=True, text=True)
+        # errors="replace": gfortran quotes source lines, which need not be UTF-8
+        r = subprocess.run(fcmd, capture_output=True, text=True, errors="replace")
         b.BUILD_STATS["compiles"] += 1
         if r.returncode != 0:
             b.atomic_write(so.with_suffix(".err"), r.stderr)
