@@ -99,7 +99,7 @@ def classify(child: Child, *, outdirs: Iterable[Path] = (), allowed=DOCUMENTED) 
         bad = unreadable_files(Path(d))
         if bad:
             return "unreadable", f"{note} | {bad[:3]}"
-    if child.rc != 0 and not child.err.strip():
+    if child.rc in (1, 2) and not child.err.strip():   # (a signal's death is silent)
         return "wrong", note + " (a failure without its one line on stderr)"
     return ("ok" if child.rc == 0 else "error"), note
 

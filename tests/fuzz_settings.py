@@ -36,9 +36,12 @@ def budget(n: int, cap: int = 10**9) -> settings:
 
 def check(surface: str, kind: str, what: Optional[str] = None) -> None:
     """A bug of a class in neither PENDING nor KNOWN fails at once, with its reproducer;
-    a listed one is counted for the tally.  what: the class's middle part, if any."""
-    cls = f"{surface}:{kind}" if what is None else f"{surface}:{what}:{kind}"
-    if kind in BAD and cls not in PENDING and cls not in KNOWN:
+    a listed one is counted for the tally.  what: the class's middle part, if any (the
+    class is the one the input was filed under, which already says it)."""
+    if kind not in BAD:
+        return
+    cls = TALLY.last_class   # as filed (outcome() may file under a class of its own)
+    if cls not in PENDING and cls not in KNOWN:
         raise AssertionError(f"{cls}: {TALLY.bugs[cls][-1]}")
 
 

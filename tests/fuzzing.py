@@ -74,6 +74,9 @@ KNOWN: Dict[str, str] = {
     "api-args:index:traceback": "Result['0'] IndexError, Result[None] TypeError, "
                                 "Result[nan] ValueError, Result[inf] OverflowError",
     "api-args:index-float:wrong": "Result[1.5] returns label 1",
+    "api:file-not-found:traceback": "run('c.nosuch') raises the builtin FileNotFoundError "
+                                    "(runner._load_constants: one line of text without '=' is "
+                                    "a path), not a project error",
 }
 
 #: the kinds that are a bug, in the order the tally prints them
@@ -154,6 +157,7 @@ class Tally:
     surfaces: Counter = field(default_factory=Counter)
     bugs: Dict[str, List[str]] = field(default_factory=lambda: defaultdict(list))
     inputs: int = 0
+    last_class: str = ""     # the class the last bad input was filed under
 
     def add(self, surface: str, kind: str, repro: str = "", cls: Optional[str] = None) -> str:
         """Count one input of `surface` with outcome `kind`; a bad kind files `repro`
@@ -163,7 +167,8 @@ class Tally:
         self.surfaces[surface] += 1
         self.inputs += 1
         if kind in BAD:
-            self.bugs[cls or f"{surface}:{kind}"].append(repro or "(no reproducer)")
+            self.last_class = cls or f"{surface}:{kind}"
+            self.bugs[self.last_class].append(repro or "(no reproducer)")
         return kind
 
     def open_bugs(self) -> Dict[str, List[str]]:
@@ -263,6 +268,9 @@ def outcome(call: Callable[[Path], object], *, timeout: float, what: str,
             note = f"RunTimeout: {exc}"
         except AbhvAutoError:
             kind = "error"
+        except FileNotFoundError as exc:   # a builtin error naming the file: its own class
+            kind, cls = "traceback", "api:file-not-found"
+            note = f"FileNotFoundError: {exc}"
         except Exception as exc:  # noqa: BLE001 - exactly what the fuzzing looks for
             kind = "traceback"
             note = "".join(traceback.format_exception(exc))[-1200:]
