@@ -47,36 +47,12 @@ from abhv_auto.engine.errors import AbhvAutoError, FormatWarning, RunTimeout
 #: Classes of failure fixed on another branch (issue 20, December 2026).  The lead deletes
 #: each entry once its branch is merged; `make fuzz` then shows whether the class is gone.
 PENDING: Dict[str, str] = {
-    "rerun:lost": "issue 20 item 1: atomic replacement of b./s./d. (branch h-rerun)",
-    "header:unreadable": "issue 20 item 2: every fixed-width field checked (branch h-rerun)",
-    "cli:unreadable": "issue 20 item 2: the same, reached from the CLI (branch h-rerun)",
-    "inprocess:hang": "issue 20 item 5: --in-process --timeout / SIGTERM (branch h-rerun)",
-    "symbols:wrong": "issue 20 item 4: the kernel exports only abk_* (branch h-api)",
-    "symbols:error": "issue 20 item 4: the same, a clash that crashes (branch h-api)",
-    "api-args:restart:traceback": "issue 20 item 7: restart=42, restart=[1, 2, 3] (branch h-api)",
-    "api-args:outdir:traceback": "issue 20 item 7: outdir=123 (branch h-api)",
-    "api-args:params:wrong": "issue 20 item 7: params= with a user file (branch h-api)",
-    "api-args:index:wrong": "issue 20 item 7: Result['HB0'] returns HB1 (branch h-api)",
-    "script:traceback": "issue 20 item 7: a user script's own error is no internal "
-                        "error (branch h-api)",
-    "sweep:wrong": "issue 20 item 3: study configuration errors exit 0 (branch h-sweep)",
-    "sweep-cli:wrong": "issue 20 item 3: the same from `abhv-auto sweep` (branch h-sweep)",
 }
 
 #: Classes this fuzz found that no branch of issue 20 fixes (yet): reported to the lead with
 #: their reproducers; counted and shown like PENDING.  Each entry is a defect to fix, then
 #: delete here.
 KNOWN: Dict[str, str] = {
-    "api-args:name:traceback": "run(name='a\\x00b') ValueError, name='x/' FileNotFoundError",
-    "api-args:timeout:traceback": "run(timeout=[1]) TypeError, timeout='x' ValueError",
-    "api-args:writer:traceback": "run(writer=42) a plain ValueError, not a project error",
-    "api-args:progress:traceback": "run(progress=42) TypeError from inside the run",
-    "api-args:index:traceback": "Result['0'] IndexError, Result[None] TypeError, "
-                                "Result[nan] ValueError, Result[inf] OverflowError",
-    "api-args:index-float:wrong": "Result[1.5] returns label 1",
-    "api:file-not-found:traceback": "run('c.nosuch') raises the builtin FileNotFoundError "
-                                    "(runner._load_constants: one line of text without '=' is "
-                                    "a path), not a project error",
 }
 
 #: the kinds that are a bug, in the order the tally prints them

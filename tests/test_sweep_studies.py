@@ -168,6 +168,8 @@ def test_configuration_errors_are_one_line_and_exit_1_before_any_variant(tmp_pat
                           "Unknown AUTO constant hello on line 1 of"),
         "NDIM": (lambda: (tmp_path / "c.two").write_text(CONSTANTS_2.replace("NDIM = 1", "NDIM = -1")),
                  "bad value -1 for NDIM (must be >= 1) on line 1 of"),
+        "DSMIN > DSMAX": (lambda: (tmp_path / "c.two").write_text(CONSTANTS_2 + "DSMIN = 0.5, DSMAX = 0.1\n"),
+                          "need DSMIN <= DSMAX"),
         "missing equations": (lambda: f.write_text(f.read_text().replace(str(RATE), str(tmp_path / "no.c"), 1)),
                               "key 'runs[1].equations'"),
         "bad restart_at": (lambda: f.write_text(f.read_text().replace('restart = "one"\n', 'restart = "one"\nrestart_at = { Mach = 3.0 }\n')),

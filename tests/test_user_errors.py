@@ -62,6 +62,46 @@ def test_outdir_of_the_wrong_type_is_one_line(abdir):
     assert not list(abdir.glob("b.*"))
 
 
+@pytest.mark.parametrize("kw, error, match", [
+    ({"name": "a\x00b"}, OutputError, r"name='a\\x00b': expected the run's name"),
+    ({"name": "x/"}, OutputError, r"no '/' or NUL"),
+    ({"name": 7}, OutputError, r"name=7"),
+    ({"timeout": [1]}, ConstantsError, r"timeout=\[1\]: expected seconds"),
+    ({"timeout": "x"}, ConstantsError, r"timeout='x'"),
+    ({"timeout": float("nan")}, ConstantsError, r"timeout=nan"),
+    ({"writer": 42}, ConstantsError, r"writer=42: expected 'c'"),
+    ({"progress": 42}, ConstantsError, r"progress=42: expected a function"),
+])
+def test_other_run_arguments_of_the_wrong_type_are_one_line(abdir, kw, error, match):
+    """The fuzz found raw TypeError/ValueError/FileNotFoundError from deep inside for these."""
+    with pytest.raises(error, match=match) as info:
+        run(abdir / "c.ab.1", abdir / "ab.c", outdir=abdir / "o", **kw)
+    assert "\n" not in str(info.value)
+    assert not (abdir / "o").exists() or not list((abdir / "o").glob("b.*"))
+
+
+def test_a_missing_constants_file_is_a_project_error(tmp_path):
+    from abhv_auto.engine.errors import AbhvAutoError
+    with pytest.raises(AbhvAutoError, match=r"constants file .*c\.nosuch.* does not exist") as info:
+        run(str(tmp_path / "c.nosuch"))
+    assert isinstance(info.value, FileNotFoundError)   # what callers caught before
+
+
+@pytest.mark.parametrize("key", [None, float("nan"), float("inf"), 1.5, "", "0"])
+def test_a_point_is_picked_by_an_int_label_or_a_type_only(ab1, key):
+    """res[1.5] returned label 1; res[None] / res[nan] / res[inf] / res['0'] raised raw
+    TypeError / ValueError / OverflowError / IndexError."""
+    with pytest.raises(RestartError) as info:
+        ab1[key]
+    assert "\n" not in str(info.value)
+
+
+def test_a_label_given_as_digits_or_numpy_int_is_that_label(ab1):
+    import numpy as np
+    lab = ab1.labelled[1].lab
+    assert ab1[str(lab)] is ab1[lab] is ab1[np.int64(lab)]
+
+
 def test_restart_list_of_solutions_still_works(abdir, ab1):
     res = run(abdir / "c.ab.1", abdir / "ab.c", restart=list(ab1.solutions), IRS=2, NMX=5)
     assert res.points[0].par[0] == pytest.approx(ab1[2].par[0], abs=1e-9)

@@ -40,6 +40,11 @@ class ConstantsError(AbhvAutoError):
         super().__init__(reason + _where(self.path, line))
 
 
+class MissingFileError(AbhvAutoError, FileNotFoundError):
+    """A constants or equations file that does not exist: a project error (one line from
+    the CLI) that is also the FileNotFoundError a caller may already catch."""
+
+
 class RestartError(AbhvAutoError):
     """A restart label or record that cannot be found or used."""
 

@@ -12,6 +12,8 @@ the partial Result as `.result`).
 from __future__ import annotations
 
 import contextlib
+import math
+import operator
 import os
 import sys
 import time
@@ -22,7 +24,7 @@ from .lazynp import np
 
 from . import io as aio
 from .constants import Constants, effective, parse_constants
-from .errors import ConstantsError, KernelError, RestartError
+from .errors import ConstantsError, KernelError, MissingFileError, RestartError
 from . import isolation
 from .inprocess import InProcess
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
@@ -104,6 +106,8 @@ class Result(Record):
     def __getitem__(self, key) -> Point:
         """``res[4]``: the point with label 4; ``res['HB1']`` (or ``res['HB']``): the first
         HB point, ``res['UZ2']`` the second UZ.  RestartError when there is none."""
+        if isinstance(key, str) and key.isdigit():
+            key = int(key)            # res['4']: label 4, as res[4]
         if isinstance(key, str):
             name = key.rstrip("0123456789")
             n = int(key[len(name):] or 1)
@@ -114,8 +118,13 @@ class Result(Record):
             if len(pts) < n:
                 raise RestartError(f"no {key} in run {self.name!r}: it has {len(pts)} {name} point(s)")
             return pts[n - 1]
+        try:
+            lab = operator.index(key)     # an int or numpy integer; never 1.5 -> 1
+        except TypeError:
+            raise RestartError(f"res[{key!r}]: a point is picked by its label (an int, e.g. "
+                               f"res[4]) or its type ('HB1'), not by {type(key).__name__}") from None
         for p in self.labelled:
-            if p.lab == int(key):
+            if p.lab == lab:
                 return p
         raise RestartError(f"label {key} not found in run {self.name!r}; labels: "
                            f"{[p.lab for p in self.labelled]}")
@@ -234,7 +243,7 @@ def _load_constants(constants, overrides) -> Constants:
         if "\n" not in text and Path(text).exists():
             c = parse_constants(Path(text))
         elif "\n" not in text and "=" not in text:
-            raise FileNotFoundError(f"constants file {text!r} does not exist")
+            raise MissingFileError(f"constants file {text!r} does not exist")
         else:
             c = parse_constants(text)
     for k, v in overrides.items():
@@ -257,13 +266,28 @@ def _run_name(constants, name):
     return sv or "fort"
 
 
-def _check_run_args(restart, outdir) -> None:
-    """One-line errors for a restart= or outdir= of the wrong type (before: a raw
-    TypeError or AttributeError from deep inside)."""
+def _check_run_args(restart, outdir, name=None, timeout=None, writer=None,
+                    progress=None) -> None:
+    """One-line errors for run()'s own arguments of the wrong type or value (before: a raw
+    TypeError, ValueError or AttributeError from deep inside)."""
     from .errors import OutputError
     if outdir is not None and not isinstance(outdir, (str, os.PathLike)):
         raise OutputError(f"outdir={outdir!r}: expected a directory path (a str or "
                           f"os.PathLike), not {type(outdir).__name__}")
+    if name is not None and (not isinstance(name, str) or not name or "\x00" in name
+                             or "/" in name or name in (".", "..")):
+        raise OutputError(f"name={name!r}: expected the run's name, a non-empty str with no "
+                          f"'/' or NUL (the files are b.NAME, s.NAME, d.NAME in outdir)")
+    if timeout is not None:
+        if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) \
+                or not math.isfinite(timeout) and timeout != math.inf:
+            raise ConstantsError(f"timeout={timeout!r}: expected seconds (a number) or None")
+    if writer is not None and writer not in ("c", "python"):
+        raise ConstantsError(f"writer={writer!r}: expected 'c' (the kernel's writer) or "
+                             f"'python' (io.py)")
+    if progress is not None and not callable(progress):
+        raise ConstantsError(f"progress={progress!r}: expected a function called with each "
+                             f"accepted Point, or None")
     if restart is None or isinstance(restart, (Result, str, os.PathLike)):
         return
     if isinstance(restart, (list, tuple)):
@@ -440,7 +464,7 @@ def _equations_from_e(c: Constants, constants, outdir) -> Optional[Path]:
                 return f
     if e == "abhv":
         return None
-    raise FileNotFoundError(f"equations file for e='{e}' not found: looked for "
+    raise MissingFileError(f"equations file for e='{e}' not found: looked for "
                             f"{e}{'/'.join(USER_FILE_EXTENSIONS)} in "
                             f"{', '.join(str(d) for d in places)}; pass it with -e")
 
@@ -547,7 +571,7 @@ def run(constants, equations=None, *, restart=None, outdir: Optional[PathLike] =
     from .build import load_equations
     from . import limits
 
-    _check_run_args(restart, outdir)
+    _check_run_args(restart, outdir, name, timeout, writer, progress)
     c = _load_constants(constants, overrides)
     run_name = _run_name(constants, name)
     ndim = int(c.get("NDIM"))

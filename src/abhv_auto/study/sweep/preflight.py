@@ -22,6 +22,29 @@ def _first_line(exc: BaseException) -> str:
     return lines[0] if lines else type(exc).__name__
 
 
+def _step_settings(c, path) -> None:
+    """The kernel's own start checks on the continuation settings (csrc/work.c refuses the
+    same at every variant's start): a file with DSMIN > DSMAX would fail each variant alike."""
+    import math
+
+    def bad(key, why):
+        line = c.line_of(key)
+        raise StudyError(f"{path}" + (f" line {line}" if line else "") + f", key {key}: {why}")
+    ds, dsmin, dsmax = (c.get(k) for k in ("DS", "DSMIN", "DSMAX"))
+    if ds is not None and not math.isfinite(ds):
+        bad("DS", f"DS = {ds:g} must be finite")
+    if dsmin is not None and dsmax is not None and dsmin > 0 and dsmin > dsmax:
+        bad("DSMIN", f"need DSMIN <= DSMAX (DSMIN = {dsmin:g}, DSMAX = {dsmax:g})")
+    for key in ("EPSL", "EPSU"):
+        v = c.get(key)
+        if v is not None and not v > 0:
+            bad(key, f"{key} = {v:g} must be > 0")
+    if c.get("ITNW") is not None and c.get("ITNW") < 1:
+        bad("ITNW", f"ITNW = {c.get('ITNW')} must be at least 1")
+    if c.get("NMX") is not None and c.get("NMX") < 0:
+        bad("NMX", f"NMX = {c.get('NMX')} must be >= 0")
+
+
 def check_study(study: Study, *, build: bool = True) -> None:
     """StudyError (one line) for the first configuration error of `study`'s runs."""
     from ...engine.constants import parse_constants
@@ -42,6 +65,10 @@ def check_study(study: Study, *, build: bool = True) -> None:
                 c = c.copy(**{name: value})
         except AbhvAutoError as exc:
             raise StudyError(f"{what}: not a usable constants file: {_first_line(exc)}") from None
+        try:
+            _step_settings(c, path)
+        except StudyError as exc:
+            raise StudyError(f"{what}: {exc}") from None
         if spec.restart_at is not None:
             crit = {n: (list(v) if isinstance(v, tuple) else v) for n, v in spec.restart_at}
             try:
