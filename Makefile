@@ -24,7 +24,7 @@ test: setup
 
 # The fuzz suite of `make test` at 12x its budget (> 3000 generated inputs over the API, the
 # CLI, scripts, sweeps, Fortran, reruns, header widths and symbol clashes), tally printed;
-# it fails on any bug outside the PENDING list of tests/fuzzing.py.
+# it fails on any bug outside the PENDING/KNOWN lists of tests/fuzzing.py (both empty now).
 fuzz: setup
 	ABHV_FUZZ_SCALE=12 $(PYTHON) -m pytest -q -s -p no:cacheprovider tests/test_fuzz.py
 
