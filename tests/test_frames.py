@@ -181,6 +181,7 @@ def test_html_tables_list_the_labelled_points(runs):
 
 def test_quick_plots_draw_the_branches(runs):
     import matplotlib.pyplot as plt
+    plt.close("all")    # figures earlier tests keep open (capture) are not this test's
     out, r1, r2 = runs
     ax = r1.plot()
     assert ax.get_xlabel() == "b" and ax.get_ylabel() == "L2-NORM"

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from abhv_auto.engine.errors import (ConstantsError, FormatWarning, OutputError,
-                                     RestartError)
+from abhv_auto.engine.errors import (ArgumentError, ConstantsError, FormatWarning,
+                                     OutputError, RestartError)
 from abhv_auto.engine.io import read_b, read_s
 from abhv_auto.engine.runner import run
 
@@ -66,11 +66,11 @@ def test_outdir_of_the_wrong_type_is_one_line(abdir):
     ({"name": "a\x00b"}, OutputError, r"name='a\\x00b': expected the run's name"),
     ({"name": "x/"}, OutputError, r"no '/' or NUL"),
     ({"name": 7}, OutputError, r"name=7"),
-    ({"timeout": [1]}, ConstantsError, r"timeout=\[1\]: expected seconds"),
-    ({"timeout": "x"}, ConstantsError, r"timeout='x'"),
-    ({"timeout": float("nan")}, ConstantsError, r"timeout=nan"),
-    ({"writer": 42}, ConstantsError, r"writer=42: expected 'c'"),
-    ({"progress": 42}, ConstantsError, r"progress=42: expected a function"),
+    ({"timeout": [1]}, ArgumentError, r"timeout=\[1\]: expected seconds"),
+    ({"timeout": "x"}, ArgumentError, r"timeout='x'"),
+    ({"timeout": float("nan")}, ArgumentError, r"timeout=nan"),
+    ({"writer": 42}, ArgumentError, r"writer=42: expected 'c'"),
+    ({"progress": 42}, ArgumentError, r"progress=42: expected a function"),
 ])
 def test_other_run_arguments_of_the_wrong_type_are_one_line(abdir, kw, error, match):
     """The fuzz found raw TypeError/ValueError/FileNotFoundError from deep inside for these."""

@@ -45,6 +45,11 @@ class MissingFileError(AbhvAutoError, FileNotFoundError):
     the CLI) that is also the FileNotFoundError a caller may already catch."""
 
 
+class ArgumentError(AbhvAutoError, ValueError):
+    """A run() argument of the wrong type or value (timeout=, writer=, progress=): a project
+    error (one line) that is also the ValueError a caller may already catch."""
+
+
 class RestartError(AbhvAutoError):
     """A restart label or record that cannot be found or used."""
 

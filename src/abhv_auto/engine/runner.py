@@ -24,7 +24,7 @@ from .lazynp import np
 
 from . import io as aio
 from .constants import Constants, effective, parse_constants
-from .errors import ConstantsError, KernelError, MissingFileError, RestartError
+from .errors import ArgumentError, ConstantsError, KernelError, MissingFileError, RestartError
 from . import isolation
 from .inprocess import InProcess
 from .kernel import ABK_MX, ABK_OK, KernelRun, solve, status_text
@@ -281,12 +281,12 @@ def _check_run_args(restart, outdir, name=None, timeout=None, writer=None,
     if timeout is not None:
         if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) \
                 or not math.isfinite(timeout) and timeout != math.inf:
-            raise ConstantsError(f"timeout={timeout!r}: expected seconds (a number) or None")
+            raise ArgumentError(f"timeout={timeout!r}: expected seconds (a number) or None")
     if writer is not None and writer not in ("c", "python"):
-        raise ConstantsError(f"writer={writer!r}: expected 'c' (the kernel's writer) or "
-                             f"'python' (io.py)")
+        raise ArgumentError(f"writer={writer!r}: expected 'c' (the kernel's writer) or "
+                            f"'python' (io.py)")
     if progress is not None and not callable(progress):
-        raise ConstantsError(f"progress={progress!r}: expected a function called with each "
+        raise ArgumentError(f"progress={progress!r}: expected a function called with each "
                              f"accepted Point, or None")
     if restart is None or isinstance(restart, (Result, str, os.PathLike)):
         return
