@@ -32,6 +32,20 @@ def examples_dir() -> Path:
     return GOLDEN_DIR
 
 
+@pytest.fixture(scope="session")
+def ab():
+    """examples/ab.c loaded (built once per content; the build cache makes it cheap)."""
+    from abhv_auto.engine.build import load_equations
+    return load_equations(REPO_ROOT / "examples" / "ab.c")
+
+
+@pytest.fixture(scope="session")
+def crashy():
+    """tests/models/crashy.c: a model that fails on demand ($ABHV_TEST_CRASH)."""
+    from abhv_auto.engine.build import load_equations
+    return load_equations(REPO_ROOT / "tests" / "models" / "crashy.c")
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     outcome = yield

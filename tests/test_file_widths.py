@@ -19,7 +19,6 @@ import pytest
 
 from abhv_auto.engine import io as aio
 from abhv_auto.engine import limits
-from abhv_auto.engine.build import load_equations
 from abhv_auto.engine.errors import AbhvAutoError, ConstantsError, OutputError
 from abhv_auto.engine.results import Solution, record_rows
 from abhv_auto.engine.runner import run
@@ -28,11 +27,6 @@ REPO = Path(__file__).resolve().parents[1]
 AB = REPO / "examples" / "ab.c"
 DATA = REPO / "tests" / "data" / "auto07p" / "ab"
 AB_C = "NDIM=2, IPS=1, ICP=[1], NMX=150, NPR=50, RL1=0.15, DS=0.01, DSMAX=0.05, UZR={1: 0.1}"
-
-
-@pytest.fixture(scope="module")
-def ab():
-    return load_equations(AB)
 
 
 @pytest.fixture(scope="module")

@@ -37,16 +37,6 @@ NMX_CAP = 40     # mutated shipped cases run at most this many steps per branch
 
 
 @pytest.fixture(scope="module")
-def ab():
-    return load_equations(AB)
-
-
-@pytest.fixture(scope="module")
-def crashy():
-    return load_equations(CRASHY)
-
-
-@pytest.fixture(scope="module")
 def abhv():
     return load_equations(ndim=4)
 

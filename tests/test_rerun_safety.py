@@ -23,7 +23,6 @@ from abhv_auto.engine.runner import run
 
 REPO = Path(__file__).resolve().parents[1]
 AB = REPO / "examples" / "ab.c"
-CRASHY = REPO / "tests" / "models" / "crashy.c"
 AB_C = "NDIM=2, IPS=1, ICP=[1], NMX=150, NPR=50, RL1=0.15, DS=0.01, DSMAX=0.05, UZR={1: 0.1}"
 CRASHY_C = "NDIM=1, IPS=1, ICP=[1], NMX=40, NPR=5, DS=0.01, DSMAX=0.01"
 
@@ -50,16 +49,6 @@ START_FAIL_C = textwrap.dedent("""
     int fopt() { return 0; }
     int pvls() { return 0; }
 """)
-
-
-@pytest.fixture(scope="module")
-def ab():
-    return load_equations(AB)
-
-
-@pytest.fixture(scope="module")
-def crashy():
-    return load_equations(CRASHY)
 
 
 @pytest.fixture(scope="module")

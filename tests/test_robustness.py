@@ -40,16 +40,6 @@ CRASHY_C = "NDIM=1, IPS=1, ICP=[1], NMX=40, NPR=5, DS=0.01, DSMAX=0.01"
 AB_C = "NDIM=2, IPS=1, ICP=[1], NMX=150, NPR=50, RL1=0.15, DS=0.01, DSMAX=0.05, UZR={1: 0.1}"
 
 
-@pytest.fixture(scope="module")
-def crashy():
-    return load_equations(CRASHY)
-
-
-@pytest.fixture(scope="module")
-def ab():
-    return load_equations(AB)
-
-
 @pytest.fixture
 def crash_mode(monkeypatch):
     def set_mode(mode):
